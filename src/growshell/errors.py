@@ -1,0 +1,45 @@
+"""The exception family of growshell.
+
+Every error a user can cause with a case file or a command-line flag derives from
+:class:`GrowshellError`; the command line turns one into a single line on stderr and
+exit status 2.  Messages say what was expected and what was found, and name the file
+and the field, e.g. ``case.toml: target.position[2]: unknown symbol 'theta3'``.
+"""
+
+from __future__ import annotations
+
+
+class GrowshellError(ValueError):
+    """Base class of all errors growshell reports to users."""
+
+
+class CaseFileError(GrowshellError):
+    """A case file is malformed: syntax, missing or unknown tables and keys, bad values."""
+
+
+class ExpressionError(CaseFileError):
+    """A formula is not an admissible expression (unknown symbol or function, too large...)."""
+
+
+class DegenerateSurfaceError(GrowshellError):
+    """A parametric surface is singular (g1 x g2 = 0) or not finite and real on the domain."""
+
+
+class NotCurvatureLineNetError(GrowshellError):
+    """A parametrisation is required to be an orthogonal net of curvature lines (F = M = 0)."""
+
+
+class UmbilicPointError(GrowshellError):
+    """The principal directions are undefined (kappa1 = kappa2) in or near the domain."""
+
+
+class ShellTooThickError(GrowshellError):
+    """1 - kappa_alpha Z vanishes or changes sign for some Z in [0, 2h]."""
+
+
+class ChangeOfVariablesError(GrowshellError):
+    """A change of variables theta -> eta is wrong, singular, or cannot be constructed."""
+
+
+class ConvergenceError(GrowshellError):
+    """A nonlinear solver did not converge."""

@@ -1,0 +1,35 @@
+"""One place for the numerical tolerances of growshell."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Thresholds used by the validity checks and self-checks.
+
+    Attributes
+    ----------
+    regular : float
+        Smallest admissible ``|g1 x g2|`` relative to ``|g1| |g2|`` (regularity).
+    curvature_line : float
+        Largest admissible ``|F| / sqrt(E G)`` and ``|M| / (|kappa| sqrt(E G))`` for a
+        parametrisation to count as an orthogonal net of curvature lines.
+    thickness_margin : float
+        Smallest admissible ``1 - kappa_alpha Z`` for Z in [0, 2h].
+    umbilic : float
+        Smallest admissible ``|kappa1 - kappa2|`` relative to ``max(|kappa|)`` (plus an
+        absolute floor) before a point counts as umbilic.
+    self_check : float
+        Largest relative residual of the built-in design checks (metric, C0, C1).
+    """
+
+    regular: float = 1e-10
+    curvature_line: float = 1e-9
+    thickness_margin: float = 1e-6
+    umbilic: float = 1e-6
+    self_check: float = 1e-8
+
+
+TOL = Tolerances()
