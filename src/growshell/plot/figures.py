@@ -1,0 +1,342 @@
+"""Matplotlib figures of growth designs, written straight to image files.
+
+Figures are built with :class:`matplotlib.figure.Figure` on an Agg canvas, never through
+``pyplot``: nothing is registered with a GUI backend, no global backend is switched and
+no figure outlives its function, so the functions are safe headless, in threads and
+inside a user's interactive session.  The file format follows the path's suffix (PNG
+recommended); images are written at 150 dpi.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import Normalize, to_rgba
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.ticker import FixedLocator, MaxNLocator
+
+DPI = 150
+#: Colours of the theta1-curves (theta2 fixed) and theta2-curves (theta1 fixed).
+NET_COLOURS = ("tab:blue", "tab:red")
+THETA_LABELS = ("θ¹", "θ²")
+SURFACE_COLOUR = "#c9d6ea"
+_LIGHT = np.array([-0.35, -0.55, 0.76]) / np.linalg.norm([-0.35, -0.55, 0.76])  # towards the light
+
+
+def _new_figure(width: float, height: float, layout: str | None = "constrained") -> Figure:
+    fig = Figure(figsize=(width, height), dpi=DPI, layout=layout)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _save(fig: Figure, path) -> Path:
+    path = Path(path)
+    fig.savefig(path, dpi=DPI)
+    fig.clear()
+    return path
+
+
+def _panel_grid(count: int) -> tuple[int, int]:
+    """Rows and columns of a near-square grid of ``count`` panels."""
+    ncols = max(1, math.ceil(math.sqrt(count)))
+    return math.ceil(count / ncols), ncols
+
+
+def _norm(values: np.ndarray, min_span: float = 0.0) -> Normalize:
+    """A colour normalisation of the finite values.
+
+    A (nearly) constant range is widened by 0.1 % of the value, and any range to at
+    least ``min_span``.
+    """
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return Normalize(0.0, 1.0)
+    lo, hi = float(finite.min()), float(finite.max())
+    if hi - lo <= 1e-12 * max(1.0, abs(lo), abs(hi)):
+        pad = 1e-3 * max(1.0, abs(lo))
+        lo, hi = lo - pad, hi + pad
+    if hi - lo < min_span:
+        mid = (lo + hi) / 2
+        lo, hi = mid - min_span / 2, mid + min_span / 2
+    return Normalize(lo, hi)
+
+
+def _net_indices(n: int, lines: int) -> np.ndarray:
+    """About ``lines`` evenly spread indices into ``range(n)``, both ends included."""
+    return np.unique(np.linspace(0, n - 1, max(2, min(lines, n))).round().astype(int))
+
+
+def _net_legend(owner, labels: tuple[str, str], **kwargs) -> None:
+    """Legend of the two net-line colours on an axes or a figure."""
+    handles = [Line2D([], [], color=c, lw=1.2) for c in NET_COLOURS]
+    owner.legend(handles, [f"{labels[0]}-curves", f"{labels[1]}-curves"], fontsize=8, framealpha=0.85,
+                 **kwargs)
+
+
+def _color_map(fig, ax, T1, T2, values, title, xlabel, ylabel, min_span=0.0):
+    values = np.ma.masked_invalid(np.asarray(values, dtype=float))
+    shading = "gouraud" if not np.ma.is_masked(values) else "nearest"
+    mesh = ax.pcolormesh(T1, T2, values, shading=shading, cmap="viridis", norm=_norm(values.filled(np.nan), min_span),
+                         rasterized=True)
+    fig.colorbar(mesh, ax=ax)
+    ax.set_title(title)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+
+
+def _check_field(name: str, value, shape) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != shape:
+        raise ValueError(f"{name!r}: expected shape {shape}, got {arr.shape}")
+    return arr
+
+
+def plot_growth_functions(path, theta1, theta2, fields: Mapping[str, np.ndarray], title: str = "") -> Path:
+    """Colour maps of scalar fields over the parameter domain Omega_r.
+
+    Parameters
+    ----------
+    path : path-like
+        Output image.
+    theta1 : ndarray, shape (n1,)
+    theta2 : ndarray, shape (n2,)
+    fields : dict of str -> ndarray, shape (n1, n2)
+        One panel per entry, titled with its key verbatim (e.g. ``"λ₁ at Z = 0"``), in a
+        near-square grid (2 x 2 for four fields).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    t1, t2 = np.asarray(theta1, dtype=float), np.asarray(theta2, dtype=float)
+    shape = (t1.size, t2.size)
+    if not fields:
+        raise ValueError("no fields to plot")
+    nrows, ncols = _panel_grid(len(fields))
+    fig = _new_figure(4.8 * ncols, 3.9 * nrows + 0.4)
+    T1, T2 = np.meshgrid(t1, t2, indexing="ij")
+    for k, (name, value) in enumerate(fields.items()):
+        ax = fig.add_subplot(nrows, ncols, k + 1)
+        _color_map(fig, ax, T1, T2, _check_field(name, value, shape), name, *THETA_LABELS)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
+def _axis_limits(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lower bounds, extents and flatness flags (3,) of a point cloud.
+
+    Directions thinner than 2 % of the largest extent are padded to that and flagged.
+    """
+    finite = points.reshape(-1, 3)
+    finite = finite[np.all(np.isfinite(finite), axis=1)]
+    if finite.size == 0:
+        return np.zeros(3), np.ones(3), np.zeros(3, dtype=bool)
+    lo, hi = finite.min(axis=0), finite.max(axis=0)
+    extent = hi - lo
+    floor = 0.02 * extent.max() if extent.max() > 0 else 1.0
+    flat = extent < floor
+    pad = np.where(flat, (floor - extent) / 2, 0.0)
+    return lo - pad, np.maximum(extent, floor), flat
+
+
+def _two_sided_shading(points: np.ndarray, colour) -> np.ndarray:
+    """RGBA colours (n1, n2, 4) of ``colour`` lit by ``|n . light|`` (both sides lit alike)."""
+    d1 = np.gradient(points, axis=0)
+    d2 = np.gradient(points, axis=1)
+    normal = np.cross(d1, d2)
+    length = np.linalg.norm(normal, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cosine = np.abs(normal @ _LIGHT) / length[..., 0]
+    brightness = 0.55 + 0.45 * np.nan_to_num(cosine, nan=1.0)
+    rgba = np.empty(points.shape[:2] + (4,))
+    rgba[..., :3] = np.asarray(to_rgba(colour)[:3]) * brightness[..., None]
+    rgba[..., 3] = 1.0
+    return rgba
+
+
+def plot_surfaces_3d(path, surfaces: Mapping[str, np.ndarray], title: str = "", net_lines: int = 12,
+                     color_by: Mapping[str, np.ndarray] | None = None, color_label: str = "") -> Path:
+    """Side-by-side 3D views of surfaces with their coordinate nets.
+
+    Parameters
+    ----------
+    path : path-like
+        Output image.
+    surfaces : dict of str -> ndarray, shape (n1, n2, 3)
+        One 3D panel per surface, titled with its key; grids may differ between surfaces.
+    title : str
+        Figure title.
+    net_lines : int
+        About how many theta1-curves (``theta2`` fixed, blue) and theta2-curves
+        (``theta1`` fixed, red) to draw on each surface.
+    color_by : dict of str -> ndarray, shape (n1, n2), optional
+        Keyed by surface name: colour that surface by the field (with a colour bar)
+        instead of a plain shaded grey-blue.
+    color_label : str
+        Label of the colour bars.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Notes
+    -----
+    Each panel has equal scales on x, y and z (box aspect from the data ranges).  Large
+    grids are subsampled to at most 60 x 60 facets; net lines keep full resolution.
+    """
+    if not surfaces:
+        raise ValueError("no surfaces to plot")
+    color_by = dict(color_by or {})
+    unknown = set(color_by) - set(surfaces)
+    if unknown:
+        raise ValueError(f"color_by names unknown surfaces: {sorted(unknown)}")
+    count = len(surfaces)
+    fig = _new_figure(4.6 * count, 4.6, layout=None)
+    fig.subplots_adjust(left=0.02, right=0.95, bottom=0.1, top=0.86, wspace=0.15)
+    for k, (name, value) in enumerate(surfaces.items()):
+        pts = np.asarray(value, dtype=float)
+        if pts.ndim != 3 or pts.shape[2] != 3 or min(pts.shape[:2]) < 2:
+            raise ValueError(f"surface {name!r}: expected shape (n1>=2, n2>=2, 3), got {pts.shape}")
+        n1, n2 = pts.shape[:2]
+        X, Y, Z = pts[..., 0], pts[..., 1], pts[..., 2]
+        # Fixed drawing order (surface, then net): mplot3d's depth sorting would hide the net.
+        ax = fig.add_subplot(1, count, k + 1, projection="3d", computed_zorder=False)
+        style = dict(rcount=min(n1, 60), ccount=min(n2, 60), linewidth=0, antialiased=False, zorder=1)
+        if name in color_by:
+            field = _check_field(f"color_by[{name!r}]", color_by[name], (n1, n2))
+            mappable = ScalarMappable(norm=_norm(field), cmap="viridis")
+            ax.plot_surface(X, Y, Z, facecolors=mappable.to_rgba(field), shade=False, **style)
+            fig.colorbar(mappable, ax=ax, shrink=0.55, pad=0.12, label=color_label)
+        else:
+            ax.plot_surface(X, Y, Z, facecolors=_two_sided_shading(pts, SURFACE_COLOUR), shade=False, **style)
+        for j in _net_indices(n2, net_lines):
+            ax.plot(X[:, j], Y[:, j], Z[:, j], color=NET_COLOURS[0], lw=0.7, zorder=2)
+        for i in _net_indices(n1, net_lines):
+            ax.plot(X[i, :], Y[i, :], Z[i, :], color=NET_COLOURS[1], lw=0.7, zorder=2)
+        lo, extent, flat = _axis_limits(pts)
+        for axis, setter, a in zip((ax.xaxis, ax.yaxis, ax.zaxis), (ax.set_xlim, ax.set_ylim, ax.set_zlim), range(3)):
+            setter(lo[a], lo[a] + extent[a])
+            axis.set_major_locator(FixedLocator([lo[a] + extent[a] / 2]) if flat[a] else MaxNLocator(4))
+        ax.set_box_aspect(extent, zoom=0.9)
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+        ax.set_zlabel("z")
+        ax.tick_params(labelsize=7)
+        ax.set_title(name)
+    _net_legend(fig, THETA_LABELS, loc="lower center", ncols=2)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_parameter_domains(path, panels: Mapping[str, tuple[np.ndarray, np.ndarray]],
+                           labels: Mapping[str, tuple[str, str]] | Sequence[tuple[str, str]] | None = None,
+                           net_lines: int = 16, title: str = "") -> Path:
+    """2D plots of parameter regions with their coordinate nets.
+
+    Parameters
+    ----------
+    path : path-like
+        Output image.
+    panels : dict of str -> (ndarray, ndarray), each shape (n1, n2)
+        Per panel the horizontal and vertical coordinates ``(X, Y)`` of a grid, e.g.
+        ``(Theta1, Theta2)`` for Omega_r or ``(eta1, eta2)`` for Omega_r*; the panel is
+        titled with the key.
+    labels : dict of str -> (str, str), or sequence of (str, str), optional
+        Axis labels ``(xlabel, ylabel)`` per panel, keyed by panel name or in panel
+        order, e.g. ``[("θ¹", "θ²"), ("η¹", "η²")]``.  Default ``("θ¹", "θ²")``.  They
+        also name the net curves in the legend.
+    net_lines : int
+        About how many grid columns (``X[:, j]``, blue: first-coordinate curves) and rows
+        (``X[i, :]``, red: second-coordinate curves) to draw; the boundary is black.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    if not panels:
+        raise ValueError("no panels to plot")
+    names = list(panels)
+    if labels is None:
+        per_panel = [THETA_LABELS] * len(names)
+    elif isinstance(labels, Mapping):
+        per_panel = [tuple(labels.get(name, THETA_LABELS)) for name in names]
+    else:
+        per_panel = [tuple(pair) for pair in labels]
+        if len(per_panel) != len(names):
+            raise ValueError(f"{len(per_panel)} label pairs for {len(names)} panels")
+    fig = _new_figure(4.8 * len(names), 4.6)
+    for k, (name, (xlab, ylab)) in enumerate(zip(names, per_panel)):
+        X, Y = (np.asarray(a, dtype=float) for a in panels[name])
+        if X.shape != Y.shape or X.ndim != 2 or min(X.shape) < 2:
+            raise ValueError(f"panel {name!r}: X, Y must share a shape (n1>=2, n2>=2), got {X.shape}, {Y.shape}")
+        ax = fig.add_subplot(1, len(names), k + 1)
+        bx = np.concatenate([X[:, 0], X[-1, :], X[::-1, -1], X[0, ::-1]])
+        by = np.concatenate([Y[:, 0], Y[-1, :], Y[::-1, -1], Y[0, ::-1]])
+        ax.fill(bx, by, color="0.93", zorder=0)
+        for j in _net_indices(X.shape[1], net_lines):
+            ax.plot(X[:, j], Y[:, j], color=NET_COLOURS[0], lw=0.8)
+        for i in _net_indices(X.shape[0], net_lines):
+            ax.plot(X[i, :], Y[i, :], color=NET_COLOURS[1], lw=0.8)
+        ax.plot(bx, by, color="black", lw=1.2)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(name)
+        ax.set_xlabel(xlab)
+        ax.set_ylabel(ylab)
+        _net_legend(ax, (xlab, ylab), loc="upper right")
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_check_residuals(path, theta1, theta2, residuals: Mapping[str, np.ndarray], title: str = "") -> Path:
+    """Colour maps of ``log10 |r|`` for residual fields over Omega_r.
+
+    Parameters
+    ----------
+    path : path-like
+        Output image.
+    theta1 : ndarray, shape (n1,)
+    theta2 : ndarray, shape (n2,)
+    residuals : dict of str -> ndarray, shape (n1, n2)
+        One panel per entry, titled ``log₁₀|name|`` with the maximum of ``|r|``.
+        Exact zeros are shown at the smallest nonzero magnitude of the field (1e-16 if
+        the field is all zero); non-finite values are left blank.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    t1, t2 = np.asarray(theta1, dtype=float), np.asarray(theta2, dtype=float)
+    shape = (t1.size, t2.size)
+    if not residuals:
+        raise ValueError("no residuals to plot")
+    nrows, ncols = _panel_grid(len(residuals))
+    fig = _new_figure(4.8 * ncols, 3.9 * nrows + 0.4)
+    T1, T2 = np.meshgrid(t1, t2, indexing="ij")
+    for k, (name, value) in enumerate(residuals.items()):
+        mag = np.abs(_check_field(name, value, shape))
+        positive = mag[np.isfinite(mag) & (mag > 0)]
+        floor = positive.min() if positive.size else 1e-16
+        with np.errstate(invalid="ignore"):
+            logmag = np.where(np.isfinite(mag), np.log10(np.maximum(mag, floor)), np.nan)
+        peak = np.nanmax(np.where(np.isfinite(mag), mag, np.nan)) if np.isfinite(mag).any() else np.nan
+        ax = fig.add_subplot(nrows, ncols, k + 1)
+        _color_map(fig, ax, T1, T2, logmag, f"log₁₀|{name}|  (max {peak:.2e})", *THETA_LABELS,
+                   min_span=1.0)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)

@@ -1,0 +1,96 @@
+"""Tests of growshell.plot: every figure function writes a real PNG image."""
+
+from __future__ import annotations
+
+import struct
+import warnings
+
+import numpy as np
+import pytest
+
+from growshell.plot import (
+    plot_check_residuals,
+    plot_growth_functions,
+    plot_parameter_domains,
+    plot_surfaces_3d,
+)
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def png_size(path) -> tuple[int, int]:
+    """Width and height of a PNG file, checking its signature and header chunk."""
+    data = path.read_bytes()
+    assert data[:8] == PNG_SIGNATURE and data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+@pytest.fixture(autouse=True)
+def no_missing_glyphs():
+    """Fail if a label (θ¹, λ₁, η², ...) needs a glyph the font lacks."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        yield
+    assert not [w for w in caught if "Glyph" in str(w.message)]
+
+
+@pytest.fixture
+def grid():
+    t1 = np.linspace(0.0, np.pi, 21)
+    t2 = np.linspace(0.0, 2.0, 11)
+    T1, T2 = np.meshgrid(t1, t2, indexing="ij")
+    return t1, t2, T1, T2
+
+
+def cylinder(T1, T2):
+    return np.stack([np.cos(T1), np.sin(T1), T2], axis=-1)
+
+
+def sphere_patch(n1=15, n2=17):
+    U, V = np.meshgrid(np.linspace(0.3, 1.2, n1), np.linspace(0.0, np.pi, n2), indexing="ij")
+    return np.stack([np.sin(U) * np.cos(V), np.sin(U) * np.sin(V), np.cos(U)], axis=-1)
+
+
+def test_growth_functions_png(tmp_path, grid):
+    t1, t2, T1, T2 = grid
+    fields = {"λ₁ at Z = 0": 1 + 0.1 * T1, "λ₂ at Z = 0": np.ones_like(T1),
+              "λ₁ at Z = 2h": np.sin(T1) * T2, "λ₂ at Z = 2h": np.where(T2 > 1.5, np.nan, T2)}
+    out = plot_growth_functions(tmp_path / "growth.png", t1, t2, fields, "Growth functions")
+    assert out == tmp_path / "growth.png"
+    width, height = png_size(out)
+    assert width >= 1000 and height >= 800  # 2 x 2 panels at 150 dpi
+
+
+def test_growth_functions_rejects_wrong_shape(tmp_path, grid):
+    t1, t2, T1, _ = grid
+    with pytest.raises(ValueError, match="shape"):
+        plot_growth_functions(tmp_path / "g.png", t1, t2, {"f": T1.T}, "")
+
+
+def test_surfaces_3d_png(tmp_path, grid):
+    _, _, T1, T2 = grid
+    plate = np.stack([T1, T2, np.zeros_like(T1)], axis=-1)
+    surfaces = {"reference": plate, "cylinder": cylinder(T1, T2), "sphere patch": sphere_patch()}
+    out = plot_surfaces_3d(tmp_path / "surfaces.png", surfaces, "Surfaces", net_lines=6,
+                           color_by={"cylinder": T1 * T2}, color_label="λ₁")
+    width, height = png_size(out)
+    assert width == 3 * height and height >= 600  # three 4.6-inch panels at 150 dpi
+
+
+def test_parameter_domains_png(tmp_path, grid):
+    _, _, T1, T2 = grid
+    panels = {"Ω_r": (T1, T2), "Ω_r*": (T1 + 0.3 * np.sin(T2), T2 * np.cos(T1 / 4))}
+    out = plot_parameter_domains(tmp_path / "domains.png", panels, [("θ¹", "θ²"), ("η¹", "η²")])
+    width, height = png_size(out)
+    assert width > height > 300
+    out = plot_parameter_domains(tmp_path / "one.png", {"Ω_r": (T1, T2)}, {"Ω_r": ("θ¹", "θ²")})
+    assert png_size(out)[0] > 300
+
+
+def test_check_residuals_png(tmp_path, grid):
+    t1, t2, T1, _ = grid
+    rng = np.random.default_rng(0)
+    residuals = {"metric": 1e-15 * rng.random(T1.shape), "C0": np.zeros_like(T1), "C1": 1e-9 * T1}
+    out = plot_check_residuals(tmp_path / "residuals.png", t1, t2, residuals)
+    width, height = png_size(out)
+    assert width >= 1000 and height >= 800
