@@ -1,0 +1,1 @@
+"""The ``growshell`` command line: one module per subcommand, :func:`main.main` dispatches."""

@@ -1,0 +1,150 @@
+"""Write a :class:`~growshell.growth.design.GrowthDesign` into an output directory.
+
+Files (the contract with users' scripts is described in the README, "Outputs"):
+
+- ``growth.csv`` / ``growth.npz``: ``theta1, theta2``, the 18 Cartesian components of
+  ``G0`` and ``G1`` (``G = G0 + Z G1 + O(Z^2)``), then the design's extra fields
+  (``lambda1_0, lambda1_1, lambda2_0, lambda2_1`` in the special case, ``eta1, eta2`` in
+  the general case);
+- ``summary.json``: case, scheme, symbolic growth functions (text and LaTeX), checks,
+  timings, files;
+- ``base_surfaces.vtu``: reference, target (and intermediate) base surfaces with the
+  growth fields as point data, for ParaView;
+- ``abaqus/``: per-component tables of ``G0`` and ``G1`` in the reference's orthonormal
+  frame ``{ghat1, ghat2, n}`` on the regular grid (for UMAT-based workflows);
+- PNG figures: growth functions at Z = 0 and Z = 2h, surfaces with their nets, residuals,
+  and (general case) the parameter regions Omega_r and Omega_r* with the eta-net.
+"""
+
+from __future__ import annotations
+
+import logging
+import platform
+from pathlib import Path
+
+import numpy as np
+import sympy
+
+from growshell import __version__
+from growshell.io.tables import write_grid_tables, write_growth_table, write_json
+from growshell.io.vtk import write_surfaces_vtu
+
+__all__ = ["write_design", "design_summary", "reference_frame_components"]
+
+log = logging.getLogger(__name__)
+
+
+def reference_frame_components(design, tensor: np.ndarray) -> np.ndarray:
+    """Components ``e_i . T e_j`` of Cartesian tensors in ``{ghat1, ghat2, n}``, (n1, n2, 3, 3).
+
+    ``ghat_alpha = g_alpha / |g_alpha|`` are the unit tangents of the reference (an
+    orthogonal net), ``n`` its normal.
+    """
+    T1, T2 = design.grid
+    sample = design.reference.evaluate(T1, T2)
+    e1 = sample.g1 / np.linalg.norm(sample.g1, axis=-1)[..., None]
+    e2 = sample.g2 / np.linalg.norm(sample.g2, axis=-1)[..., None]
+    frame = np.stack([e1, e2, sample.n], axis=-2)  # rows e_i
+    return frame @ tensor @ np.swapaxes(frame, -1, -2)
+
+
+def _expression_entry(expr) -> dict[str, str]:
+    return {"text": sympy.sstr(expr), "latex": sympy.latex(expr)}
+
+
+def design_summary(design, files: list[str]) -> dict:
+    """The JSON-ready summary of a design."""
+    case = design.case
+    functions = {}
+    if design.functions is not None:
+        functions = {name: _expression_entry(e) for name, e in design.functions.as_dict().items()}
+        functions["lambda1"] = _expression_entry(design.functions.lambda1)
+        functions["lambda2"] = _expression_entry(design.functions.lambda2)
+    for name, expr in design.extra.get("symbolic_functions", {}).items():
+        functions[name] = _expression_entry(expr)
+    return {
+        "growshell_version": __version__,
+        "python": platform.python_version(),
+        "case": case.name,
+        "source": str(case.source),
+        "scheme": design.scheme,
+        "equation": "Eq:GT1" if design.scheme == "special" else "Eq:GT2",
+        "change_of_variables": design.extra.get("change_of_variables"),
+        "grid": [int(design.theta1.size), int(design.theta2.size)],
+        "domain": {"theta1": [float(v) for v in case.domain.theta1],
+                   "theta2": [float(v) for v in case.domain.theta2]},
+        "thickness": float(case.thickness),
+        "reference": [sympy.sstr(c) for c in case.reference],
+        "target": [sympy.sstr(c) for c in case.target],
+        "growth_functions": functions,
+        "checks": {k: v for k, v in design.checks.items() if k != "warnings"},
+        "warnings": list(design.checks.get("warnings", [])),
+        "passed": design.passed,
+        "timings_s": {k: round(float(v), 6) for k, v in design.timings.items()},
+        "files": sorted(files),
+    }
+
+
+def _figures(design, directory: Path) -> list[str]:
+    from growshell import plot
+
+    case, h2 = design.case, design.case.thickness
+    written = []
+    if design.functions is not None:
+        f = design.fields
+        panels = {
+            "λ₁ at Z = 0": f["lambda1_0"],
+            "λ₂ at Z = 0": f["lambda2_0"],
+            f"λ₁ at Z = 2h = {h2:g}": f["lambda1_0"] + h2 * f["lambda1_1"],
+            f"λ₂ at Z = 2h = {h2:g}": f["lambda2_0"] + h2 * f["lambda2_1"],
+        }
+    else:
+        panels = {}
+        for label, Zv in (("Z = 0", 0.0), (f"Z = 2h = {h2:g}", h2)):
+            stretches = np.linalg.svd(design.G_at(Zv), compute_uv=False)
+            panels[f"largest growth stretch at {label}"] = stretches[..., 0]
+            panels[f"middle growth stretch at {label}"] = stretches[..., 1]
+    plot.plot_growth_functions(directory / "growth_functions.png", design.theta1, design.theta2,
+                               panels, title=f"{case.name}: growth functions over Ω_r")
+    written.append("growth_functions.png")
+    nice = {"reference": "reference S_r", "intermediate": "intermediate S_i", "target": "target S"}
+    surfaces = {nice.get(k, k): v for k, v in design.surfaces.items()}
+    plot.plot_surfaces_3d(directory / "surfaces.png", surfaces, title=f"{case.name}: base surfaces")
+    written.append("surfaces.png")
+    if "metric_field" in design.extra:
+        plot.plot_check_residuals(directory / "check_residuals.png", design.theta1, design.theta2,
+                                  {"metric check residual": design.extra["metric_field"]},
+                                  title=f"{case.name}: G^T G vs target shell metric")
+        written.append("check_residuals.png")
+    if "eta1" in design.fields:
+        T1, T2 = design.grid
+        plot.plot_parameter_domains(
+            directory / "parameter_domains.png",
+            {"Ω_r": (T1, T2), "Ω_r*": (design.fields["eta1"], design.fields["eta2"])},
+            labels=[("θ¹", "θ²"), ("η¹", "η²")], title=f"{case.name}: change of variables θ → η")
+        written.append("parameter_domains.png")
+    return written
+
+
+def write_design(design, directory: Path, figures: bool = True) -> dict:
+    """Write all design outputs into ``directory`` (which must exist); return the summary."""
+    directory = Path(directory)
+    files = ["growth.csv", "growth.npz", "base_surfaces.vtu", "summary.json"]
+    write_growth_table(directory / "growth.csv", directory / "growth.npz", design.theta1,
+                       design.theta2, design.G0, design.G1, design.fields)
+    point_data = {"G0": design.G0, "G1": design.G1, **design.fields}
+    write_surfaces_vtu(directory / "base_surfaces.vtu", design.surfaces, point_data,
+                       theta1=design.theta1, theta2=design.theta2)
+    tables = {"G0": reference_frame_components(design, design.G0),
+              "G1": reference_frame_components(design, design.G1)}
+    abaqus = directory / "abaqus"
+    files.append("abaqus/README.txt")
+    for path in write_grid_tables(abaqus, design.theta1, design.theta2, tables,
+                                  frame_name="reference orthonormal frame {ghat1, ghat2, n}"):
+        files.append(str(Path(path).relative_to(directory)))
+    if figures:
+        log.info("writing figures")
+        files.extend(_figures(design, directory))
+    summary = design_summary(design, files)
+    write_json(directory / "summary.json", summary)
+    return summary
