@@ -243,10 +243,7 @@ class ParametricSurface:
     def second_fundamental_form(self) -> tuple[sympy.Expr, sympy.Expr, sympy.Expr]:
         """``(L, M, N) = r_{,alpha beta} . n`` (``Eq:01``)."""
         a = self.area_vector
-        return tuple(
-            _cheap_simplify(_cheap_simplify(d.dot(a)) / self.area_element)
-            for d in self.second_derivatives
-        )
+        return tuple(_cheap_simplify(d.dot(a)) / self.area_element for d in self.second_derivatives)
 
     @cached_property
     def mean_curvature(self) -> sympy.Expr:

@@ -1,0 +1,161 @@
+"""The special case (Eq:GT1) against the paper's printed growth functions and identities."""
+
+from __future__ import annotations
+
+from importlib import resources
+
+import numpy as np
+import pytest
+import sympy
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from growshell.case import parse_case
+from growshell.errors import NotCurvatureLineNetError, ShellTooThickError
+from growshell.expressions import THETA2 as t2
+from growshell.growth import Z
+from growshell.growth.design import design
+
+pi, sqrt, sin, cos = sympy.pi, sympy.sqrt, sympy.sin, sympy.cos
+R = sympy.Rational
+
+#: The paper's printed growth functions lambda_alpha = lambda_alpha^(0) + Z lambda_alpha^(1)
+#: (Eq:ExampleSphere to Eq:ExampleApple), for R0 = 4.
+PAPER = {
+    "sweet-melon": (8 * cos(R(9, 40) * pi * (t2 - 2)), R(9, 40) * pi * (Z + 4)),
+    "morning-glory": (
+        R(1, 2) * (t2 + 1) * (4 - 4 * (2 * t2 - 7) * Z / ((t2 + 1) * sqrt(4 * t2 * (t2 - 7) + 53)) - Z),
+        sqrt(t2 * (t2 - 7) + R(53, 4)) - 4 * Z / (4 * t2 * (t2 - 7) + 53),
+    ),
+    "trachea": (
+        -R(1, 20) * (Z - 4) * sin(2 * pi * t2) + 4
+        + Z * (5 * sqrt(2) / sqrt(pi**2 * cos(4 * pi * t2) + pi**2 + 50) - 1),
+        R(1, 5) * sqrt(2) * sqrt(pi**2 * cos(4 * pi * t2) + pi**2 + 50)
+        + 20 * pi**2 * Z * sin(2 * pi * t2) / (pi**2 * cos(4 * pi * t2) + pi**2 + 50),
+    ),
+    "apple": (
+        -3 * sqrt(2) * Z * cos(pi * t2 / 2) / sqrt(5 * cos(pi * t2) + 13) - 2 * (Z - 4) * cos(pi * t2 / 4) ** 2,
+        pi * (sqrt(5 * cos(pi * t2) + 13) / sqrt(2) - 6 * Z / (5 * cos(pi * t2) + 13)),
+    ),
+}
+
+
+def example(name: str) -> str:
+    return (resources.files("growshell") / "examples" / f"{name}.toml").read_text()
+
+
+def case_text(reference, target, theta1=(0.0, "pi"), theta2=(0.0, 4.0), thickness=0.02, name="t"):
+    fmt = lambda v: f'"{v}"' if isinstance(v, str) else repr(v)  # noqa: E731
+    return (
+        f'name = "{name}"\n[domain]\ntheta1 = [{fmt(theta1[0])}, {fmt(theta1[1])}]\n'
+        f"theta2 = [{fmt(theta2[0])}, {fmt(theta2[1])}]\n"
+        f"[reference]\nposition = {list(reference)!r}\n".replace("'", '"')
+        + f"[target]\nposition = {list(target)!r}\n".replace("'", '"')
+        + f"[shell]\nthickness = {thickness}\n"
+    )
+
+
+@pytest.fixture(scope="module", params=sorted(PAPER))
+def paper_design(request):
+    return request.param, design(parse_case(example(request.param), source=request.param), grid=(41, 41))
+
+
+def test_growth_functions_equal_the_papers_exactly(paper_design):
+    name, result = paper_design
+    lambda1, lambda2 = PAPER[name]
+    assert result.scheme == "special"
+    assert sympy.simplify(result.functions.lambda1 - lambda1) == 0
+    assert sympy.simplify(result.functions.lambda2 - lambda2) == 0
+
+
+def test_checks_are_at_round_off(paper_design):
+    name, result = paper_design
+    checks = result.checks
+    assert checks["metric"]["order0"] < 1e-12 and checks["metric"]["order1"] < 1e-10
+    assert checks["stress_free"]["C0_minus_I"] < 1e-12 and checks["stress_free"]["C1"] < 1e-10
+    assert result.passed
+
+
+def test_numeric_growth_functions_match_the_printed_ones(paper_design):
+    name, result = paper_design
+    T1, T2 = result.grid
+    for alpha, printed in zip(("1", "2"), PAPER[name]):
+        f0 = sympy.lambdify((t2,), printed.subs(Z, 0), "numpy")(T2)
+        f1 = sympy.lambdify((t2,), sympy.diff(printed, Z), "numpy")(T2)
+        assert np.allclose(result.fields[f"lambda{alpha}_0"], f0, atol=1e-12)
+        # the apple's lambda1_1 has a removable singularity at theta2 = 0, 2, 4 (limits)
+        assert np.allclose(result.fields[f"lambda{alpha}_1"], f1, atol=1e-8)
+
+
+def test_growth_tensor_is_the_identity_for_the_identity_target():
+    text = case_text(["4*cos(theta1)", "4*sin(theta1)", "theta2"], ["4*cos(theta1)", "4*sin(theta1)", "theta2"])
+    result = design(parse_case(text), grid=(9, 9))
+    assert np.allclose(result.G0, np.eye(3), atol=1e-14) and np.allclose(result.G1, 0, atol=1e-14)
+
+
+def test_plate_rolled_into_a_cylinder():
+    """Plate -> cylinder of radius 2: lambda1 = 1 + Z (0 - L/E), L/E = -1/2 (outward normal)."""
+    text = case_text(["theta1", "theta2", "0"], ["2*sin(theta1/2)", "2*cos(theta1/2)", "theta2"],
+                     theta1=(0.0, 3.0), theta2=(0.0, 1.0))
+    result = design(parse_case(text), grid=(11, 5))
+    f = result.functions
+    # x = (2 sin(t/2), 2 cos(t/2), t2): g1 x g2 = (cos, -sin, 0)/1 ... normal points outward
+    assert sympy.simplify(f.lambda1_0 - 1) == 0 and sympy.simplify(f.lambda2_0 - 1) == 0
+    assert sympy.simplify(f.lambda1_1 - R(1, 2)) == 0 and f.lambda2_1 == 0
+    assert result.checks["metric"]["order1"] < 1e-12
+
+
+def test_non_curvature_line_reference_is_rejected():
+    text = case_text(["4*cos(theta1)", "4*sin(theta1)", "theta2 + theta1"], ["theta1", "theta2", "0"])
+    with pytest.raises(NotCurvatureLineNetError, match=r"reference.position: not an orthogonal net of curvature lines"):
+        design(parse_case(text), grid=(9, 9))
+
+
+def test_shell_too_thick_for_the_reference_curvature():
+    # inward normal: kappa = +1/4, so 1 - Z/4 < 0 for 2h = 5
+    text = case_text(["4*sin(theta1)", "4*cos(theta1)", "theta2"], ["4*sin(theta1)", "4*cos(theta1)", "theta2"],
+                     thickness=5.0)
+    with pytest.raises(ShellTooThickError, match=r"shell.thickness: 2h = 5 is too thick .* reference"):
+        design(parse_case(text), grid=(9, 9))
+
+
+def _rotation_matrix(a, b, c):
+    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+    Rz = np.array([[ca, -sa, 0], [sa, ca, 0], [0, 0, 1]])
+    Ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
+    Rx = np.array([[1, 0, 0], [0, cc, -sc], [0, sc, cc]])
+    return Rz @ Ry @ Rx
+
+
+@settings(max_examples=4, deadline=None)
+@given(a=st.floats(2.0, 5.0), b=st.floats(-0.8, 0.8), c=st.floats(0.5, 2.0), d=st.floats(0.5, 2.0))
+def test_random_surfaces_of_revolution_match_eq_gfrevo(a, b, c, d):
+    """u = a + b sin(c theta2), v = d theta2: Eq:GFRevo with R0 = 4, and the metric check."""
+    u, v = f"({a!r} + {b!r}*sin({c!r}*theta2))", f"{d!r}*theta2"
+    text = case_text(["4*cos(theta1)", "4*sin(theta1)", "theta2"],
+                     [f"{u}*cos(theta1)", f"{u}*sin(theta1)", v], theta1=(0.0, 3.0), theta2=(0.0, 2.0))
+    result = design(parse_case(text), grid=(7, 21))
+    T2 = result.grid[1]
+    uu = a + b * np.sin(c * T2)
+    du, ddu = b * c * np.cos(c * T2), -b * c * c * np.sin(c * T2)
+    dv, ddv = d, 0.0
+    speed2 = du**2 + dv**2
+    assert np.allclose(result.fields["lambda1_0"], np.abs(uu), rtol=1e-12)
+    assert np.allclose(result.fields["lambda2_0"], np.sqrt(speed2), rtol=1e-12)
+    assert np.allclose(result.fields["lambda1_1"], -np.abs(uu) / 4 + dv / np.sqrt(speed2), atol=1e-11)
+    assert np.allclose(result.fields["lambda2_1"], uu * (du * ddv - dv * ddu) / (np.abs(uu) * speed2), atol=1e-11)
+    assert result.checks["metric"]["order0"] < 1e-12 and result.checks["metric"]["order1"] < 1e-10
+
+
+@settings(max_examples=4, deadline=None)
+@given(angles=st.tuples(*[st.floats(-3.0, 3.0)] * 3), shift=st.tuples(*[st.floats(-3.0, 3.0)] * 3))
+def test_rigid_motion_of_the_target_leaves_the_growth_tensor_unchanged(angles, shift):
+    Q = _rotation_matrix(*angles)
+    base = ["(3 + cos(theta2))*cos(theta1)", "(3 + cos(theta2))*sin(theta1)", "sin(theta2)"]
+    moved = [" + ".join(f"({Q[i, j]!r})*({base[j]})" for j in range(3)) + f" + ({shift[i]!r})" for i in range(3)]
+    reference = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
+    kwargs = dict(theta1=(0.0, 3.0), theta2=(0.0, 3.0))
+    d0 = design(parse_case(case_text(reference, base, **kwargs)), grid=(9, 9))
+    d1 = design(parse_case(case_text(reference, moved, **kwargs)), grid=(9, 9))
+    assert np.allclose(d0.G0, d1.G0, atol=1e-11) and np.allclose(d0.G1, d1.G1, atol=1e-10)
+    assert d1.checks["metric"]["order1"] < 1e-9
