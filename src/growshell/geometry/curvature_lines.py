@@ -45,8 +45,6 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.fft import dct, rfft
-from scipy.integrate import solve_ivp
 
 from growshell.errors import ChangeOfVariablesError, UmbilicPointError
 from growshell.tolerances import TOL
@@ -148,7 +146,8 @@ class Chebyshev:
     def coefficients(self, values: np.ndarray, axis: int) -> np.ndarray:
         """Interpolation coefficients of values at :meth:`nodes` along ``axis`` (DCT-I)."""
         n = values.shape[axis]
-        c = dct(values, type=1, axis=axis) / (n - 1)
+        v = np.moveaxis(values, axis, -1)
+        c = np.moveaxis(np.fft.rfft(np.concatenate([v, v[..., -2:0:-1]], -1), axis=-1).real, -1, axis) / (n - 1)
         index = [slice(None)] * values.ndim
         for k in (0, n - 1):
             index[axis] = k
@@ -218,7 +217,7 @@ class Fourier:
         """Coefficients of ``[1, cos 1, sin 1, ..., cos(n/2)]`` from values at the nodes."""
         values = np.moveaxis(values, axis, -1)
         n = values.shape[-1]
-        c = rfft(values, axis=-1) / n
+        c = np.fft.rfft(values, axis=-1) / n
         out = np.empty(values.shape)
         out[..., 0] = c[..., 0].real
         out[..., 1:-1:2] = 2 * c[..., 1:n // 2].real
@@ -371,6 +370,22 @@ class LeafFan:
         grad[~covered] = np.nan
         return xi.reshape(shape), grad.reshape(shape + (2,))
 
+    def excursion(self, xi: np.ndarray, t: np.ndarray, s_range: tuple[float, float]) -> float:
+        """How far the leaves ``xi`` go beyond ``s_range`` between ``t`` and the seed line.
+
+        Evaluated at the t nodes; relative to the extent of ``s_range``; 0 inside.
+        """
+        keep = np.isfinite(xi)
+        step = max(1, int(keep.sum()) // 2500)  # a report, not a check: a subsample suffices
+        xi, t = xi[keep][::step], t[keep][::step]
+        nodes = self.t_basis.nodes(self.coef.shape[0])
+        seed, (lo, hi) = 0.5 * sum(self.t_basis.range), s_range
+        T = self.t_basis.vander(nodes, self.coef.shape[0])[0] @ self.coef  # (n_t, n_xi)
+        phi = T @ self.xi_basis.vander(xi, self.coef.shape[1])[0].T + xi * float(self.periodic)  # (n_t, P)
+        between = (nodes[:, None] - seed) * (t[None, :] - nodes[:, None]) >= 0  # node between seed and t
+        out = np.where(between, np.maximum(phi - hi, lo - phi), 0.0)
+        return max(float(out.max(initial=0.0)), 0.0) / (hi - lo)
+
     @property
     def tail(self) -> tuple[float, float]:
         """Largest of the last coefficients along t and along xi, relative to the xi span."""
@@ -433,6 +448,8 @@ class _LeafSystem:
         self.tau, self.is_max = np.array(tau), np.array(fam)
         self.c, self.length = np.array(start), np.array(edge) - np.array(start)
         self.families = np.where(self.is_max, "kappa_max", "kappa_min")
+        from scipy.integrate import solve_ivp  # imported here: only the numeric path needs it
+
         span = max(hi - lo for lo, hi in self.bounds)
         sol = solve_ivp(self._rhs, (0.0, 1.0), np.concatenate(y0), method="DOP853", rtol=self.rtol,
                         atol=self.rtol * span, dense_output=True)

@@ -166,7 +166,8 @@ def design(case: Case, grid: tuple[int, int] = (101, 101)) -> GrowthDesign:
     timings["geometry"] = time.perf_counter() - start
     special, net_info = _is_special(tgt)
     if case.change_of_variables is not None or not special:
-        return _design_general(case, grid, timings, net_info)
+        return _design_general(case, grid, timings, net_info,
+                               samples=(theta1, theta2, reference, target, ref, tgt, poles))
     regular = ~poles
 
     log.info("%s: target is a curvature-line net, closed form Eq:GT1", case.name)
@@ -257,10 +258,12 @@ def _require_passed(result: GrowthDesign) -> None:
             )
 
 
-def _design_general(case: Case, grid, timings, net_info) -> GrowthDesign:
+def _design_general(case: Case, grid, timings, net_info, samples=None) -> GrowthDesign:
     try:
         from growshell.growth.general import design_general
-    except ImportError:
+    except ModuleNotFoundError as exc:  # only a missing module, not a broken one
+        if exc.name != "growshell.growth.general":
+            raise
         design_general = None
     if design_general is None:
         raise NotCurvatureLineNetError(
@@ -268,4 +271,4 @@ def _design_general(case: Case, grid, timings, net_info) -> GrowthDesign:
             f"(max |F|/sqrt(EG) = {net_info['max_F_relative']:.3g}, max |M|/sqrt(EG) = "
             f"{net_info['max_M_relative']:.3g}); the general case (Eq:GT2) is not available"
         )
-    return design_general(case, grid, timings=timings, net_info=net_info)
+    return design_general(case, grid, timings=timings, net_info=net_info, samples=samples)

@@ -1,0 +1,374 @@
+"""The growth tensor of the general case (paper section 3.2, steps 4-7 of section 3.3).
+
+When the target's parametric net is not a net of curvature lines (F != 0 or M != 0) the
+scheme changes variables ``theta -> eta`` (:mod:`growshell.growth.curvature_lines`) so that
+the eta-curves are the lines of curvature of ``x*(eta) = x(theta(eta))``, and splits the
+growth in two steps through the intermediate surface S_i, ``s*(theta) = s(eta(theta))``
+(``Eq:ParaESi1``, ``Eq:ParaESi2``, ``Eq:posiV``).  With ``J^beta_alpha = d eta^beta /
+d theta^alpha``, quantities at eta starred (S_i: ``E*_beta``, ``kappa*_beta``), those of
+``x*`` unstarred (``E_beta`` = E, G and ``kappa^t_beta`` = L/E, N/G) and the reference at
+theta (``E_r alpha``, ``kappa_alpha``):
+
+- ``Eq:FG0``: ``F0 = sum J^beta_alpha (1 - kappa*_beta Z)/(1 - kappa_alpha Z)
+  g_beta(eta) (x) g^alpha(theta) + n(eta) (x) n(theta)``;
+- ``Eq:G1``: ``G_1 = sum [1 + Z (kappa*_beta - kappa^t_beta)] sqrt(E_beta / E*_beta)
+  g_beta(eta) (x) g^beta(eta) + n(eta) (x) n(eta)`` (the special case between S_i and S);
+- ``Eq:QG``: ``G_1 F0 = Q G`` with the rotation ``Q = sum ghat_alpha(eta) (x) ghat_alpha(theta)
+  + n(eta) (x) n(theta)`` (unit tangents);
+- ``Eq:GT2``: ``G = sum [1 + Z (kappa*_beta - kappa^t_beta)] sqrt(E_beta / E_r beta)
+  J^beta_alpha (1 - kappa*_beta Z)/(1 - kappa_alpha Z) g_beta(theta) (x) g^alpha(theta)
+  + n (x) n``.
+
+These are the paper's formulas for a reference whose metric and principal curvatures do not
+change between theta and eta (the paper's cylinder: ``E* = E_r``, ``kappa* = kappa``, and
+``g_beta(eta) (x) g^beta(theta)`` is then a rotation); written as above they hold for any
+reference that is an orthogonal curvature-line net.  To first order in Z the intermediate
+surface drops out:
+
+    G0 = sum sqrt(E_beta/E_r beta) J^beta_alpha g_beta (x) g^alpha + n (x) n,
+    G1 = sum sqrt(E_beta/E_r beta) J^beta_alpha (kappa_alpha - kappa^t_beta) g_beta (x) g^alpha.
+
+Note the two meanings of "G1": the paper's tensor ``G_1`` of ``Eq:G1`` (here
+:func:`intermediate_growth`) and the first-order coefficient ``GrowthDesign.G1``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from growshell.errors import ChangeOfVariablesError, ShellTooThickError
+from growshell.geometry import SurfaceSample
+from growshell.geometry.validation import check_regular, check_thickness, curvature_scale
+from growshell.growth import checks
+from growshell.growth.curvature_lines import (
+    AnalyticCoordinates,
+    check_coordinates,
+    detect_periodic,
+    numeric_coordinates,
+    target_in_eta,
+)
+from growshell.tolerances import TOL
+
+__all__ = ["design_general", "ShellParts", "growth_tensor", "first_order", "deformation_F0",
+           "intermediate_growth", "rotation_Q", "qg_residual", "stress_free_general"]
+
+log = logging.getLogger(__name__)
+
+EXCURSION_WARNING = 0.25  #: leaf excursion beyond Omega_r (fraction of its extent) that is worth a warning
+
+
+def _outer(a, b):
+    return a[..., :, None] * b[..., None, :]
+
+
+def _dual(sample: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
+    """Contravariant base vectors ``g^1, g^2``, each S + (3,)."""
+    inv = np.linalg.inv(sample.metric)
+    return (inv[..., 0, 0, None] * sample.g1 + inv[..., 0, 1, None] * sample.g2,
+            inv[..., 1, 0, None] * sample.g1 + inv[..., 1, 1, None] * sample.g2)
+
+
+def _net(sample: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
+    """``(E, G)`` and ``(kappa1, kappa2) = (L/E, N/G)`` of an orthogonal curvature-line net, S + (2,)."""
+    E, _, G = sample.first_fundamental_form
+    L, _, N = sample.second_fundamental_form
+    return np.stack([E, G], -1), np.stack([L / E, N / G], -1)
+
+
+@dataclass(frozen=True)
+class ShellParts:
+    """Everything ``Eq:FG0`` to ``Eq:GT2`` need at a set of points (leading shape S).
+
+    Attributes
+    ----------
+    reference : SurfaceSample
+        S_r at theta.
+    intermediate : SurfaceSample
+        S_i: the reference formula at eta (``Eq:ParaESi2``).
+    J : ndarray, S + (2, 2)
+        ``d eta^beta / d theta^alpha`` (row beta).
+    E, kappa_t : ndarray, S + (2,)
+        E, G and L/E, N/G of the target in eta coordinates (:func:`target_in_eta`).
+    """
+
+    reference: SurfaceSample
+    intermediate: SurfaceSample
+    J: np.ndarray
+    E: np.ndarray
+    kappa_t: np.ndarray
+
+    @cached_property
+    def ref(self):
+        """``(E_r, kappa, g_alpha, g^alpha, n)`` of S_r at theta."""
+        E_r, kappa = _net(self.reference)
+        return E_r, kappa, (self.reference.g1, self.reference.g2), _dual(self.reference), self.reference.n
+
+    @cached_property
+    def star(self):
+        """``(E*, kappa*, g_beta(eta), g^beta(eta), n(eta))`` of S_i."""
+        E_s, kappa_s = _net(self.intermediate)
+        return E_s, kappa_s, (self.intermediate.g1, self.intermediate.g2), _dual(self.intermediate), self.intermediate.n
+
+
+def _z(Z, shape):
+    return np.broadcast_to(np.asarray(Z, float), shape)
+
+
+def growth_tensor(p: ShellParts, Z) -> np.ndarray:
+    """``Eq:GT2`` (general form, module notes): Cartesian G at thickness coordinate Z, S + (3, 3)."""
+    E_r, kappa, g, g_up, n = p.ref
+    _, kappa_s, _, _, _ = p.star
+    Z = _z(Z, p.J.shape[:-2])
+    out = _outer(n, n)
+    for b in (0, 1):
+        grow = (1 + Z * (kappa_s[..., b] - p.kappa_t[..., b])) * np.sqrt(p.E[..., b] / E_r[..., b])
+        for a in (0, 1):
+            factor = grow * p.J[..., b, a] * (1 - kappa_s[..., b] * Z) / (1 - kappa[..., a] * Z)
+            out = out + factor[..., None, None] * _outer(g[b], g_up[a])
+    return out
+
+
+def first_order(p: ShellParts) -> tuple[np.ndarray, np.ndarray]:
+    """``(G0, G1)`` with ``G = G0 + Z G1 + O(Z^2)``: value and Z-derivative of ``Eq:GT2`` at Z = 0."""
+    E_r, kappa, g, g_up, n = p.ref
+    G0, G1 = _outer(n, n), np.zeros(p.J.shape[:-2] + (3, 3))
+    for b in (0, 1):
+        root = np.sqrt(p.E[..., b] / E_r[..., b])
+        for a in (0, 1):
+            basis = _outer(g[b], g_up[a])
+            G0 = G0 + (root * p.J[..., b, a])[..., None, None] * basis
+            G1 = G1 + (root * p.J[..., b, a] * (kappa[..., a] - p.kappa_t[..., b]))[..., None, None] * basis
+    return G0, G1
+
+
+def deformation_F0(p: ShellParts, Z) -> np.ndarray:
+    """``Eq:FG0``: the deformation gradient from K_r to K_i, S + (3, 3)."""
+    _, kappa, _, g_up, n = p.ref
+    _, kappa_s, g_s, _, n_s = p.star
+    Z = _z(Z, p.J.shape[:-2])
+    out = _outer(n_s, n)
+    for b in (0, 1):
+        for a in (0, 1):
+            factor = p.J[..., b, a] * (1 - kappa_s[..., b] * Z) / (1 - kappa[..., a] * Z)
+            out = out + factor[..., None, None] * _outer(g_s[b], g_up[a])
+    return out
+
+
+def intermediate_growth(p: ShellParts, Z) -> np.ndarray:
+    """``Eq:G1``: the paper's growth tensor G_1 from K_i to K_t, S + (3, 3)."""
+    E_s, kappa_s, g_s, g_s_up, n_s = p.star
+    Z = _z(Z, p.J.shape[:-2])
+    out = _outer(n_s, n_s)
+    for b in (0, 1):
+        factor = (1 + Z * (kappa_s[..., b] - p.kappa_t[..., b])) * np.sqrt(p.E[..., b] / E_s[..., b])
+        out = out + factor[..., None, None] * _outer(g_s[b], g_s_up[b])
+    return out
+
+
+def rotation_Q(p: ShellParts) -> np.ndarray:
+    """The rotation of ``Eq:QG``: ``sum ghat_alpha(eta) (x) ghat_alpha(theta) + n(eta) (x) n(theta)``."""
+    E_r, _, g, _, n = p.ref
+    E_s, _, g_s, _, n_s = p.star
+    out = _outer(n_s, n)
+    for a in (0, 1):
+        out = out + _outer(g_s[a], g[a]) / np.sqrt(E_s[..., a] * E_r[..., a])[..., None, None]
+    return out
+
+
+def _frobenius(a):
+    return np.sqrt(np.einsum("...ij,...ij->...", a, a))
+
+
+def _masked_max(values, mask):
+    values = values[mask] if mask is not None else values
+    values = np.where(np.isfinite(values), values, np.inf)
+    return float(values.max()) if values.size else 0.0
+
+
+def qg_residual(p: ShellParts, thickness: float, mask=None) -> dict[str, float]:
+    """Residual of ``Eq:QG`` (``G_1 F0 = Q G``) at Z in {0, h, 2h}, and of ``Q^T Q = I``."""
+    Q = rotation_Q(p)
+    worst = 0.0
+    for Z in (0.0, 0.5 * thickness, thickness):
+        left = intermediate_growth(p, Z) @ deformation_F0(p, Z)
+        worst = max(worst, _masked_max(_frobenius(left - Q @ growth_tensor(p, Z)) / _frobenius(left), mask))
+    orth = _frobenius(np.swapaxes(Q, -1, -2) @ Q - np.eye(3))
+    return {"residual": worst, "Q_orthogonality": _masked_max(orth, mask)}
+
+
+def stress_free_general(reference: SurfaceSample, target: SurfaceSample, G0, G1, mask=None) -> dict[str, float]:
+    """``C^(0) - I`` and ``C^(1)`` of ``C = A^T A``, ``A = F G^-1`` (``Eq:Sufficient``), to first order in Z.
+
+    ``F`` maps the reference shell ``s + Z n`` to the exact target shell ``x + Z n_t``:
+    ``F = (K0 + Z K1)(J0 + Z J1)^-1`` with the shell Jacobians of
+    :func:`growshell.growth.checks.shell_jacobians`.  ``C1`` is made dimensionless by the
+    curvature scale; ``min_det_A0`` > 0 says that ``A^(0)`` is a rotation, not a reflection.
+    """
+    J0, J1 = checks.shell_jacobians(reference)
+    K0, K1 = checks.shell_jacobians(target)
+    with np.errstate(all="ignore"):
+        J0i, G0i = np.linalg.inv(J0), np.linalg.inv(G0)
+        A0 = K0 @ J0i @ G0i
+        A1 = K1 @ J0i @ G0i - K0 @ J0i @ J1 @ J0i @ G0i - A0 @ G1 @ G0i
+        T = lambda a: np.swapaxes(a, -1, -2)  # noqa: E731
+        C0, C1 = T(A0) @ A0, T(A0) @ A1 + T(A1) @ A0
+    scale = curvature_scale(reference, target)
+    return {"C0_minus_I": _masked_max(_frobenius(C0 - np.eye(3)), mask),
+            "C1": _masked_max(_frobenius(C1), mask) / scale,
+            "min_det_A0": -_masked_max(-np.linalg.det(A0), mask)}
+
+
+def _parts(reference, coords, ref: SurfaceSample, tgt: SurfaceSample, t1, t2):
+    """``(eta, J, S_i sample, ShellParts)`` at the points of the samples."""
+    eta, J = coords(t1, t2)
+    si = reference.evaluate(eta[..., 0], eta[..., 1])
+    net = target_in_eta(tgt, J)
+    return eta, J, si, ShellParts(ref, si, J, net["E"], net["kappa"])
+
+
+def _exact_callable(reference, target, coords):
+    """``G_exact(theta1, theta2, Z) -> (..., 3, 3)``: ``Eq:GT2`` anywhere in Omega_r."""
+
+    def G_exact(theta1, theta2, Z=0.0):
+        t1, t2, Zb = np.broadcast_arrays(np.asarray(theta1, float), np.asarray(theta2, float),
+                                         np.asarray(Z, float))
+        parts = _parts(reference, coords, reference.evaluate(t1, t2), target.evaluate(t1, t2), t1, t2)[-1]
+        return growth_tensor(parts, Zb)
+
+    return G_exact
+
+
+def _verdict(values: dict, tol: float = TOL.self_check, keys=None) -> dict:
+    keys = list(values) if keys is None else keys
+    return {**values, "tolerance": tol, "passed": bool(all(values[k] <= tol for k in keys))}
+
+
+def _seam(G0, G1, periodic, scale) -> dict | None:
+    """Continuity of G across the seam of each closed theta direction (relative)."""
+    jumps = []
+    for axis, closed in enumerate(periodic):
+        if closed:
+            a, b = (np.take(G, 0, axis) for G in (G0, G1)), (np.take(G, -1, axis) for G in (G0, G1))
+            (a0, a1), (b0, b1) = a, b
+            size = _frobenius(a0)
+            jumps.append(float(np.max(np.maximum(_frobenius(a0 - b0), _frobenius(a1 - b1) / scale) / size)))
+    return None if not jumps else _verdict({"max_jump_relative": max(jumps)})
+
+
+def design_general(case, grid, timings=None, net_info=None, samples=None, resolution=None):
+    """Design the growth tensor of ``case`` by the general scheme (``Eq:GT2``).
+
+    Parameters
+    ----------
+    case : growshell.case.Case
+        With ``change_of_variables`` (analytic map) or without (numeric map).
+    grid : (n1, n2)
+    timings, net_info : dict, optional
+        Timings so far and the target's F, M defects (from :func:`growshell.growth.design.design`).
+    samples : tuple, optional
+        :func:`growshell.growth.design.sample_surfaces` output, to avoid sampling twice.
+    resolution : (n_t, n_xi), optional
+        Fixed resolution of the numeric change of variables (convergence studies).
+
+    Returns
+    -------
+    GrowthDesign
+        ``scheme = "general"``; fields ``eta1, eta2``; surfaces ``reference, target,
+        intermediate``; checks ``eta_net, QG, stress_free, metric, validity`` (and ``seam``).
+    """
+    from growshell.growth.design import GrowthDesign, _margins, _require_passed, _warnings, sample_surfaces
+
+    timings = {} if timings is None else timings
+    start = time.perf_counter()
+    if samples is None:
+        samples = sample_surfaces(case, grid)
+        timings["geometry"] = time.perf_counter() - start
+    theta1, theta2, reference, target, ref, tgt, poles = samples
+    regular = ~poles
+    T1, T2 = ref.theta1, ref.theta2
+    bounds = (tuple(case.domain.theta1), tuple(case.domain.theta2))
+    periodic = detect_periodic(ref, tgt)
+    start = time.perf_counter()
+    if case.change_of_variables is not None:
+        coords = AnalyticCoordinates(case.change_of_variables.eta1, case.change_of_variables.eta2)
+    else:
+        if poles.any():
+            raise ChangeOfVariablesError(
+                "target.position: the target has a pole (a coordinate line collapsed to a point); the numeric "
+                "change of variables needs a regular target: give [change_of_variables] or shrink the domain")
+        coords = numeric_coordinates(target, tgt, bounds, periodic, resolution)
+    eta, J, si, parts = _parts(reference, coords, ref, tgt, T1, T2)
+    net_check = check_coordinates(coords, tgt, eta, J, regular)
+    timings["change_of_variables"] = time.perf_counter() - start
+    log.info("%s: %s change of variables (%s)", case.name, coords.kind, coords.normalisation)
+
+    start = time.perf_counter()
+    check_regular(si, "intermediate surface s(eta) (the reference formula at eta)")
+    E_s, kappa_s = _net(si)
+    check_thickness(kappa_s[..., 0], kappa_s[..., 1], case.thickness, "intermediate surface s(eta)", si)
+    G0, G1 = first_order(parts)
+    timings["numeric"] = time.perf_counter() - start
+
+    start = time.perf_counter()
+    dets = [np.linalg.det(G0 + Z * G1)[regular] for Z in (0.0, case.thickness)]
+    smallest = float(min(d.min() for d in dets)) if regular.any() else 1.0
+    if not smallest > 0:
+        raise ShellTooThickError(
+            f"shell.thickness: det G(Z) reaches {smallest:.3g} <= 0 for Z in [0, {case.thickness:g}]: "
+            "the shell is too thick for the target's curvature")
+    metric = checks.metric_check(ref, tgt, G0, G1, regular)
+    stress = stress_free_general(ref, tgt, G0, G1, regular)
+    qg = qg_residual(parts, case.thickness, regular)
+    scale = curvature_scale(ref, tgt)
+    result_checks = {
+        "target_net": {**(net_info or {}), "curvature_lines": False},
+        "eta_net": _verdict({k: net_check[k] for k in ("max_F_relative", "max_M_relative")}),
+        "QG": _verdict(qg),
+        "stress_free": {**_verdict({"C0_minus_I": stress["C0_minus_I"], "C1": stress["C1"]}),
+                        "min_det_A0": stress["min_det_A0"]},
+        "metric": _verdict({"order0": metric["order0"], "order1": metric["order1"]}),
+        "validity": {"min_det_growth": smallest, "min_jacobian_relative": net_check["min_jacobian_relative"],
+                     **_margins(ref, tgt, case.thickness, regular)},
+    }
+    result_checks["stress_free"]["passed"] &= bool(stress["min_det_A0"] > 0)
+    seam = _seam(G0, G1, periodic, scale)
+    if seam:
+        result_checks["seam"] = seam
+    timings["checks"] = time.perf_counter() - start
+    warnings = _warnings(result_checks["validity"], theta1, theta2, poles)
+    excursion = getattr(coords, "excursion", (0.0, 0.0))
+    result_checks["validity"]["leaf_excursion"] = [float(e) for e in excursion]
+    if max(excursion) > EXCURSION_WARNING:
+        warnings.append(
+            "lines of curvature through the domain leave Omega_r before reaching their seed line; the target's "
+            "formula was continued beyond the domain by up to "
+            + ", ".join(f"{100 * e:.3g}% in theta{k + 1}" for k, e in enumerate(excursion) if e > 0)
+            + " of its extent (Omega_r* then involves the target beyond Omega_r)")
+    if warnings:
+        result_checks["warnings"] = warnings
+        for w in warnings:
+            log.warning("%s: %s", case.name, w)
+    extra = {
+        "change_of_variables": coords.kind, "normalisation": coords.normalisation, "coordinates": coords,
+        "coordinates_report": coords.report, "periodic": list(periodic),
+        "omega_star": {"eta1": eta[..., 0], "eta2": eta[..., 1]},
+        "G_exact": _exact_callable(reference, target, coords), "metric_field": metric["field"],
+    }
+    if coords.kind == "analytic":
+        from growshell.growth.curvature_lines import symbolic_general
+
+        start = time.perf_counter()
+        extra.update(symbolic_general(reference, target, coords, (T1, T2), eta))
+        timings["symbolic"] = time.perf_counter() - start
+    result = GrowthDesign(
+        case=case, scheme="general", theta1=theta1, theta2=theta2, G0=G0, G1=G1,
+        fields={"eta1": eta[..., 0], "eta2": eta[..., 1]},
+        surfaces={"reference": ref.r, "target": tgt.r, "intermediate": si.r}, checks=result_checks,
+        timings=timings, reference=reference, target=target, extra=extra)
+    _require_passed(result)
+    return result
