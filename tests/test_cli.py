@@ -105,7 +105,7 @@ def _replace(text, old, new):
 
 
 BAD = {
-    "toml-syntax": (lambda t: t.replace("thickness = 0.02", "thickness = = 0.02"), "thickness"),
+    "toml-syntax": (lambda t: t.replace("thickness = 0.02", "thickness = = 0.02"), "TOML syntax error: Invalid value (at line 10"),
     "missing-table": (lambda t: t.split("[shell]")[0], "shell"),
     "unknown-key": (lambda t: t + "colour = 3\n", "colour"),
     "unknown-table": (lambda t: t + "[extra]\na = 1\n", "extra"),

@@ -94,14 +94,18 @@ def test_growth_tensor_is_the_identity_for_the_identity_target():
 
 
 def test_plate_rolled_into_a_cylinder():
-    """Plate -> cylinder of radius 2: lambda1 = 1 + Z (0 - L/E), L/E = -1/2 (outward normal)."""
+    """Plate -> cylinder of radius 2 with n_t pointing to the axis: L/E = +1/2.
+
+    The shell lies inside the cylinder, so its theta1-fibres shrink through the
+    thickness: lambda1 = 1 + Z (0 - 1/2) (Eq:GF3 with kappa1 = 0 for the plate).
+    """
     text = case_text(["theta1", "theta2", "0"], ["2*sin(theta1/2)", "2*cos(theta1/2)", "theta2"],
                      theta1=(0.0, 3.0), theta2=(0.0, 1.0))
     result = design(parse_case(text), grid=(11, 5))
     f = result.functions
-    # x = (2 sin(t/2), 2 cos(t/2), t2): g1 x g2 = (cos, -sin, 0)/1 ... normal points outward
+    # x,1 x x,2 = (-sin(t/2), -cos(t/2), 0) = -x/2: the normal points to the axis
     assert sympy.simplify(f.lambda1_0 - 1) == 0 and sympy.simplify(f.lambda2_0 - 1) == 0
-    assert sympy.simplify(f.lambda1_1 - R(1, 2)) == 0 and f.lambda2_1 == 0
+    assert sympy.simplify(f.lambda1_1 + R(1, 2)) == 0 and f.lambda2_1 == 0
     assert result.checks["metric"]["order1"] < 1e-12
 
 
@@ -119,22 +123,30 @@ def test_shell_too_thick_for_the_reference_curvature():
         design(parse_case(text), grid=(9, 9))
 
 
-def _rotation_matrix(a, b, c):
-    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
-    Rz = np.array([[ca, -sa, 0], [sa, ca, 0], [0, 0, 1]])
-    Ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
-    Rx = np.array([[1, 0, 0], [0, cc, -sc], [0, sc, cc]])
-    return Rz @ Ry @ Rx
+def _rotation_from_quaternion(q):
+    """The exact rational rotation matrix of the integer quaternion q = (w, x, y, z) (Cayley)."""
+    w, x, y, z = (sympy.Integer(v) for v in q)
+    n = w * w + x * x + y * y + z * z
+    return sympy.Matrix([
+        [w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z],
+    ]) / n
+
+
+small = st.fractions(min_value=-1, max_value=1, max_denominator=4)
 
 
 @settings(max_examples=4, deadline=None)
-@given(a=st.floats(2.0, 5.0), b=st.floats(-0.8, 0.8), c=st.floats(0.5, 2.0), d=st.floats(0.5, 2.0))
+@given(a=st.fractions(2, 5, max_denominator=3), b=small, c=st.fractions(1, 2, max_denominator=3),
+       d=st.fractions(1, 2, max_denominator=3))
 def test_random_surfaces_of_revolution_match_eq_gfrevo(a, b, c, d):
     """u = a + b sin(c theta2), v = d theta2: Eq:GFRevo with R0 = 4, and the metric check."""
-    u, v = f"({a!r} + {b!r}*sin({c!r}*theta2))", f"{d!r}*theta2"
+    u, v = f"({a} + ({b})*sin(({c})*theta2))", f"({d})*theta2"
     text = case_text(["4*cos(theta1)", "4*sin(theta1)", "theta2"],
                      [f"{u}*cos(theta1)", f"{u}*sin(theta1)", v], theta1=(0.0, 3.0), theta2=(0.0, 2.0))
     result = design(parse_case(text), grid=(7, 21))
+    a, b, c, d = (float(x) for x in (a, b, c, d))
     T2 = result.grid[1]
     uu = a + b * np.sin(c * T2)
     du, ddu = b * c * np.cos(c * T2), -b * c * c * np.sin(c * T2)
@@ -148,11 +160,11 @@ def test_random_surfaces_of_revolution_match_eq_gfrevo(a, b, c, d):
 
 
 @settings(max_examples=4, deadline=None)
-@given(angles=st.tuples(*[st.floats(-3.0, 3.0)] * 3), shift=st.tuples(*[st.floats(-3.0, 3.0)] * 3))
-def test_rigid_motion_of_the_target_leaves_the_growth_tensor_unchanged(angles, shift):
-    Q = _rotation_matrix(*angles)
+@given(q=st.tuples(*[st.integers(-2, 2)] * 4).filter(any), shift=st.tuples(*[st.integers(-3, 3)] * 3))
+def test_rigid_motion_of_the_target_leaves_the_growth_tensor_unchanged(q, shift):
+    Q = _rotation_from_quaternion(q)
     base = ["(3 + cos(theta2))*cos(theta1)", "(3 + cos(theta2))*sin(theta1)", "sin(theta2)"]
-    moved = [" + ".join(f"({Q[i, j]!r})*({base[j]})" for j in range(3)) + f" + ({shift[i]!r})" for i in range(3)]
+    moved = [" + ".join(f"({Q[i, j]})*({base[j]})" for j in range(3)) + f" + ({shift[i]})" for i in range(3)]
     reference = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
     kwargs = dict(theta1=(0.0, 3.0), theta2=(0.0, 3.0))
     d0 = design(parse_case(case_text(reference, base, **kwargs)), grid=(9, 9))

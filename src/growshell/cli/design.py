@@ -27,7 +27,6 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     case = load_case(args.case)
-    log.info("%s: designing on a %d x %d grid", case.name, *args.grid)
     result = design(case, grid=tuple(args.grid))
     log.info("%s: scheme %s, metric check residual %.2e (Z^0) %.2e (Z^1)", case.name,
              result.scheme, result.checks["metric"]["order0"], result.checks["metric"]["order1"])

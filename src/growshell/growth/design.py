@@ -152,12 +152,25 @@ def _is_special(target_sample: SurfaceSample) -> tuple[bool, dict[str, float]]:
 def design(case: Case, grid: tuple[int, int] = (101, 101)) -> GrowthDesign:
     """Design the stress-free growth tensor of ``case`` on an ``n1 x n2`` grid.
 
+    Errors name the case file: a :class:`GrowshellError` raised while designing gets the
+    prefix ``"{case.source}: "`` unless it has it already.
+
     Raises
     ------
     GrowshellError
         For singular surfaces, a reference that is not a curvature-line net, a shell too
-        thick for its curvature, non-positive growth stretches, or a failed self-check.
+        thick for its curvature, non-positive growth stretches, umbilic points, a wrong
+        change of variables, or a failed self-check.
     """
+    try:
+        return _design(case, grid)
+    except GrowshellError as error:
+        if str(error).startswith(f"{case.source}: "):
+            raise
+        raise type(error)(f"{case.source}: {error}") from None
+
+
+def _design(case: Case, grid: tuple[int, int]) -> GrowthDesign:
     if min(grid) < 2:
         raise GrowshellError(f"--grid: expected at least 2 x 2 points, found {grid[0]} x {grid[1]}")
     timings: dict[str, float] = {}
@@ -165,12 +178,13 @@ def design(case: Case, grid: tuple[int, int] = (101, 101)) -> GrowthDesign:
     theta1, theta2, reference, target, ref, tgt, poles = sample_surfaces(case, grid)
     timings["geometry"] = time.perf_counter() - start
     special, net_info = _is_special(tgt)
+    log.info("%s: surfaces valid; %s", case.name, "closed form Eq:GT1" if special and case.change_of_variables is None
+             else "general case Eq:GT2 (change of variables to curvature-line coordinates)")
     if case.change_of_variables is not None or not special:
         return _design_general(case, grid, timings, net_info,
                                samples=(theta1, theta2, reference, target, ref, tgt, poles))
     regular = ~poles
 
-    log.info("%s: target is a curvature-line net, closed form Eq:GT1", case.name)
     start = time.perf_counter()
     samples = (ref.theta1, ref.theta2)
     functions = growth_functions(reference, target, samples)
@@ -254,7 +268,7 @@ def _require_passed(result: GrowthDesign) -> None:
         if isinstance(check, dict) and not check.get("passed", True):
             worst = {k: v for k, v in check.items() if isinstance(v, float)}
             raise SelfCheckError(
-                f"{result.case.source}: self-check '{name}' failed: {worst} exceeds {TOL.self_check:g}"
+                f"self-check '{name}' failed: {worst} exceeds {TOL.self_check:g}"
             )
 
 
