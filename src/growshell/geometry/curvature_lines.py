@@ -49,7 +49,7 @@ import numpy as np
 from growshell.errors import ChangeOfVariablesError, UmbilicPointError
 from growshell.tolerances import TOL
 
-__all__ = ["fundamentals", "principal_frame", "transversality", "derivative_evaluator",
+__all__ = ["fundamentals", "principal_frame", "umbilic_cells", "transversality", "derivative_evaluator",
            "Chebyshev", "Fourier", "LeafFan", "FanSpec", "build_fans"]
 
 log = logging.getLogger(__name__)
@@ -57,6 +57,7 @@ log = logging.getLogger(__name__)
 TRANSVERSAL = 1e-3  #: smallest sine of the angle between a leaf and the lines t = const
 MAX_RANGE = 10.0  #: largest xi range of a fan relative to the domain extent along the seed
 TAIL = 1e-13  #: Chebyshev/Fourier tail of phi, relative to the seed extent, to stop refining
+MAX_EVALUATIONS = 20000  #: direction-field evaluations of one integration (step-size collapse)
 MAX_NODES = 257
 
 
@@ -97,6 +98,24 @@ def principal_frame(E, F, G, L, M, N, W):
         v_min = np.stack([-s / root - c * F / (root * W), c * root / W], -1)
     mean = 0.5 * (A + C)
     return v_max, v_min, mean + 0.5 * gap, mean - 0.5 * gap
+
+
+def umbilic_cells(E, F, G, L, M, N, W) -> np.ndarray:
+    """Grid cells, (n1-1, n2-1) bool, around which the principal line field turns.
+
+    The doubled angle ``2 phi = atan2(2B, A - C)`` of the ``kappa_max`` direction (in the
+    frame of :func:`principal_frame`) winds by a multiple of 2 pi around a cell that holds an
+    umbilic point (index +-1/2), and by 0 around any other small cell.
+    """
+    with np.errstate(all="ignore"):
+        A = L / E
+        B = (M * E - L * F) / (E * W)
+        C = (L * F * F - 2 * M * F * E + N * E * E) / (E * W * W)
+        psi = np.arctan2(2 * B, A - C)
+    wrap = lambda d: (d + np.pi) % (2 * np.pi) - np.pi  # noqa: E731
+    corners = (psi[:-1, :-1], psi[1:, :-1], psi[1:, 1:], psi[:-1, 1:], psi[:-1, :-1])
+    winding = sum(wrap(b - a) for a, b in zip(corners[:-1], corners[1:]))
+    return np.abs(winding) > np.pi
 
 
 def transversality(v, E, G, W, tau: int):
@@ -408,6 +427,10 @@ class _Watch:
     evaluations: int = 0
 
 
+class _Stalled(Exception):
+    """Raised from the right-hand side when an integration exceeds its evaluation budget."""
+
+
 def _where(p) -> str:
     return f"theta = ({p[0]:.6g}, {p[1]:.6g})"
 
@@ -451,8 +474,16 @@ class _LeafSystem:
         from scipy.integrate import solve_ivp  # imported here: only the numeric path needs it
 
         span = max(hi - lo for lo, hi in self.bounds)
-        sol = solve_ivp(self._rhs, (0.0, 1.0), np.concatenate(y0), method="DOP853", rtol=self.rtol,
-                        atol=self.rtol * span, dense_output=True)
+        self.budget = self.watch.evaluations + MAX_EVALUATIONS
+        try:
+            sol = solve_ivp(self._rhs, (0.0, 1.0), np.concatenate(y0), method="DOP853", rtol=self.rtol,
+                            atol=self.rtol * span, dense_output=True)
+        except _Stalled:
+            w = self.watch
+            raise ChangeOfVariablesError(
+                "target.position: the lines of curvature could not be followed (the integrator's step size "
+                f"collapsed); the smallest (kappa1 - kappa2)/kappa met is {w.gap:.3g} at {_where(w.gap_at)}, "
+                "probably an umbilic point near the domain") from None
         self._check(sol)
         out, offset = [], 0
         for spec in specs:
@@ -476,6 +507,8 @@ class _LeafSystem:
     def _rhs(self, u, y):
         w = self.watch
         w.evaluations += 1
+        if w.evaluations > self.budget:
+            raise _Stalled()
         t = self.c + u * self.length
         first = self.tau == 0
         theta1, theta2 = np.where(first, t, y), np.where(first, y, t)

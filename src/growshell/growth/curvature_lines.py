@@ -35,6 +35,7 @@ from growshell.geometry.curvature_lines import (
     fundamentals,
     principal_frame,
     transversality,
+    umbilic_cells,
 )
 from growshell.geometry.validation import curvature_scale
 from growshell.growth.symbolic import lambdify_scalar
@@ -199,6 +200,15 @@ def numeric_coordinates(target, sample, bounds, periodic=(False, False), resolut
     gap = (k_max - k_min) / scale
     if not np.nanmin(gap) >= TOL.umbilic:
         raise UmbilicPointError(_umbilic_message(gap, k_max, sample, scale))
+    cells = umbilic_cells(E, F, G, L, M, N, W)
+    if cells.any():
+        i, j = np.argwhere(cells)[0]
+        t = [0.5 * (sample.theta1[i, j] + sample.theta1[i + 1, j + 1]), 0.5 * (sample.theta2[i, j] + sample.theta2[i + 1, j + 1])]
+        raise UmbilicPointError(
+            f"target.position: umbilic point in the domain near theta = ({t[0]:.6g}, {t[1]:.6g}) (the principal "
+            "directions turn around it; smallest (kappa1 - kappa2)/kappa nearby "
+            f"{np.nanmin(gap[i:i + 2, j:j + 2]):.3g}): lines of curvature cannot serve as coordinates there; "
+            "choose a domain free of umbilic points")
     cosine = lambda v: float(np.mean(np.abs(v[..., 0] * E + v[..., 1] * F) / np.sqrt(E)))  # noqa: E731
     first = "kappa_max" if cosine(v_max) >= cosine(v_min) - 1e-9 else "kappa_min"
     families = (first, "kappa_min" if first == "kappa_max" else "kappa_max")
