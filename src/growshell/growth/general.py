@@ -223,9 +223,9 @@ def stress_free_general(reference: SurfaceSample, target: SurfaceSample, G0, G1,
             "min_det_A0": -_masked_max(-np.linalg.det(A0), mask)}
 
 
-def _parts(reference, coords, ref: SurfaceSample, tgt: SurfaceSample, t1, t2):
+def _parts(reference, coords, ref: SurfaceSample, tgt: SurfaceSample, t1, t2, eta_J=None):
     """``(eta, J, S_i sample, ShellParts)`` at the points of the samples."""
-    eta, J = coords(t1, t2)
+    eta, J = coords(t1, t2) if eta_J is None else eta_J
     si = reference.evaluate(eta[..., 0], eta[..., 1])
     net = target_in_eta(tgt, J)
     return eta, J, si, ShellParts(ref, si, J, net["E"], net["kappa"])
@@ -302,8 +302,9 @@ def design_general(case, grid, timings=None, net_info=None, samples=None, resolu
                 "target.position: the target has a pole (a coordinate line collapsed to a point); the numeric "
                 "change of variables needs a regular target: give [change_of_variables] or shrink the domain")
         coords = numeric_coordinates(target, tgt, bounds, periodic, resolution)
-    eta, J, si, parts = _parts(reference, coords, ref, tgt, T1, T2)
+    eta, J = coords(T1, T2)
     net_check = check_coordinates(coords, tgt, eta, J, regular)
+    eta, J, si, parts = _parts(reference, coords, ref, tgt, T1, T2, (eta, J))
     timings["change_of_variables"] = time.perf_counter() - start
     log.info("%s: %s change of variables (%s)", case.name, coords.kind, coords.normalisation)
 
