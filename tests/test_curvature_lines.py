@@ -15,7 +15,7 @@ from growshell.geometry import ParametricSurface
 from growshell.geometry.curvature_lines import Chebyshev, Fourier, fundamentals, principal_frame
 from growshell.growth.checks import metric_check
 from growshell.growth.curvature_lines import check_coordinates, detect_periodic, numeric_coordinates
-from growshell.growth.general import ShellParts, first_order, _parts
+from growshell.growth.general import _parts, first_order
 
 pi, cos, sin = sympy.pi, sympy.cos, sympy.sin
 CYLINDER = ParametricSurface((4 * cos(t1), 4 * sin(t1), t2))

@@ -168,10 +168,10 @@ def test_identity_map_reproduces_special_case():
 
 
 @pytest.mark.parametrize("e1, e2, match", [
-    ("asinh(theta1)/pi + theta2", "-asinh(2*theta1)/pi + theta2", r"^c\.toml: change_of_variables\.eta1: .*not lines of curvature"),
-    ("asinh(2*theta1)/pi + theta2", "theta2", r"^c\.toml: change_of_variables\.eta2: .*not lines of curvature"),
-    ("-asinh(2*theta1)/pi + theta2", "asinh(2*theta1)/pi + theta2", r"Jacobian .* not positive .*swap"),
-    ("asinh(2*theta1)/pi + theta2", "2*asinh(2*theta1)/pi + 2*theta2", r"Jacobian .* not positive"),
+    ("asinh(theta1)/pi + theta2", "-asinh(2*theta1)/pi + theta2", r"^c\.toml: change_of_variables\.eta1: the curves eta1 = const are not lines of curvature"),
+    ("asinh(2*theta1)/pi + theta2", "theta2", r"^c\.toml: change_of_variables\.eta2: the curves eta2 = const are not lines of curvature"),
+    ("-asinh(2*theta1)/pi + theta2", "asinh(2*theta1)/pi + theta2", r"Jacobian .* is negative .*swap"),
+    ("asinh(2*theta1)/pi + theta2", "2*asinh(2*theta1)/pi + 2*theta2", r"Jacobian .* vanishes"),
     ("sqrt(theta1 - 1)", "theta2", r"change_of_variables\.eta1: not a finite real number"),
 ])
 def test_wrong_analytic_map_is_rejected(e1, e2, match):

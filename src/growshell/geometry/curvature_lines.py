@@ -1,48 +1,18 @@
-"""Lines of curvature as coordinates: the numeric change of variables theta -> eta.
+"""Lines of curvature of a parametric surface, numerically.
 
-Section 3.2 of the paper asks for new parameters ``eta(theta)`` (``Eq:Transformation1``)
-whose coordinate curves are the lines of curvature of the target ``x`` (``Eq:eta1eta2``):
-``eta2`` is constant along the lines of the first principal family (tangent ``d1``, the
-eta1-curves) and ``eta1`` along those of the second (tangent ``d2``), i.e. the transport
-equations ``grad(eta2) . d1 = 0`` and ``grad(eta1) . d2 = 0``.  When no closed form is
-known (the pumpkin tendril) they are constructed here by integrating lines of curvature.
-
-*Families.*  The principal directions are taken in the parameter plane, ``v = (v^1, v^2)``
-with ``d = v^alpha x_{,alpha}`` a unit vector (:func:`principal_frame`).  Family 1 (the
-eta1-curves) is the one closest to the theta1-curves on average; ties (the helicoid, whose
-lines of curvature bisect its coordinate lines) go to ``kappa_max``.
-
-*Seeds and normalisation.*  Each family is integrated as a fan of leaves ``s = phi(t, xi)``
-over the parameter ``t = theta_tau`` that its leaves cross most transversally, from the seed
-line ``theta_tau = c_tau`` through the domain centre, where the other parameter ``s`` equals
-``xi``.  The free reparametrisations ``eta1 -> f(eta1)``, ``eta2 -> g(eta2)`` are fixed by
-
-    eta1 = eps1 * xi_2(theta),   eta2 = eps2 * xi_1(theta),
-
-``xi_f(theta)`` being the seed parameter of the family-f leaf through ``theta``: each eta
-equals (plus or minus) the seed coordinate along its seed line.  The signs make
-``d(eta1, eta2)/d(theta1, theta2) > 0`` and ``d eta1/d theta1 + d eta2/d theta2 > 0`` at the
-centre.
-
-*Interpolant.*  ``phi`` is a tensor interpolant, Chebyshev in ``t`` and Chebyshev in ``xi``
-(Fourier in ``xi`` for ``phi - xi`` when ``s`` is a periodic direction), fitted to leaves
-integrated with DOP853 at round-off tolerance (dense output at the nodes).  The xi range
-grows until the leaves cover Omega_r, the numbers of nodes until the tails are at round-off.
-``xi(theta)`` is the exact inverse of the interpolant (safeguarded Newton) and
-``d eta/d theta`` its exact derivative (``d xi/d s = 1/phi_xi``, ``d xi/d t =
--phi_t/phi_xi``), so that errors of the construction show in F, M of ``x*(eta)`` and in the
-design checks; the principal directions themselves never enter the growth tensor.
-
-Leaves that leave Omega_r before reaching the seed are continued with the target's formula
-(in a periodic direction this is the same surface); the excursion is reported.  Umbilic
-points on the way, leaves that turn tangent to ``theta_tau = const``, a formula that is not
-finite there, or a cover needing an absurd xi range raise one-line errors.
+Principal directions in parameter-plane components (:func:`principal_frame`), umbilic
+detection (:func:`umbilic_cells`), a fused evaluator of the derivatives
+(:func:`derivative_evaluator`), Chebyshev and Fourier bases, the fan of leaves
+``s = phi(t, xi)`` of one principal family as a spectral interpolant with its exact inverse
+(:class:`LeafFan`), and the vectorised DOP853 integration of leaves (:class:`LeafSystem`).
+How these build the curvature-line coordinates eta of the paper's section 3.2 is described
+in :mod:`growshell.growth.curvature_lines`.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -50,12 +20,12 @@ from growshell.errors import ChangeOfVariablesError, UmbilicPointError
 from growshell.tolerances import TOL
 
 __all__ = ["fundamentals", "principal_frame", "umbilic_cells", "transversality", "derivative_evaluator",
-           "Chebyshev", "Fourier", "LeafFan", "FanSpec", "build_fans"]
+           "Chebyshev", "Fourier", "predict_modes", "LeafFan", "FanSpec", "LeafSystem", "Watch",
+           "TRANSVERSAL", "TAIL", "MAX_NODES"]
 
 log = logging.getLogger(__name__)
 
 TRANSVERSAL = 1e-3  #: smallest sine of the angle between a leaf and the lines t = const
-MAX_RANGE = 10.0  #: largest xi range of a fan relative to the domain extent along the seed
 TAIL = 1e-13  #: Chebyshev/Fourier tail of phi, relative to the seed extent, to stop refining
 MAX_EVALUATIONS = 20000  #: direction-field evaluations of one integration (step-size collapse)
 MAX_NODES = 257
@@ -413,7 +383,7 @@ class LeafFan:
 
 
 @dataclass
-class _Watch:
+class Watch:
     """Worst values met by the integrator along the leaves (for messages and reports)."""
 
     gap: float = np.inf
@@ -444,7 +414,7 @@ class FanSpec:
     xi: np.ndarray
 
 
-class _LeafSystem:
+class LeafSystem:
     """Leaves of several fans integrated together, from their seed lines to both domain edges.
 
     Each leaf and direction is one component ``s(u)`` in the normalised parameter ``u`` in
@@ -453,7 +423,7 @@ class _LeafSystem:
     ``phi`` at any node.
     """
 
-    def __init__(self, evaluate, bounds, kappa_scale: float, rtol: float, watch: _Watch):
+    def __init__(self, evaluate, bounds, kappa_scale: float, rtol: float, watch: Watch):
         self.evaluate, self.bounds, self.scale, self.rtol, self.watch = evaluate, bounds, kappa_scale, rtol, watch
 
     def integrate(self, specs: list[FanSpec]) -> list:
@@ -554,131 +524,3 @@ class _LeafSystem:
                 "Omega_r* is ill-formed; split the domain or give [change_of_variables]")
         if sol.status != 0:
             raise ChangeOfVariablesError(f"target.position: integrating the lines of curvature failed: {sol.message}")
-
-
-@dataclass
-class _Fan:
-    """State of one fan under construction."""
-
-    spec: FanSpec
-    t_basis: Chebyshev
-    xi_basis: Chebyshev | Fourier
-    n_t: int
-    n_xi: int
-    parts: list = field(default_factory=list)  # (xi, values) from the integrations
-
-    def fit(self) -> LeafFan:
-        t = self.t_basis.nodes(self.n_t)
-        xi = np.concatenate([p[0] for p in self.parts])
-        phi = np.concatenate([p[1](t) for p in self.parts], axis=1)
-        nodes = self.xi_basis.nodes(self.n_xi)
-        index = np.array([int(np.argmin(np.abs(xi - v))) for v in nodes])
-        phi = phi[:, index] - (nodes if isinstance(self.xi_basis, Fourier) else 0.0)
-        coef = self.xi_basis.coefficients(self.t_basis.coefficients(phi, 0), 1)
-        return LeafFan(self.spec.tau, self.t_basis, self.xi_basis, coef)
-
-    def fresh_nodes(self, n_xi: int) -> np.ndarray:
-        """Nodes of size ``n_xi`` not yet integrated."""
-        done = np.concatenate([p[0] for p in self.parts]) if self.parts else np.empty(0)
-        nodes = self.xi_basis.nodes(n_xi)
-        if not done.size:
-            return nodes
-        return nodes[np.min(np.abs(nodes[:, None] - done[None, :]), 1) > 1e-12 * self.xi_basis.span]
-
-
-def _cover(system: _LeafSystem, fans: list[_Fan], bounds) -> None:
-    """Grow the xi ranges of the Chebyshev fans until their leaves cover Omega_r."""
-    for _ in range(8):
-        pending = [f for f in fans if not isinstance(f.xi_basis, Fourier)]
-        specs = [FanSpec(f.spec.family, f.spec.tau, f.xi_basis.nodes(f.n_xi)) for f in pending]
-        grown = False
-        for f, spec, values in zip(pending, specs, system.integrate(specs)):
-            f.parts = [(spec.xi, values)]
-            (s_lo, s_hi), t = bounds[1 - f.spec.tau], f.t_basis.nodes(f.n_t)
-            span, margin = s_hi - s_lo, 0.02 * (s_hi - s_lo)
-            phi = values(t)  # columns in descending xi
-            below, above = np.max(phi[:, -1]) - (s_lo - margin), (s_hi + margin) - np.min(phi[:, 0])
-            if below > 0 or above > 0:
-                lo, hi = f.xi_basis.range
-                mean = np.min((phi[:, 0] - phi[:, -1]) / (hi - lo))
-                lo, hi = lo - 1.25 * max(below, 0.0) / mean, hi + 1.25 * max(above, 0.0) / mean
-                if not hi - lo <= MAX_RANGE * span:
-                    raise ChangeOfVariablesError(
-                        f"target.position: the {f.spec.family} lines of curvature through the domain do not all "
-                        f"reach their seed line theta{f.spec.tau + 1} = {0.5 * sum(bounds[f.spec.tau]):.6g} within "
-                        f"{MAX_RANGE:g} domain widths: Omega_r* is ill-formed; split the domain or give "
-                        "[change_of_variables]")
-                f.xi_basis, grown = Chebyshev((lo, hi)), True
-        if not grown:
-            return
-    raise ChangeOfVariablesError("target.position: could not cover the domain with lines of curvature")
-
-
-def build_fans(evaluate, specs: list[tuple[str, int, float | None, float]], bounds, kappa_scale: float,
-               resolution: tuple[int, int] | None = None, rtol: float = 1e-13) -> tuple[list[LeafFan], _Watch]:
-    """Integrate fans of leaves and fit their :class:`LeafFan` interpolants.
-
-    Parameters
-    ----------
-    evaluate : callable
-        :func:`derivative_evaluator` of the target.
-    specs : list of (family, tau, period, drift)
-        ``family`` in {"kappa_max", "kappa_min"}; leaves parametrised by ``theta_(tau+1)``;
-        ``period`` of the seed direction ``theta_(2-tau)`` if periodic (Fourier in xi), else
-        None; ``drift``: expected transverse drift of the leaves from the seed to the domain
-        edges (first guess of how far the xi range extends beyond the domain).
-    bounds : ((a1, b1), (a2, b2))
-        Omega_r.
-    resolution : None or (n_t, n_xi)
-        Fixed numbers of t nodes and of leaves per fan (convergence studies); None: a pilot
-        run at loose tolerance predicts them from the decay of the coefficients, and they
-        grow until the tails are below :data:`TAIL`.
-    """
-    watch = _Watch()
-    fans = []
-    for family, tau, period, drift in specs:
-        (s_lo, s_hi), margin = bounds[1 - tau], 0.02 * (bounds[1 - tau][1] - bounds[1 - tau][0])
-        basis = Fourier(s_lo, period) if period else Chebyshev((s_lo - margin - drift, s_hi + margin + drift))
-        n_t, n_xi = resolution or (33, 16 if period else 17)
-        fans.append(_Fan(FanSpec(family, tau, np.empty(0)), Chebyshev(tuple(bounds[tau])), basis, n_t, n_xi))
-    pilot = _LeafSystem(evaluate, bounds, kappa_scale, max(rtol, 1e-9), watch)
-    _cover(pilot, fans, bounds)
-    for f in fans:
-        if isinstance(f.xi_basis, Fourier):
-            f.parts = [(f.xi_basis.nodes(f.n_xi), pilot.integrate([FanSpec(f.spec.family, f.spec.tau,
-                                                                          f.xi_basis.nodes(f.n_xi))])[0])]
-        if resolution is None:  # predicted sizes from the pilot's coefficients (noise floor ~ its tolerance)
-            C = np.abs(f.fit().coef) / f.xi_basis.span
-            f.n_t = min(Chebyshev.size(int(1.1 * predict_modes(C.max(1), TAIL)) + 4), MAX_NODES)
-            need = int(1.1 * predict_modes(f.xi_basis.modes(C.max(0)), TAIL)) + 4
-            f.n_xi = min(f.xi_basis.size(need), MAX_NODES - isinstance(f.xi_basis, Fourier))
-        f.parts = []
-    final = _LeafSystem(evaluate, bounds, kappa_scale, rtol, watch)
-    while True:
-        todo = [(f, f.fresh_nodes(f.n_xi)) for f in fans]
-        todo = [(f, xi) for f, xi in todo if xi.size]
-        specs_now = [FanSpec(f.spec.family, f.spec.tau, xi) for f, xi in todo]
-        for (f, xi), values in zip(todo, final.integrate(specs_now) if specs_now else []):
-            f.parts.append((xi, values))
-        result = [f.fit() for f in fans]
-        if resolution is not None:
-            return result, watch
-        grow = False
-        for f, fan in zip(fans, result):
-            tail_t, tail_xi = fan.tail
-            if tail_t <= TAIL and tail_xi <= TAIL:
-                continue
-            if (tail_t > TAIL and f.n_t >= MAX_NODES) or (tail_xi > TAIL and f.n_xi >= MAX_NODES - 1):
-                raise ChangeOfVariablesError(
-                    f"target.position: could not resolve the {f.spec.family} lines of curvature (tails "
-                    f"{tail_t:.2g}, {tail_xi:.2g} with {f.n_t} x {f.n_xi} nodes); the target may be close to an "
-                    f"umbilic point (smallest (kappa1 - kappa2)/kappa = {watch.gap:.3g} at {_where(watch.gap_at)})")
-            if tail_t > TAIL:
-                f.n_t = min(2 * f.n_t - 1, MAX_NODES)
-            if tail_xi > TAIL:
-                f.n_xi = min(2 * f.n_xi - (0 if isinstance(f.xi_basis, Fourier) else 1),
-                             MAX_NODES - isinstance(f.xi_basis, Fourier))
-            grow = True
-        if not grow:
-            log.debug("fans: %s, %d evaluations", [(f.n_t, f.n_xi) for f in fans], watch.evaluations)
-            return result, watch

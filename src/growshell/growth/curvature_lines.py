@@ -9,17 +9,57 @@ interface, a callable ``coords(theta1, theta2) -> (eta, J)`` with ``eta`` S + (2
   rejects a map whose eta-curves are not lines of curvature or whose Jacobian is not
   positive, naming ``change_of_variables.eta1`` / ``.eta2``;
 - :class:`CurvatureLineCoordinates` from :func:`numeric_coordinates`: integrated lines of
-  curvature (:mod:`growshell.geometry.curvature_lines`, which documents the normalisation).
+  curvature, as follows.
 
 No inverse ``theta(eta)`` is needed numerically: ``x*_{,eta} = x_{,theta} J^-1`` and the
 fundamental forms of ``x*(eta)`` follow by the tensor transformation rules
 (:func:`target_in_eta`).
+
+Numeric construction
+--------------------
+``eta2`` is constant along the lines of the first principal family (tangent ``d1``, the
+eta1-curves) and ``eta1`` along those of the second (tangent ``d2``): the transport
+equations ``grad(eta2) . d1 = 0`` and ``grad(eta1) . d2 = 0``.
+
+*Families.*  The principal directions are taken in the parameter plane, ``v = (v^1, v^2)``
+with ``d = v^alpha x_{,alpha}`` a unit vector.  Family 1 (the eta1-curves) is the one
+closest to the theta1-curves on average; ties (the helicoid, whose lines of curvature bisect
+its coordinate lines) go to ``kappa_max``.
+
+*Seeds and normalisation.*  Each family is integrated as a fan of leaves ``s = phi(t, xi)``
+over the parameter ``t = theta_tau`` along which its leaves drift least (and which they
+cross transversally), from the seed line ``theta_tau = c_tau`` through the domain centre,
+where the other parameter ``s`` equals ``xi``.  The free reparametrisations
+``eta1 -> f(eta1)``, ``eta2 -> g(eta2)`` of the scheme are fixed by
+
+    eta1 = eps1 * xi_2(theta),   eta2 = eps2 * xi_1(theta),
+
+``xi_f(theta)`` being the seed parameter of the family-f leaf through ``theta``: each eta
+equals (plus or minus) the seed coordinate along its seed line.  The signs make
+``d(eta1, eta2)/d(theta1, theta2) > 0`` and ``d eta1/d theta1 + d eta2/d theta2 > 0`` at the
+centre.  (The growth tensor does not depend on this choice; S_i and Omega_r* do.)
+
+*Interpolant.*  ``phi`` is a tensor interpolant, Chebyshev in ``t`` and Chebyshev in ``xi``
+(Fourier in ``xi`` for ``phi - xi`` when ``s`` is a periodic direction), fitted to leaves
+integrated with DOP853 at round-off tolerance (dense output at the nodes).  A pilot run at
+loose tolerance grows the xi range until the leaves cover Omega_r and predicts the numbers of
+nodes from the decay of the coefficients; they grow until the tails are at round-off.
+``xi(theta)`` is the exact inverse of the interpolant (safeguarded Newton) and
+``d eta/d theta`` its exact derivative (``d xi/d s = 1/phi_xi``, ``d xi/d t =
+-phi_t/phi_xi``), so that errors of the construction show in F, M of ``x*(eta)`` and in the
+design checks: the principal directions themselves never enter the growth tensor.
+
+Leaves that leave Omega_r before reaching their seed line are continued with the target's
+formula (in a periodic direction this is the same surface); the excursion is reported.
+Umbilic points in the domain or on the way, leaves that turn tangent to ``theta_tau =
+const``, a formula that is not finite there, or a cover needing an absurd xi range raise
+one-line errors.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -28,11 +68,18 @@ import sympy
 from growshell.errors import ChangeOfVariablesError, UmbilicPointError
 from growshell.expressions import THETA
 from growshell.geometry.curvature_lines import (
+    MAX_NODES,
+    TAIL,
     TRANSVERSAL,
+    Chebyshev,
+    FanSpec,
+    Fourier,
     LeafFan,
-    build_fans,
+    LeafSystem,
+    Watch,
     derivative_evaluator,
     fundamentals,
+    predict_modes,
     principal_frame,
     transversality,
     umbilic_cells,
@@ -49,6 +96,138 @@ log = logging.getLogger(__name__)
 
 def _where(sample, index) -> str:
     return f"theta = ({sample.theta1[index]:.6g}, {sample.theta2[index]:.6g})"
+
+
+MAX_RANGE = 10.0  #: largest xi range of a fan relative to the domain extent along the seed
+
+
+@dataclass
+class _Fan:
+    """State of one fan under construction."""
+
+    spec: FanSpec
+    t_basis: Chebyshev
+    xi_basis: Chebyshev | Fourier
+    n_t: int
+    n_xi: int
+    parts: list = field(default_factory=list)  # (xi, values) from the integrations
+
+    def fit(self) -> LeafFan:
+        t = self.t_basis.nodes(self.n_t)
+        xi = np.concatenate([p[0] for p in self.parts])
+        phi = np.concatenate([p[1](t) for p in self.parts], axis=1)
+        nodes = self.xi_basis.nodes(self.n_xi)
+        index = np.array([int(np.argmin(np.abs(xi - v))) for v in nodes])
+        phi = phi[:, index] - (nodes if isinstance(self.xi_basis, Fourier) else 0.0)
+        coef = self.xi_basis.coefficients(self.t_basis.coefficients(phi, 0), 1)
+        return LeafFan(self.spec.tau, self.t_basis, self.xi_basis, coef)
+
+    def fresh_nodes(self, n_xi: int) -> np.ndarray:
+        """Nodes of size ``n_xi`` not yet integrated."""
+        done = np.concatenate([p[0] for p in self.parts]) if self.parts else np.empty(0)
+        nodes = self.xi_basis.nodes(n_xi)
+        if not done.size:
+            return nodes
+        return nodes[np.min(np.abs(nodes[:, None] - done[None, :]), 1) > 1e-12 * self.xi_basis.span]
+
+
+def _cover(system: LeafSystem, fans: list[_Fan], bounds) -> None:
+    """Grow the xi ranges of the Chebyshev fans until their leaves cover Omega_r."""
+    for _ in range(8):
+        pending = [f for f in fans if not isinstance(f.xi_basis, Fourier)]
+        specs = [FanSpec(f.spec.family, f.spec.tau, f.xi_basis.nodes(f.n_xi)) for f in pending]
+        grown = False
+        for f, spec, values in zip(pending, specs, system.integrate(specs)):
+            f.parts = [(spec.xi, values)]
+            (s_lo, s_hi), t = bounds[1 - f.spec.tau], f.t_basis.nodes(f.n_t)
+            span, margin = s_hi - s_lo, 0.02 * (s_hi - s_lo)
+            phi = values(t)  # columns in descending xi
+            below, above = np.max(phi[:, -1]) - (s_lo - margin), (s_hi + margin) - np.min(phi[:, 0])
+            if below > 0.5 * margin or above > 0.5 * margin:  # (half the margin is slack)
+                lo, hi = f.xi_basis.range
+                mean = np.min((phi[:, 0] - phi[:, -1]) / (hi - lo))
+                grow = lambda gap: 1.25 * gap / mean + margin if gap > 0.5 * margin else 0.0  # noqa: E731
+                lo, hi = lo - grow(below), hi + grow(above)
+                if not hi - lo <= MAX_RANGE * span:
+                    raise ChangeOfVariablesError(
+                        f"target.position: the {f.spec.family} lines of curvature through the domain do not all "
+                        f"reach their seed line theta{f.spec.tau + 1} = {0.5 * sum(bounds[f.spec.tau]):.6g} within "
+                        f"{MAX_RANGE:g} domain widths: Omega_r* is ill-formed; split the domain or give "
+                        "[change_of_variables]")
+                f.xi_basis, grown = Chebyshev((lo, hi)), True
+        if not grown:
+            return
+    raise ChangeOfVariablesError("target.position: could not cover the domain with lines of curvature")
+
+
+def build_fans(evaluate, specs: list[tuple[str, int, float | None, float]], bounds, kappa_scale: float,
+               resolution: tuple[int, int] | None = None, rtol: float = 1e-13) -> tuple[list[LeafFan], Watch]:
+    """Integrate fans of leaves and fit their :class:`LeafFan` interpolants.
+
+    Parameters
+    ----------
+    evaluate : callable
+        :func:`derivative_evaluator` of the target.
+    specs : list of (family, tau, period, drift)
+        ``family`` in {"kappa_max", "kappa_min"}; leaves parametrised by ``theta_(tau+1)``;
+        ``period`` of the seed direction ``theta_(2-tau)`` if periodic (Fourier in xi), else
+        None; ``drift``: expected transverse drift of the leaves from the seed to the domain
+        edges (first guess of how far the xi range extends beyond the domain).
+    bounds : ((a1, b1), (a2, b2))
+        Omega_r.
+    resolution : None or (n_t, n_xi)
+        Fixed numbers of t nodes and of leaves per fan (convergence studies); None: a pilot
+        run at loose tolerance predicts them from the decay of the coefficients, and they
+        grow until the tails are below :data:`TAIL`.
+    """
+    watch = Watch()
+    fans = []
+    for family, tau, period, drift in specs:
+        (s_lo, s_hi), margin = bounds[1 - tau], 0.02 * (bounds[1 - tau][1] - bounds[1 - tau][0])
+        basis = Fourier(s_lo, period) if period else Chebyshev((s_lo - margin - drift, s_hi + margin + drift))
+        n_t, n_xi = resolution or (33, 16 if period else 17)
+        fans.append(_Fan(FanSpec(family, tau, np.empty(0)), Chebyshev(tuple(bounds[tau])), basis, n_t, n_xi))
+    pilot = LeafSystem(evaluate, bounds, kappa_scale, max(rtol, 1e-9), watch)
+    _cover(pilot, fans, bounds)
+    for f in fans:
+        if isinstance(f.xi_basis, Fourier):
+            f.parts = [(f.xi_basis.nodes(f.n_xi), pilot.integrate([FanSpec(f.spec.family, f.spec.tau,
+                                                                          f.xi_basis.nodes(f.n_xi))])[0])]
+        if resolution is None:  # predicted sizes from the pilot's coefficients (noise floor ~ its tolerance)
+            C = np.abs(f.fit().coef) / f.xi_basis.span
+            f.n_t = min(Chebyshev.size(int(1.1 * predict_modes(C.max(1), TAIL)) + 4), MAX_NODES)
+            need = int(1.1 * predict_modes(f.xi_basis.modes(C.max(0)), TAIL)) + 4
+            f.n_xi = min(f.xi_basis.size(need), MAX_NODES - isinstance(f.xi_basis, Fourier))
+        f.parts = []
+    final = LeafSystem(evaluate, bounds, kappa_scale, rtol, watch)
+    while True:
+        todo = [(f, f.fresh_nodes(f.n_xi)) for f in fans]
+        todo = [(f, xi) for f, xi in todo if xi.size]
+        specs_now = [FanSpec(f.spec.family, f.spec.tau, xi) for f, xi in todo]
+        for (f, xi), values in zip(todo, final.integrate(specs_now) if specs_now else []):
+            f.parts.append((xi, values))
+        result = [f.fit() for f in fans]
+        if resolution is not None:
+            return result, watch
+        grow = False
+        for f, fan in zip(fans, result):
+            tail_t, tail_xi = fan.tail
+            if tail_t <= TAIL and tail_xi <= TAIL:
+                continue
+            if (tail_t > TAIL and f.n_t >= MAX_NODES) or (tail_xi > TAIL and f.n_xi >= MAX_NODES - 1):
+                raise ChangeOfVariablesError(
+                    f"target.position: could not resolve the {f.spec.family} lines of curvature (tails "
+                    f"{tail_t:.2g}, {tail_xi:.2g} with {f.n_t} x {f.n_xi} nodes); the target may be close to an "
+                    f"umbilic point (smallest (kappa1 - kappa2)/kappa = {watch.gap:.3g} at theta = ({watch.gap_at[0]:.6g}, {watch.gap_at[1]:.6g}))")
+            if tail_t > TAIL:
+                f.n_t = min(2 * f.n_t - 1, MAX_NODES)
+            if tail_xi > TAIL:
+                f.n_xi = min(2 * f.n_xi - (0 if isinstance(f.xi_basis, Fourier) else 1),
+                             MAX_NODES - isinstance(f.xi_basis, Fourier))
+            grow = True
+        if not grow:
+            log.debug("fans: %s, %d evaluations", [(f.n_t, f.n_xi) for f in fans], watch.evaluations)
+            return result, watch
 
 
 @dataclass(frozen=True)
@@ -316,138 +495,29 @@ def check_coordinates(coords, target, eta: np.ndarray, J: np.ndarray, mask: np.n
     worst = np.unravel_index(np.argmin(relative), relative.shape)
     tol = TOL.curvature_line if coords.kind == "analytic" else TOL.self_check
     if not relative[worst] > TOL.regular:
+        where = _where(target, worst)
+        if relative[worst] < -TOL.regular:
+            raise ChangeOfVariablesError(
+                f"{source}: the Jacobian d(eta1, eta2)/d(theta1, theta2) = {det[worst]:.3g} is negative at {where} "
+                "(swap eta1 and eta2 or change the sign of one)")
         raise ChangeOfVariablesError(
-            f"{source}: the Jacobian d(eta1, eta2)/d(theta1, theta2) = {det[worst]:.3g} is not positive at "
-            f"{_where(target, worst)}" + (" (swap eta1 and eta2 or change the sign of one)" if det[worst] < 0 else
-                                          " (eta1 and eta2 are constant along the same curves)"))
+            f"{source}: the Jacobian d(eta1, eta2)/d(theta1, theta2) vanishes at {where} (eta1 and eta2 are "
+            "constant along the same curves there)")
     net = target_in_eta(target, J)
     f_rel, m_rel = (float(np.nanmax(np.where(keep, net[k], 0.0))) for k in ("F_relative", "M_relative"))
     if coords.kind == "analytic" and (f_rel > tol or m_rel > tol):
-        defects = [float(np.nanmax(np.where(keep, _level_set_defect(target, J[..., k, :]), 0.0))) for k in (0, 1)]
-        wrong = [f"change_of_variables.eta{k + 1}" for k in (0, 1) if defects[k] > tol] or ["change_of_variables"]
+        parts = []
+        for k in (0, 1):
+            defect = np.where(keep, _level_set_defect(target, J[..., k, :]), 0.0)
+            at = np.unravel_index(np.nanargmax(defect), defect.shape)
+            if defect[at] > tol:
+                parts.append(f"change_of_variables.eta{k + 1}: the curves eta{k + 1} = const are not lines of "
+                             f"curvature of the target (defect {defect[at]:.3g} at {_where(target, at)})")
+        head = "; ".join(parts) or "change_of_variables: the eta-curves are not lines of curvature of the target"
         raise ChangeOfVariablesError(
-            f"{', '.join(wrong)}: the eta-curves are not lines of curvature of the target "
-            f"(in eta coordinates max |F|/sqrt(EG) = {f_rel:.3g}, max |M|/sqrt(EG) = {m_rel:.3g} relative to the "
-            f"curvature scale, tolerance {tol:g}; level-curve defects {defects[0]:.3g}, {defects[1]:.3g})")
+            f"{head}; in eta coordinates max |F|/sqrt(EG) = {f_rel:.3g}, max |M|/sqrt(EG) = {m_rel:.3g} relative "
+            f"to the curvature scale (tolerance {tol:g})")
     return {"kind": coords.kind, "max_F_relative": f_rel, "max_M_relative": m_rel,
             "min_jacobian_relative": float(relative[worst]), "tolerance": tol,
             "passed": bool(f_rel <= tol and m_rel <= tol)}
 
-
-ETA1, ETA2 = sympy.Symbol("eta1", real=True), sympy.Symbol("eta2", real=True)
-ETA = (ETA1, ETA2)
-
-
-def _tidy(expr: sympy.Expr) -> sympy.Expr:
-    """``asinh(sinh(a)) -> a`` and alike, valid for real ``a``."""
-    pairs = ((sympy.asinh, sympy.sinh), (sympy.atan, sympy.tan), (sympy.atanh, sympy.tanh), (sympy.log, sympy.exp))
-    for outer, inner in pairs:
-        expr = expr.replace(lambda e, o=outer, i=inner: isinstance(e, o) and isinstance(e.args[0], i),
-                            lambda e: e.args[0].args[0])
-    return expr
-
-
-def _simplify(expr: sympy.Expr, max_ops: int = 300) -> sympy.Expr:
-    """``trigsimp`` (which keeps hyperbolic forms such as the paper's) for small expressions."""
-    return sympy.trigsimp(expr) if sympy.count_ops(expr) <= max_ops else expr
-
-
-def invert_map(eta1: sympy.Expr, eta2: sympy.Expr, samples) -> dict | None:
-    """``{theta1: expr(eta), theta2: expr(eta)}`` inverting an analytic map, or None.
-
-    Only maps that are affine in one theta (``eta = f(theta_k) + c theta_l`` with constant
-    ``c``, as the paper's) are inverted: a constant combination of eta1, eta2 then depends
-    on one theta only and two univariate ``solve`` calls suffice.  The inverse is verified
-    numerically on ``samples``.
-    """
-    for k in (1, 0):  # eliminate theta_(k+1)
-        tk, tl = THETA[k], THETA[1 - k]
-        c1, c2 = sympy.diff(eta1, tk), sympy.diff(eta2, tk)
-        if c1.free_symbols or c2.free_symbols:
-            continue
-        w = sympy.Dummy("w", real=True)
-        combo = sympy.expand(c2 * eta1 - c1 * eta2)
-        if tk in combo.free_symbols or combo == 0:
-            continue
-        try:
-            roots = sympy.solve(sympy.Eq(combo, w), tl, check=False, simplify=False)
-            if not roots:
-                continue
-            back = eta1 if c1 != 0 else eta2
-            for root in roots:
-                tl_eta = _tidy(root.subs(w, c2 * ETA1 - c1 * ETA2))
-                tk_roots = sympy.solve(sympy.Eq(back.subs(tl, tl_eta), ETA1 if c1 != 0 else ETA2), tk,
-                                       check=False, simplify=False)
-                for r in tk_roots:
-                    inverse = {tl: tl_eta, tk: sympy.simplify(_tidy(r))}
-                    if _verify_inverse(eta1, eta2, inverse, samples):
-                        return inverse
-        except (NotImplementedError, ValueError, TypeError):
-            continue
-    return None
-
-
-def _verify_inverse(eta1, eta2, inverse, samples) -> bool:
-    t1, t2 = (np.ravel(s)[:: max(1, np.size(s) // 200)] for s in samples)
-    e1, e2 = lambdify_scalar(eta1)(t1, t2), lambdify_scalar(eta2)(t1, t2)
-    back = [lambdify_scalar(inverse[t], ETA)(e1, e2) for t in THETA]
-    scale = max(np.ptp(t1), np.ptp(t2), 1.0)
-    return bool(np.all(np.abs(back[0] - t1) <= 1e-9 * scale) and np.all(np.abs(back[1] - t2) <= 1e-9 * scale))
-
-
-def symbolic_general(reference, target, coords: AnalyticCoordinates, samples, eta_grid) -> dict:
-    """Symbolic results of the general case for an analytic map.
-
-    Returns
-    -------
-    dict
-        ``symbolic_tensors``: Cartesian ``(G0, G1)`` 3x3 Matrices in theta1, theta2 (first
-        order of ``Eq:GT2``); ``G1_functions``: the growth functions of the paper's G_1
-        (``Eq:G1``, printed as ``Eq:G1e1``), ``{"g1(eta) (x) g^1(eta)": ..., "g2(eta) (x)
-        g^2(eta)": ...}`` in ``eta1, eta2`` (real symbols) and Z, or in theta where the map
-        could not be inverted; ``G1_text``; ``G1_variables`` ("eta" or "theta").
-    """
-    from growshell.growth.special import Z
-    from growshell.growth.symbolic import refine_on_domain, simplify_growth_function
-
-    simp = lambda e: simplify_growth_function(e, samples)  # noqa: E731
-    J = coords.jacobian_symbolic
-    Jinv = J.inv().applyfunc(sympy.cancel)
-    x = target.tangents
-    xs = [x[0] * Jinv[0, b] + x[1] * Jinv[1, b] for b in (0, 1)]
-    E = [simp(v.dot(v)) for v in xs]
-    L, M, N = target.second_fundamental_form
-    bs = Jinv.T * sympy.Matrix([[L, M], [M, N]]) * Jinv
-    kappa_t = [simp(bs[b, b] / E[b]) for b in (0, 1)]
-    E_r = [reference.first_fundamental_form[0], reference.first_fundamental_form[2]]
-    kappa = [reference.second_fundamental_form[0] / E_r[0], reference.second_fundamental_form[2] / E_r[1]]
-    kappa = [sympy.cancel(k) for k in kappa]
-    g, n = reference.tangents, reference.normal
-    G0, G1 = n * n.T, sympy.zeros(3, 3)
-    for b in (0, 1):
-        root = simp(sympy.sqrt(E[b] / E_r[b]))
-        for a in (0, 1):
-            basis = g[b] * g[a].T / E_r[a]
-            G0 += simp(root * J[b, a]) * basis
-            G1 += simp(root * J[b, a] * (kappa[a] - kappa_t[b])) * basis
-    inverse = invert_map(coords.eta1, coords.eta2, samples)
-    to_eta = {THETA[0]: ETA1, THETA[1]: ETA2}
-    functions, eta_samples = {}, (eta_grid[..., 0], eta_grid[..., 1])
-    for b in (0, 1):
-        star_E, star_k = E_r[b].subs(to_eta, simultaneous=True), kappa[b].subs(to_eta, simultaneous=True)
-        if inverse is not None:
-            E_b, kt_b = (sympy.sympify(q).subs(inverse, simultaneous=True) for q in (E[b], kappa_t[b]))
-            tidy = lambda e: refine_on_domain(_simplify(refine_on_domain(_tidy(e), eta_samples, ETA)),  # noqa: E731
-                                              eta_samples, ETA)
-        else:
-            E_b, kt_b = E[b], kappa_t[b]  # keep theta: S_i quantities at eta(theta)
-            at_eta = {THETA[0]: coords.eta1, THETA[1]: coords.eta2}
-            star_E, star_k = E_r[b].subs(at_eta, simultaneous=True), kappa[b].subs(at_eta, simultaneous=True)
-            tidy = simp
-        ratio = tidy(sympy.sqrt(E_b / star_E))
-        functions[f"g{b + 1}(eta) (x) g^{b + 1}(eta)"] = ratio + Z * ratio * tidy(star_k - kt_b)
-    names = list(functions)
-    text = " + ".join(f"[{sympy.sstr(functions[k])}] {k}" for k in names) + " + n(eta) (x) n(eta)"
-    return {"symbolic_tensors": (G0, G1), "G1_functions": functions, "G1_text": "G_1 = " + text,
-            "G1_variables": "eta" if inverse is not None else "theta",
-            "inverse_map": None if inverse is None else {str(k): v for k, v in inverse.items()}}
