@@ -262,16 +262,24 @@ class Fourier:
         return n
 
 
-def predict_modes(modes: np.ndarray, tol: float) -> float:
-    """Number of modes needed for ``modes[k] <= tol``, from their geometric decay."""
-    m = np.log(np.maximum(modes, 1e-300))
-    k = np.arange(m.size)
-    half = k >= m.size // 2
-    slope, offset = np.polyfit(k[half], m[half], 1)
-    if m[-1] <= np.log(tol):
-        return float(m.size)
+def predict_modes(modes: np.ndarray, tol: float, floor: float = 0.0) -> float:
+    """Number of modes needed for ``modes[k] <= tol``, from the decay of those above ``floor``.
+
+    ``floor`` is the noise level of the coefficients (of a pilot run at loose tolerance):
+    the geometric decay seen above it is extrapolated down to ``tol``.
+    """
+    visible = np.nonzero(modes > max(floor, tol))[0]
+    if visible.size == 0:
+        return 1.0
+    last = int(visible[-1])
+    if last < modes.size - 2 and floor <= tol:
+        return float(last + 2)  # resolved within the pilot
+    use = visible[visible >= last // 2]
+    if use.size < 3:  # a polynomial of low degree in this direction
+        return float(last + 3)
+    slope, offset = np.polyfit(use, np.log(modes[use]), 1)
     if slope >= -1e-3:
-        return 2.0 * m.size
+        return 2.0 * modes.size
     return float((np.log(tol) - offset) / slope)
 
 

@@ -187,7 +187,8 @@ def build_fans(evaluate, specs: list[tuple[str, int, float | None, float]], boun
         basis = Fourier(s_lo, period) if period else Chebyshev((s_lo - margin - drift, s_hi + margin + drift))
         n_t, n_xi = resolution or (33, 16 if period else 17)
         fans.append(_Fan(FanSpec(family, tau, np.empty(0)), Chebyshev(tuple(bounds[tau])), basis, n_t, n_xi))
-    pilot = LeafSystem(evaluate, bounds, kappa_scale, max(rtol, 1e-9), watch)
+    pilot_rtol = max(rtol, 1e-9)
+    pilot = LeafSystem(evaluate, bounds, kappa_scale, pilot_rtol, watch)
     _cover(pilot, fans, bounds)
     for f in fans:
         if isinstance(f.xi_basis, Fourier):
@@ -195,8 +196,9 @@ def build_fans(evaluate, specs: list[tuple[str, int, float | None, float]], boun
                                                                           f.xi_basis.nodes(f.n_xi))])[0])]
         if resolution is None:  # predicted sizes from the pilot's coefficients (noise floor ~ its tolerance)
             C = np.abs(f.fit().coef) / f.xi_basis.span
-            f.n_t = min(Chebyshev.size(int(1.1 * predict_modes(C.max(1), TAIL)) + 4), MAX_NODES)
-            need = int(1.1 * predict_modes(f.xi_basis.modes(C.max(0)), TAIL)) + 4
+            floor = 30 * pilot_rtol
+            f.n_t = min(Chebyshev.size(int(1.1 * predict_modes(C.max(1), TAIL, floor)) + 4), MAX_NODES)
+            need = int(1.1 * predict_modes(f.xi_basis.modes(C.max(0)), TAIL, floor)) + 4
             f.n_xi = min(f.xi_basis.size(need), MAX_NODES - isinstance(f.xi_basis, Fourier))
         f.parts = []
     final = LeafSystem(evaluate, bounds, kappa_scale, rtol, watch)

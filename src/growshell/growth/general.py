@@ -263,7 +263,7 @@ def _seam(G0, G1, periodic, scale) -> dict | None:
     return None if not jumps else _verdict({"max_jump_relative": max(jumps)})
 
 
-def design_general(case, grid, timings=None, net_info=None, samples=None, resolution=None):
+def design_general(case, grid, timings=None, net_info=None, samples=None, resolution=None, strict=True):
     """Design the growth tensor of ``case`` by the general scheme (``Eq:GT2``).
 
     Parameters
@@ -277,6 +277,9 @@ def design_general(case, grid, timings=None, net_info=None, samples=None, resolu
         :func:`growshell.growth.design.sample_surfaces` output, to avoid sampling twice.
     resolution : (n_t, n_xi), optional
         Fixed resolution of the numeric change of variables (convergence studies).
+    strict : bool
+        Raise :class:`~growshell.growth.design.SelfCheckError` when a check fails (False:
+        return the design with its failed checks, for convergence studies).
 
     Returns
     -------
@@ -372,7 +375,8 @@ def design_general(case, grid, timings=None, net_info=None, samples=None, resolu
         fields={"eta1": eta[..., 0], "eta2": eta[..., 1]},
         surfaces={"reference": ref.r, "target": tgt.r, "intermediate": si.r}, checks=result_checks,
         timings=timings, reference=reference, target=target, extra=extra)
-    _require_passed(result)
+    if strict:
+        _require_passed(result)
     return result
 
 
