@@ -8,7 +8,7 @@ import sympy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from growshell.errors import ChangeOfVariablesError, UmbilicPointError
+from growshell.errors import UmbilicPointError
 from growshell.expressions import THETA1 as t1
 from growshell.expressions import THETA2 as t2
 from growshell.geometry import ParametricSurface
@@ -132,8 +132,7 @@ def test_sphere_and_plane_targets_are_umbilic():
 
 
 def test_isolated_umbilic_in_domain():
-    # the monkey-saddle-like z = (x^3 - 3 x y^2)/3 ... simpler: an ellipsoid has umbilics; use one of revolution's pole
+    """The triaxial ellipsoid (3, 2, 1) has an umbilic at theta = (-0.456, 0.912) in this parametrisation."""
     ellipsoid = (3 * sin(t2) * cos(t1 + t2 / 2), 2 * sin(t2) * sin(t1 + t2 / 2), cos(t2))
-    # umbilics of the triaxial ellipsoid lie in the plane y = 0: choose a domain around one of them
-    with pytest.raises((UmbilicPointError, ChangeOfVariablesError)):
+    with pytest.raises(UmbilicPointError, match=r"umbilic point in the domain near theta = \(-0\.4"):
         design_numeric(ellipsoid, ((-0.9, 0.9), (0.2, 1.2)), n=41)

@@ -14,11 +14,12 @@ from growshell.errors import ChangeOfVariablesError, UmbilicPointError
 from growshell.expressions import THETA1, THETA2
 from growshell.growth import Z
 from growshell.growth.design import design
-from growshell.growth.general import _parts, deformation_F0, growth_tensor, intermediate_growth
+from growshell.growth.general import _parts, deformation_F0, growth_tensor, intermediate_growth, rotation_Q
 
 pi, sqrt, cosh, asinh = sympy.pi, sympy.sqrt, sympy.cosh, sympy.asinh
 eta1, eta2 = sympy.symbols("eta1 eta2", real=True)
 CHECKS = ("eta_net", "QG", "stress_free", "metric")
+R32 = sympy.Rational(3, 2)
 
 
 def example(name: str) -> str:
@@ -43,9 +44,12 @@ def tendril():
     return design(parse_case(example("pumpkin-tendril"), source="tendril.toml"), grid=(101, 101))
 
 
-def worst(d, keys=CHECKS):
-    return max(v for k in keys for v in d.checks[k].values() if isinstance(v, float) and k != "tolerance"
-               and v != d.checks[k]["tolerance"] and not (k == "stress_free" and v == d.checks[k]["min_det_A0"]))
+RESIDUALS = {"eta_net": ("max_F_relative", "max_M_relative"), "QG": ("residual", "Q_orthogonality"),
+             "stress_free": ("C0_minus_I", "C1"), "metric": ("order0", "order1")}
+
+
+def worst(d) -> float:
+    return max(d.checks[check][key] for check, keys in RESIDUALS.items() for key in keys)
 
 
 def test_cereus_analytic_map_at_round_off(cereus):
@@ -91,8 +95,6 @@ def test_cereus_G1_matches_paper_Eq_G1e1(cereus):
     assert cereus.extra["G1_text"].startswith("G_1 = [")
 
 
-R32 = sympy.Rational(3, 2)
-
 
 def test_cereus_F0_matches_paper_Eq_F0e1(cereus):
     """Eq:F0e1 (the paper's F0 of the helicoid) from Eq:FG0 with the case file's map."""
@@ -106,17 +108,12 @@ def test_cereus_F0_matches_paper_Eq_F0e1(cereus):
     g_up1, g_up2 = ref.g1 / R0**2, ref.g2
     for Zv in (0.0, 0.01, 0.02):
         paper = (2 / (np.pi * root) * outer(si.g1, g_up1) + (1 + Zv / R0) * outer(si.g1, g_up2)
-                 - 2 / (np.pi * (Zv / R0 + 1) * root) * outer(si.g2, g_up1) + outer(si.g2, g_up2) + outer(si.n, ref.n))
+                 - 2 / (np.pi * (Zv / R0 + 1) * root) * outer(si.g2, g_up1) + outer(si.g2, g_up2)
+                 + outer(si.n, ref.n))
         np.testing.assert_allclose(deformation_F0(parts, Zv), paper, atol=1e-12)
         # Eq:QG with the exact Eq:GT2 and Eq:G1
-        Q = np.einsum("...ij->...ij", intermediate_growth(parts, Zv) @ deformation_F0(parts, Zv))
-        assert np.allclose(Q, _rotation(parts) @ growth_tensor(parts, Zv), atol=1e-12)
-
-
-def _rotation(parts):
-    from growshell.growth.general import rotation_Q
-
-    return rotation_Q(parts)
+        left = intermediate_growth(parts, Zv) @ deformation_F0(parts, Zv)
+        np.testing.assert_allclose(left, rotation_Q(parts) @ growth_tensor(parts, Zv), atol=1e-12)
 
 
 def test_G_exact_expands_to_G0_G1(cereus, tendril):
@@ -167,9 +164,12 @@ def test_identity_map_reproduces_special_case():
     np.testing.assert_allclose(general.G1, special.G1, atol=1e-12)
 
 
+NOT_LINES = r"^c\.toml: change_of_variables\.eta{0}: the curves eta{0} = const are not lines of curvature"
+
+
 @pytest.mark.parametrize("e1, e2, match", [
-    ("asinh(theta1)/pi + theta2", "-asinh(2*theta1)/pi + theta2", r"^c\.toml: change_of_variables\.eta1: the curves eta1 = const are not lines of curvature"),
-    ("asinh(2*theta1)/pi + theta2", "theta2", r"^c\.toml: change_of_variables\.eta2: the curves eta2 = const are not lines of curvature"),
+    ("asinh(theta1)/pi + theta2", "-asinh(2*theta1)/pi + theta2", NOT_LINES.format(1)),
+    ("asinh(2*theta1)/pi + theta2", "theta2", NOT_LINES.format(2)),
     ("-asinh(2*theta1)/pi + theta2", "asinh(2*theta1)/pi + theta2", r"Jacobian .* is negative .*swap"),
     ("asinh(2*theta1)/pi + theta2", "2*asinh(2*theta1)/pi + 2*theta2", r"Jacobian .* vanishes"),
     ("sqrt(theta1 - 1)", "theta2", r"change_of_variables\.eta1: not a finite real number"),
@@ -189,7 +189,8 @@ def _general_case(target, theta1=(0.0, 1.0), theta2=(0.5, 1.5)):
 
 
 def test_sphere_target_is_umbilic():
-    case = _general_case(["2*sin(theta2)*cos(theta1 + theta2)", "2*sin(theta2)*sin(theta1 + theta2)", "2*cos(theta2)"])
+    sphere = ["2*sin(theta2)*cos(theta1 + theta2)", "2*sin(theta2)*sin(theta1 + theta2)", "2*cos(theta2)"]
+    case = _general_case(sphere)
     with pytest.raises(UmbilicPointError, match="target.position: every point is umbilic.*sphere"):
         design(case, grid=(11, 11))
 
@@ -199,8 +200,16 @@ def test_plane_target_is_umbilic():
         design(_general_case(["theta1 + theta2/2", "theta2", "0"]), grid=(11, 11))
 
 
+def test_curvature_lines_leaving_into_undefined_target():
+    """Leaves of a helicoid-like target leave through theta2 = 0.5 where sqrt(theta2 - 0.45) ends."""
+    target = ["2*theta1/pi*sin(pi*theta2)", "2*theta1/pi*cos(pi*theta2)", "theta2 + sqrt(theta2 - 0.45)/10"]
+    case = _general_case(target, theta1=(0.0, np.pi), theta2=(0.5, 4.0))
+    with pytest.raises(ChangeOfVariablesError, match="not a finite regular surface .*Omega_r\\* cannot be formed"):
+        design(case, grid=(21, 21))
+
+
 def test_ellipsoid_umbilic_in_domain():
-    case = _general_case(["3*sin(theta2)*cos(theta1 + theta2/2)", "2*sin(theta2)*sin(theta1 + theta2/2)", "cos(theta2)"],
-                         theta1=(-0.9, 0.9), theta2=(0.2, 1.2))
+    ellipsoid = ["3*sin(theta2)*cos(theta1 + theta2/2)", "2*sin(theta2)*sin(theta1 + theta2/2)", "cos(theta2)"]
+    case = _general_case(ellipsoid, theta1=(-0.9, 0.9), theta2=(0.2, 1.2))
     with pytest.raises(UmbilicPointError, match="umbilic point in the domain near theta"):
         design(case, grid=(41, 41))

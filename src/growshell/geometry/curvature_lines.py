@@ -518,8 +518,9 @@ class LeafSystem:
         w = self.watch
         if w.bad_at is not None:
             raise ChangeOfVariablesError(
-                "target.position: lines of curvature through the domain run into points where the target is not a "
-                f"finite regular surface, at {_where(w.bad_at)}: they cannot be used as coordinates")
+                "target.position: the lines of curvature through the domain, continued beyond it towards their "
+                "seed lines, reach points where the target formula is not a finite regular surface "
+                f"({_where(w.bad_at)}): Omega_r* cannot be formed; shrink the domain or give [change_of_variables]")
         if w.gap < TOL.umbilic:
             raise UmbilicPointError(
                 f"target.position: umbilic point near the domain (kappa1 = kappa2 = {w.kappa:.6g}) on a line of "

@@ -220,7 +220,8 @@ def build_fans(evaluate, specs: list[tuple[str, int, float | None, float]], boun
                 raise ChangeOfVariablesError(
                     f"target.position: could not resolve the {f.spec.family} lines of curvature (tails "
                     f"{tail_t:.2g}, {tail_xi:.2g} with {f.n_t} x {f.n_xi} nodes); the target may be close to an "
-                    f"umbilic point (smallest (kappa1 - kappa2)/kappa = {watch.gap:.3g} at theta = ({watch.gap_at[0]:.6g}, {watch.gap_at[1]:.6g}))")
+                    f"umbilic point (smallest (kappa1 - kappa2)/kappa = {watch.gap:.3g} at theta = "
+                    f"({watch.gap_at[0]:.6g}, {watch.gap_at[1]:.6g}))")
             if tail_t > TAIL:
                 f.n_t = min(2 * f.n_t - 1, MAX_NODES)
             if tail_xi > TAIL:
@@ -261,7 +262,7 @@ class AnalyticCoordinates:
 
 @dataclass(frozen=True)
 class CurvatureLineCoordinates:
-    """Numeric curvature-line coordinates (normalisation: :mod:`growshell.geometry.curvature_lines`).
+    """Numeric curvature-line coordinates (construction and normalisation: the module notes).
 
     Attributes
     ----------
@@ -384,9 +385,9 @@ def numeric_coordinates(target, sample, bounds, periodic=(False, False), resolut
     cells = umbilic_cells(E, F, G, L, M, N, W)
     if cells.any():
         i, j = np.argwhere(cells)[0]
-        t = [0.5 * (sample.theta1[i, j] + sample.theta1[i + 1, j + 1]), 0.5 * (sample.theta2[i, j] + sample.theta2[i + 1, j + 1])]
+        t1, t2 = (0.5 * (q[i, j] + q[i + 1, j + 1]) for q in (sample.theta1, sample.theta2))
         raise UmbilicPointError(
-            f"target.position: umbilic point in the domain near theta = ({t[0]:.6g}, {t[1]:.6g}) (the principal "
+            f"target.position: umbilic point in the domain near theta = ({t1:.6g}, {t2:.6g}) (the principal "
             "directions turn around it; smallest (kappa1 - kappa2)/kappa nearby "
             f"{np.nanmin(gap[i:i + 2, j:j + 2]):.3g}): lines of curvature cannot serve as coordinates there; "
             "choose a domain free of umbilic points")
@@ -471,7 +472,8 @@ def _level_set_defect(target, gradient: np.ndarray) -> np.ndarray:
     frame = np.stack([target.g1, target.g2], -2)
     tp = np.einsum("...ab,...bi,...i->...a", inv, frame, Tp)  # parameter components of T'
     L, M, N = target.second_fundamental_form
-    II = L * t[..., 0] * tp[..., 0] + M * (t[..., 0] * tp[..., 1] + t[..., 1] * tp[..., 0]) + N * t[..., 1] * tp[..., 1]
+    II = (L * t[..., 0] * tp[..., 0] + M * (t[..., 0] * tp[..., 1] + t[..., 1] * tp[..., 0])
+          + N * t[..., 1] * tp[..., 1])
     with np.errstate(all="ignore"):
         return np.abs(II) / (np.einsum("...i,...i->...", T, T) * curvature_scale(target))
 
@@ -489,8 +491,8 @@ def check_coordinates(coords, target, eta: np.ndarray, J: np.ndarray, mask: np.n
     for k in (0, 1):
         bad = ~(np.isfinite(eta[..., k]) & np.all(np.isfinite(J[..., k, :]), -1)) & keep
         if bad.any():
-            raise ChangeOfVariablesError(
-                f"{source}.eta{k + 1}: not a finite real number at {_where(target, np.unravel_index(np.argmax(bad), bad.shape))}")
+            at = np.unravel_index(np.argmax(bad), bad.shape)
+            raise ChangeOfVariablesError(f"{source}.eta{k + 1}: not a finite real number at {_where(target, at)}")
     det = np.linalg.det(J)
     size = np.abs(J).reshape(J.shape[:-2] + (4,)).max(-1) ** 2
     relative = np.where(keep, det / size, np.inf)

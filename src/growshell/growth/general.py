@@ -115,7 +115,8 @@ class ShellParts:
     def star(self):
         """``(E*, kappa*, g_beta(eta), g^beta(eta), n(eta))`` of S_i."""
         E_s, kappa_s = _net(self.intermediate)
-        return E_s, kappa_s, (self.intermediate.g1, self.intermediate.g2), _dual(self.intermediate), self.intermediate.n
+        si = self.intermediate
+        return E_s, kappa_s, (si.g1, si.g2), _dual(si), si.n
 
 
 def _z(Z, shape):
@@ -252,15 +253,14 @@ def _verdict(values: dict, tol: float = TOL.self_check, keys=None) -> dict:
 
 
 def _seam(G0, G1, periodic, scale) -> dict | None:
-    """Continuity of G across the seam of each closed theta direction (relative)."""
+    """Continuity of G across the seam of each closed theta direction, relative to |G0|."""
     jumps = []
-    for axis, closed in enumerate(periodic):
-        if closed:
-            a, b = (np.take(G, 0, axis) for G in (G0, G1)), (np.take(G, -1, axis) for G in (G0, G1))
-            (a0, a1), (b0, b1) = a, b
-            size = _frobenius(a0)
-            jumps.append(float(np.max(np.maximum(_frobenius(a0 - b0), _frobenius(a1 - b1) / scale) / size)))
-    return None if not jumps else _verdict({"max_jump_relative": max(jumps)})
+    for axis in (k for k in (0, 1) if periodic[k]):
+        first, last = (np.take(G0, i, axis) for i in (0, -1)), (np.take(G1, i, axis) for i in (0, -1))
+        (a0, b0), (a1, b1) = first, last
+        jump = np.maximum(_frobenius(a0 - b0), _frobenius(a1 - b1) / scale) / _frobenius(a0)
+        jumps.append(float(np.max(jump)))
+    return _verdict({"max_jump_relative": max(jumps)}) if jumps else None
 
 
 def design_general(case, grid, timings=None, net_info=None, samples=None, resolution=None, strict=True):
@@ -284,8 +284,15 @@ def design_general(case, grid, timings=None, net_info=None, samples=None, resolu
     Returns
     -------
     GrowthDesign
-        ``scheme = "general"``; fields ``eta1, eta2``; surfaces ``reference, target,
-        intermediate``; checks ``eta_net, QG, stress_free, metric, validity`` (and ``seam``).
+        ``scheme = "general"``; ``G0, G1`` (n1, n2, 3, 3) of ``Eq:GT2``; fields ``eta1, eta2``;
+        surfaces ``reference, target, intermediate`` (n1, n2, 3); checks ``target_net``,
+        ``eta_net`` (F, M of ``x*(eta)``), ``QG`` (``Eq:QG``), ``stress_free`` (``C^(0) - I``,
+        ``C^(1)``), ``metric``, ``validity`` (and ``seam`` for a closed direction,
+        ``warnings``); extra ``change_of_variables`` ("analytic" | "numeric"),
+        ``normalisation``, ``coordinates`` (the map: ``(theta1, theta2) -> (eta, J)``),
+        ``coordinates_report``, ``periodic``, ``omega_star`` (eta on the grid: the net of
+        Omega_r*), ``G_exact``, ``metric_field``, and for an analytic map ``symbolic_tensors``,
+        ``G1_functions``, ``G1_text``, ``G1_variables``, ``inverse_map``.
     """
     from growshell.growth.design import GrowthDesign, _margins, _require_passed, _warnings, sample_surfaces
 
@@ -385,8 +392,8 @@ ETA = (ETA1, ETA2)
 
 
 def _tidy(expr: sympy.Expr) -> sympy.Expr:
-    """``asinh(sinh(a)) -> a`` and alike, valid for real ``a``."""
-    pairs = ((sympy.asinh, sympy.sinh), (sympy.atan, sympy.tan), (sympy.atanh, sympy.tanh), (sympy.log, sympy.exp))
+    """``asinh(sinh(a)) -> a``, ``atanh(tanh(a)) -> a``, ``log(exp(a)) -> a`` (valid for real ``a``)."""
+    pairs = ((sympy.asinh, sympy.sinh), (sympy.atanh, sympy.tanh), (sympy.log, sympy.exp))
     for outer, inner in pairs:
         expr = expr.replace(lambda e, o=outer, i=inner: isinstance(e, o) and isinstance(e.args[0], i),
                             lambda e: e.args[0].args[0])
