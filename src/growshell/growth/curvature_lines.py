@@ -428,7 +428,7 @@ def numeric_coordinates(target, sample, bounds, periodic=(False, False), resolut
     coords = CurvatureLineCoordinates(tuple(fans), (eps1, eps1 * sigma), families,
                                       tuple(map(tuple, bounds)), tuple(periodic), tuple(excursion),
                                       watch.evaluations)
-    log.info("numeric change of variables: %s; %s", coords.normalisation, coords.report)
+    log.debug("numeric change of variables: %s; %s", coords.normalisation, coords.report)
     return coords
 
 

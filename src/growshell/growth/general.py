@@ -323,7 +323,7 @@ def design_general(case, grid, timings=None, net_info=None, samples=None, resolu
 
     start = time.perf_counter()
     check_regular(si, "intermediate surface s(eta) (the reference formula at eta)")
-    E_s, kappa_s = _net(si)
+    _, kappa_s = _net(si)
     check_thickness(kappa_s[..., 0], kappa_s[..., 1], case.thickness, "intermediate surface s(eta)", si)
     G0, G1 = first_order(parts)
     timings["numeric"] = time.perf_counter() - start
@@ -356,7 +356,8 @@ def design_general(case, grid, timings=None, net_info=None, samples=None, resolu
     timings["checks"] = time.perf_counter() - start
     warnings = _warnings(result_checks["validity"], theta1, theta2, poles)
     excursion = getattr(coords, "excursion", (0.0, 0.0))
-    result_checks["validity"]["leaf_excursion"] = [float(e) for e in excursion]
+    if coords.kind == "numeric":
+        result_checks["validity"]["leaf_excursion"] = [float(e) for e in excursion]
     if max(excursion) > EXCURSION_WARNING:
         warnings.append(
             "lines of curvature through the domain leave Omega_r before reaching their seed line; the target's "
