@@ -1,49 +1,69 @@
-"""The case file: TOML -> validated, frozen dataclasses.
+"""Case files: a TOML description of one shape-programming problem.
 
-Schema (a contract with users' scripts; see the README, "Case file")::
+:func:`load_case` and :func:`parse_case` read the schema below (a contract with users:
+the names are fixed) into frozen, hashable dataclasses, checking structure and values
+only; the geometry and growth modules check regularity, curvature lines, thinness.
 
-    name = "sweet-melon"                 # used in outputs
-    [domain]                             # the parameter region Omega_r
-    theta1 = [0.0, "pi"]                 # numbers or formulas of constants
+.. code-block:: toml
+
+    name = "sweet-melon"                   # [A-Za-z0-9_.-]+, used in file names
+    [domain]                               # the parameter region, numbers or constants
+    theta1 = [0.0, "pi"]
     theta2 = [0.0, 4.0]
-    [reference]                          # base surface S_r: s(theta1, theta2)
+    [reference]                            # base surface s(theta1, theta2)
     position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
-    [target]                             # target base surface S: x(theta1, theta2)
+    [target]                               # target base surface x(theta1, theta2)
     position = ["...", "...", "..."]
     [shell]
-    thickness = 0.02                     # 2h
-    [change_of_variables]                # optional: eta1, eta2 formulas in theta1, theta2
-    [simulation]                         # optional: see SimulationSettings
+    thickness = 0.02                       # 2h, a positive number or constant
+    [change_of_variables]                  # optional: eta1, eta2 in theta1, theta2
+    eta1 = "asinh(2*theta1)/pi + theta2"
+    eta2 = "-asinh(2*theta1)/pi + theta2"
+    [simulation]                           # optional, every key optional
+    elements = [40, 16, 1]                 # along theta1, theta2, thickness
+    order = 3                              # >= 1; max_steps = 50 also a positive int
+    youngs_modulus = 906512.0              # > 0; tolerance = 1e-8 also > 0
+    poisson_ratio = 0.4995                 # in (-1, 0.5); so is initial_poisson_ratio
+    incompressible = false
+    path = "compressible-start"            # or "direct"
 
-Formulas are parsed by :mod:`growshell.expressions` (a whitelist, never ``eval``).
-Unknown tables or keys are errors.  Every error is a :class:`CaseFileError` (or its
-subclass :class:`ExpressionError`) with a one-line message ``"{file}: {field}: {problem}"``.
-Geometric validity (singular surfaces, curvature-line nets, thickness against curvature)
-is checked by the design, not here.
+Errors are :class:`~growshell.errors.CaseFileError` (or :class:`ExpressionError`), one
+line starting with the source: ``case.toml: shell.thickness: expected a positive number,
+found -0.1``.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import re
 import tomllib
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
+from dataclasses import dataclass, fields
+from typing import Any, Callable, NoReturn
 
 import sympy
 
 from growshell.errors import CaseFileError
-from growshell.expressions import parse_constant, parse_formula
+from growshell.expressions import THETA, parse_constant, parse_formula
 
 __all__ = ["Domain", "ChangeOfVariables", "SimulationSettings", "Case", "load_case", "parse_case"]
 
-_NAME = re.compile(r"^[A-Za-z0-9_.-]{1,100}$")
+MAX_CASE_BYTES = 1_000_000   #: largest case file read
+PATHS = ("compressible-start", "direct")   #: values of ``simulation.path``
+_NAME = re.compile(r"[A-Za-z0-9_.-]{1,100}")
 
 
 @dataclass(frozen=True)
 class Domain:
-    """The parameter region Omega_r = [theta1] x [theta2], numeric and exact bounds."""
+    """The parameter region ``[theta1_lo, theta1_hi] x [theta2_lo, theta2_hi]``.
+
+    Attributes
+    ----------
+    theta1, theta2 : tuple of float
+        Numeric bounds ``(lo, hi)`` with ``lo < hi``.
+    theta1_exact, theta2_exact : tuple of sympy.Expr
+        The same bounds exactly, e.g. ``(0, pi)``.
+    """
 
     theta1: tuple[float, float]
     theta2: tuple[float, float]
@@ -53,7 +73,7 @@ class Domain:
 
 @dataclass(frozen=True)
 class ChangeOfVariables:
-    """An analytic change of variables theta -> eta (``Eq:Transformation1``)."""
+    """The new parameters ``eta1, eta2`` as functions of ``THETA1, THETA2``."""
 
     eta1: sympy.Expr
     eta2: sympy.Expr
@@ -61,22 +81,26 @@ class ChangeOfVariables:
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """The ``[simulation]`` table as written; ``None`` where the file is silent.
+    """The ``[simulation]`` table exactly as written; ``None`` where a key is absent.
 
     Attributes
     ----------
-    elements : (int, int, int) or None
-        Elements along theta1, theta2 and the thickness.
+    elements : tuple of 3 int or None
+        Elements along theta1, theta2 and the thickness (positive).
     order : int or None
-        Polynomial order of the finite elements.
-    youngs_modulus, poisson_ratio : float or None
+        Polynomial order, at least 1.
+    youngs_modulus : float or None
+        Positive.
+    poisson_ratio, initial_poisson_ratio : float or None
+        In the open interval (-1, 0.5).
     incompressible : bool or None
-        Exactly incompressible mixed displacement-pressure formulation.
+        Use the exactly incompressible (mixed) formulation.
     path : str or None
-        ``"compressible-start"`` or ``"direct"``.
-    initial_poisson_ratio : float or None
+        One of :data:`PATHS`.
     max_steps : int or None
+        Positive.
     tolerance : float or None
+        Positive.
     """
 
     elements: tuple[int, int, int] | None = None
@@ -92,7 +116,22 @@ class SimulationSettings:
 
 @dataclass(frozen=True)
 class Case:
-    """A validated case file."""
+    """One case file.
+
+    Attributes
+    ----------
+    name : str
+        Name used in output file names.
+    source : str
+        File path as given, or ``"<string>"``; the prefix of messages.
+    domain : Domain
+    reference, target : tuple of 3 sympy.Expr
+        Base surfaces ``s(theta1, theta2)`` and ``x(theta1, theta2)`` in THETA1, THETA2.
+    thickness : float
+        The thickness ``2h`` (positive).
+    change_of_variables : ChangeOfVariables or None
+    simulation : SimulationSettings or None
+    """
 
     name: str
     source: str
@@ -104,185 +143,206 @@ class Case:
     simulation: SimulationSettings | None = None
 
 
-_TABLES = {
-    "domain": {"theta1", "theta2"},
-    "reference": {"position"},
-    "target": {"position"},
-    "shell": {"thickness"},
-    "change_of_variables": {"eta1", "eta2"},
-    "simulation": {f for f in SimulationSettings.__dataclass_fields__},
-}
-_REQUIRED = ("domain", "reference", "target", "shell")
-_PATHS = ("compressible-start", "direct")
+_TABLES = {"domain": ("theta1", "theta2"), "reference": ("position",),
+           "target": ("position",), "shell": ("thickness",),
+           "change_of_variables": ("eta1", "eta2"),
+           "simulation": tuple(f.name for f in fields(SimulationSettings))}
+_OPTIONAL = ("change_of_variables", "simulation")
+_POSITIVE, _RATIO = (lambda x: x > 0), (lambda x: -1 < x < 0.5)
+_NUMBERS = {"order": ("an integer >= 1", lambda n: n >= 1),
+            "max_steps": ("a positive integer", _POSITIVE),
+            "youngs_modulus": ("a positive number", _POSITIVE),
+            "tolerance": ("a positive number", _POSITIVE),
+            "poisson_ratio": ("a number in (-1, 0.5)", _RATIO),
+            "initial_poisson_ratio": ("a number in (-1, 0.5)", _RATIO)}
+
+
+def _show(value: Any) -> str:
+    """A TOML value as a user wrote it, short and on one line."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, (str, int, float, list)):
+        text = repr(value)
+        return text if len(text) <= 60 else text[:57] + "..."
+    return f"a {type(value).__name__}"   # TOML dates and times
 
 
 class _Reader:
-    """Validation helpers bound to one source, for messages ``{source}: {field}: ...``."""
+    """Validates the parsed TOML document of one case file."""
 
     def __init__(self, source: str):
         self.source = source
 
-    def fail(self, field: str, problem: str) -> None:
-        raise CaseFileError(f"{self.source}: {field}: {problem}")
+    def fail(self, message: str) -> NoReturn:
+        raise CaseFileError(" ".join(f"{self.source}: {message}".splitlines()))
 
-    def table(self, data: dict, name: str, required: bool) -> dict | None:
-        if name not in data:
-            if required:
-                self.fail(f"[{name}]", "missing table")
-            return None
-        table = data[name]
+    def table(self, doc: dict, name: str) -> dict | None:
+        """The table ``[name]`` (None if optional and absent), keys checked."""
+        if name not in doc:
+            if name in _OPTIONAL:
+                return None
+            self.fail(f"missing table [{name}]")
+        table, allowed = doc[name], _TABLES[name]
         if not isinstance(table, dict):
-            self.fail(name, f"expected a table [{name}], found {_kind(table)}")
-        allowed = _TABLES[name]
+            self.fail(f"{name}: expected a table [{name}], found {_show(table)}")
         for key in table:
             if key not in allowed:
-                self.fail(f"{name}.{key}", f"unknown key '{key}' in [{name}] (allowed: {', '.join(sorted(allowed))})")
+                self.fail(f"unknown key {key!r} in [{name}] (allowed: {', '.join(allowed)})")
+        if name != "simulation":
+            for key in allowed:
+                if key not in table:
+                    self.fail(f"missing key {key!r} in [{name}]")
         return table
 
-    def key(self, table: dict, tname: str, key: str):
-        if key not in table:
-            self.fail(f"{tname}.{key}", f"missing key '{key}' in [{tname}]")
-        return table[key]
+    def name(self, doc: dict) -> str:
+        if "name" not in doc:
+            self.fail("missing key 'name' (a name for the outputs, e.g. name = \"melon\")")
+        name = doc["name"]
+        if not isinstance(name, str) or not _NAME.fullmatch(name) or set(name) == {"."}:
+            self.fail("name: expected 1 to 100 letters, digits, '_', '.' or '-' (it is used "
+                      f"in file names), found {_show(name)}")
+        return name
 
-    def interval(self, value, field: str) -> tuple[tuple[float, float], tuple[sympy.Expr, sympy.Expr]]:
+    def interval(self, value: Any, field: str) -> tuple[tuple[float, float], tuple]:
         if not isinstance(value, list) or len(value) != 2:
-            self.fail(field, f"expected a list of two bounds [lo, hi], found {_show(value)}")
+            self.fail(f"{field}: expected a list of two numbers [lo, hi], found {_show(value)}")
         (lo, lo_exact), (hi, hi_exact) = (
-            parse_constant(v, f"{field}[{i}]", source=self.source) for i, v in enumerate(value)
-        )
-        if not (math.isfinite(lo) and math.isfinite(hi)):
-            self.fail(field, f"bounds must be finite, found [{lo:g}, {hi:g}]")
+            parse_constant(v, f"{field}[{i}]", self.source) for i, v in enumerate(value))
         if not lo < hi:
-            self.fail(field, f"reversed or empty interval [{lo:g}, {hi:g}] (expected lo < hi)")
+            self.fail(f"{field}: reversed or empty interval [{lo!r}, {hi!r}]")
         return (lo, hi), (lo_exact, hi_exact)
 
-    def position(self, table: dict, tname: str) -> tuple[sympy.Expr, sympy.Expr, sympy.Expr]:
-        value = self.key(table, tname, "position")
-        field = f"{tname}.position"
+    def position(self, value: Any, field: str) -> tuple[sympy.Expr, sympy.Expr, sympy.Expr]:
         if not isinstance(value, list) or len(value) != 3:
-            found = f"{len(value)} components" if isinstance(value, list) else _show(value)
-            self.fail(field, f"expected 3 components [x, y, z], found {found}")
-        return tuple(parse_formula(v, f"{field}[{i}]", source=self.source) for i, v in enumerate(value))
+            self.fail(f"{field}: expected a list of 3 formulas [x, y, z], found {_show(value)}")
+        return tuple(parse_formula(v, f"{field}[{i}]", THETA, self.source)
+                     for i, v in enumerate(value))
 
-    def positive(self, value, field: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-            self.fail(field, f"expected a positive number, found {_show(value)}")
-        number, _ = parse_constant(value, field, source=self.source)
-        if not (math.isfinite(number) and number > 0):
-            self.fail(field, f"expected a positive number, found {number:g}")
+    def positive(self, value: Any, field: str) -> float:
+        number = None
+        if isinstance(value, (str, int, float)) and not isinstance(value, bool):
+            number = parse_constant(value, field, self.source)[0]
+        if number is None or not number > 0:
+            shown = _show(value) + (f" (= {number!r})" if isinstance(value, str) else "")
+            self.fail(f"{field}: expected a positive number, found {shown}")
         return number
 
-    def integer(self, value, field: str, minimum: int = 1) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            self.fail(field, f"expected an integer >= {minimum}, found {_show(value)}")
-        if value > 10**6:
-            self.fail(field, f"expected an integer <= 1000000, found {value}")
-        return value
-
-    def ratio(self, value, field: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(field, f"expected a number in (-1, 0.5), found {_show(value)}")
-        if not -1.0 < value < 0.5:
-            self.fail(field, f"expected a Poisson ratio in (-1, 0.5), found {value:g}")
-        return float(value)
+    def number(self, value: Any, field: str, kind: str, ok: Callable[[Any], bool]) -> Any:
+        """A TOML number (an int if ``kind`` names an integer) for which ``ok`` holds."""
+        types = int if "integer" in kind else (int, float)
+        if isinstance(value, bool) or not isinstance(value, types) or not (
+                math.isfinite(value) and ok(value)):
+            self.fail(f"{field}: expected {kind}, found {_show(value)}")
+        return value if "integer" in kind else float(value)
 
     def simulation(self, table: dict) -> SimulationSettings:
-        out: dict[str, Any] = {}
-        f = "simulation"
-        if "elements" in table:
-            value = table["elements"]
-            if not isinstance(value, list) or len(value) != 3:
-                self.fail(f"{f}.elements", f"expected [n_theta1, n_theta2, n_thickness], found {_show(value)}")
-            out["elements"] = tuple(self.integer(v, f"{f}.elements[{i}]") for i, v in enumerate(value))
-        if "order" in table:
-            out["order"] = self.integer(table["order"], f"{f}.order")
-        if "max_steps" in table:
-            out["max_steps"] = self.integer(table["max_steps"], f"{f}.max_steps")
-        for key in ("youngs_modulus", "tolerance"):
-            if key in table:
-                if isinstance(table[key], str):
-                    self.fail(f"{f}.{key}", f"expected a positive number, found {_show(table[key])}")
-                out[key] = self.positive(table[key], f"{f}.{key}")
-        for key in ("poisson_ratio", "initial_poisson_ratio"):
-            if key in table:
-                out[key] = self.ratio(table[key], f"{f}.{key}")
-        if "incompressible" in table:
-            if not isinstance(table["incompressible"], bool):
-                self.fail(f"{f}.incompressible", f"expected true or false, found {_show(table['incompressible'])}")
-            out["incompressible"] = table["incompressible"]
-        if "path" in table:
-            if table["path"] not in _PATHS:
-                self.fail(f"{f}.path", f"expected one of {', '.join(_PATHS)}, found {_show(table['path'])}")
-            out["path"] = table["path"]
-        return SimulationSettings(**out)
+        values: dict[str, Any] = {}
+        for key, value in table.items():
+            field = f"simulation.{key}"
+            if key == "elements":
+                if not isinstance(value, list) or len(value) != 3:
+                    self.fail(f"{field}: expected a list of 3 positive integers (along "
+                              f"theta1, theta2, thickness), found {_show(value)}")
+                values[key] = tuple(self.number(v, f"{field}[{i}]", "a positive integer",
+                                                _POSITIVE) for i, v in enumerate(value))
+            elif key in _NUMBERS:
+                values[key] = self.number(value, field, *_NUMBERS[key])
+            elif key == "incompressible":
+                if not isinstance(value, bool):
+                    self.fail(f"{field}: expected true or false, found {_show(value)}")
+                values[key] = value
+            elif value not in PATHS:   # key == "path"
+                self.fail(f"{field}: expected one of {', '.join(map(repr, PATHS))}, "
+                          f"found {_show(value)}")
+            else:
+                values[key] = value
+        return SimulationSettings(**values)
 
-
-def _kind(value) -> str:
-    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
-            list: "a list", dict: "a table"}.get(type(value), type(value).__name__)
-
-
-def _show(value) -> str:
-    if isinstance(value, bool):
-        return str(value).lower()
-    if isinstance(value, str):
-        return repr(value)
-    if isinstance(value, dict):
-        return "a table"
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+    def case(self, doc: dict) -> Case:
+        for key in doc:
+            if key != "name" and key not in _TABLES:
+                what = f"table [{key}]" if isinstance(doc[key], dict) else f"key {key!r}"
+                later = " ([material] is reserved for a later version)" * (key == "material")
+                self.fail(f"unknown top-level {what} (allowed: name, "
+                          f"{', '.join(f'[{t}]' for t in _TABLES)}){later}")
+        name = self.name(doc)
+        domain = self.table(doc, "domain")
+        (t1, t1x), (t2, t2x) = (self.interval(domain[k], f"domain.{k}")
+                                for k in ("theta1", "theta2"))
+        reference = self.position(self.table(doc, "reference")["position"], "reference.position")
+        target = self.position(self.table(doc, "target")["position"], "target.position")
+        thickness = self.positive(self.table(doc, "shell")["thickness"], "shell.thickness")
+        cov, sim = self.table(doc, "change_of_variables"), self.table(doc, "simulation")
+        if cov is not None:
+            cov = ChangeOfVariables(*(parse_formula(
+                cov[k], f"change_of_variables.{k}", THETA, self.source) for k in ("eta1", "eta2")))
+        return Case(name, self.source, Domain(t1, t2, t1x, t2x), reference, target, thickness,
+                    change_of_variables=cov,
+                    simulation=None if sim is None else self.simulation(sim))
 
 
 def parse_case(text: str, source: str = "<string>") -> Case:
-    """Parse and validate the TOML text of a case file."""
+    """Parse the text of a case file.
+
+    Parameters
+    ----------
+    text : str
+        TOML text following the schema of this module.
+    source : str, optional
+        Where the text comes from, the prefix of every message.
+
+    Returns
+    -------
+    Case
+
+    Raises
+    ------
+    CaseFileError
+        For TOML syntax errors (with line and column), missing or unknown tables and
+        keys and bad values; :class:`~growshell.errors.ExpressionError` for formulas.
+    """
+    if not isinstance(text, str):
+        raise TypeError(f"parse_case expects a str, not {type(text).__name__}")
     reader = _Reader(source)
+    if len(text) > MAX_CASE_BYTES:
+        reader.fail(f"case file too large (more than {MAX_CASE_BYTES} characters)")
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise CaseFileError(f"{source}: TOML syntax error: {' '.join(str(error).split())}") from None
-    for key in data:
-        if key != "name" and key not in _TABLES:
-            where = f"[{key}]" if isinstance(data[key], dict) else key
-            reader.fail(where, f"unknown {'table' if isinstance(data[key], dict) else 'key'} '{key}' "
-                        f"(allowed: name, {', '.join(f'[{t}]' for t in _TABLES)})")
-    if "name" not in data:
-        reader.fail("name", "missing key 'name'")
-    name = data["name"]
-    if not isinstance(name, str) or not _NAME.match(name):
-        reader.fail("name", f"expected a name of letters, digits, '-', '_' or '.', found {_show(name)}")
-    tables = {t: reader.table(data, t, t in _REQUIRED) for t in _TABLES}
-    domain_table = tables["domain"]
-    (t1, t1_exact), (t2, t2_exact) = (
-        reader.interval(reader.key(domain_table, "domain", k), f"domain.{k}") for k in ("theta1", "theta2")
-    )
-    thickness = reader.positive(reader.key(tables["shell"], "shell", "thickness"), "shell.thickness")
-    change = None
-    if tables["change_of_variables"] is not None:
-        cv = tables["change_of_variables"]
-        change = ChangeOfVariables(*(
-            parse_formula(reader.key(cv, "change_of_variables", k), f"change_of_variables.{k}", source=source)
-            for k in ("eta1", "eta2")
-        ))
-    simulation = None if tables["simulation"] is None else reader.simulation(tables["simulation"])
-    return Case(
-        name=name,
-        source=source,
-        domain=Domain(t1, t2, t1_exact, t2_exact),
-        reference=reader.position(tables["reference"], "reference"),
-        target=reader.position(tables["target"], "target"),
-        thickness=thickness,
-        change_of_variables=change,
-        simulation=simulation,
-    )
+        doc = tomllib.loads(text.removeprefix("\ufeff"))
+    except tomllib.TOMLDecodeError as exc:
+        reader.fail(f"TOML syntax error: {exc}")
+    return reader.case(doc)
 
 
-def load_case(path: str | Path) -> Case:
-    """Read and validate a case file."""
-    path = Path(path)
+def load_case(path: str | os.PathLike) -> Case:
+    """Read and parse a case file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The TOML file (UTF-8).  Messages name it as given.
+
+    Returns
+    -------
+    Case
+
+    Raises
+    ------
+    CaseFileError
+        If the file cannot be read, is not UTF-8 text, or is not a valid case file
+        (see :func:`parse_case`).
+    """
+    reader = _Reader(os.fsdecode(path))
     try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CaseFileError(f"{path}: no such case file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise CaseFileError(f"{path}: cannot read the case file ({error.__class__.__name__})") from None
-    return parse_case(text, source=str(path))
+        with open(path, "rb") as stream:
+            data = stream.read(MAX_CASE_BYTES + 1)
+    except OSError as exc:
+        reader.fail(f"cannot read case file: {exc.strerror or exc}")
+    if len(data) > MAX_CASE_BYTES:
+        reader.fail(f"case file too large (more than {MAX_CASE_BYTES} bytes)")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        reader.fail(f"not a UTF-8 text file (invalid byte at offset {exc.start})")
+    return parse_case(text, reader.source)
