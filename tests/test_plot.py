@@ -94,3 +94,13 @@ def test_check_residuals_png(tmp_path, grid):
     out = plot_check_residuals(tmp_path / "residuals.png", t1, t2, residuals)
     width, height = png_size(out)
     assert width >= 1000 and height >= 800
+
+
+def test_change_of_variables_png(tmp_path):
+    from growshell.plot import plot_change_of_variables
+
+    theta1, theta2 = np.linspace(0, 3, 21), np.linspace(0, 4, 17)
+    T1, T2 = np.meshgrid(theta1, theta2, indexing="ij")
+    path = plot_change_of_variables(tmp_path / "cv.png", theta1, theta2, T1 + T2, T2 - 0.3 * T1)
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000

@@ -117,11 +117,9 @@ def _figures(design, directory: Path) -> list[str]:
                                   title=f"{case.name}: G^T G vs target shell metric")
         written.append("check_residuals.png")
     if "eta1" in design.fields:
-        T1, T2 = design.grid
-        plot.plot_parameter_domains(
-            directory / "parameter_domains.png",
-            {"Ω_r": (T1, T2), "Ω_r*": (design.fields["eta1"], design.fields["eta2"])},
-            labels=[("θ¹", "θ²"), ("η¹", "η²")], title=f"{case.name}: change of variables θ → η")
+        plot.plot_change_of_variables(
+            directory / "parameter_domains.png", design.theta1, design.theta2,
+            design.fields["eta1"], design.fields["eta2"], title=f"{case.name}: change of variables θ → η")
         written.append("parameter_domains.png")
     return written
 

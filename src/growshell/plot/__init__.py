@@ -3,6 +3,7 @@ parameter domain, 3D surfaces with their coordinate nets, parameter domains, res
 """
 
 from growshell.plot.figures import (
+    plot_change_of_variables,
     plot_check_residuals,
     plot_growth_functions,
     plot_parameter_domains,
@@ -10,6 +11,7 @@ from growshell.plot.figures import (
 )
 
 __all__ = [
+    "plot_change_of_variables",
     "plot_check_residuals",
     "plot_growth_functions",
     "plot_parameter_domains",

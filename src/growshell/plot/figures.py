@@ -340,3 +340,68 @@ def plot_check_residuals(path, theta1, theta2, residuals: Mapping[str, np.ndarra
     if title:
         fig.suptitle(title)
     return _save(fig, path)
+
+
+def plot_change_of_variables(path, theta1, theta2, eta1: np.ndarray, eta2: np.ndarray,
+                             net_lines: int = 16, title: str = "") -> Path:
+    """Omega_r and Omega_r* with the eta-net (the target's curvature lines), cf. the paper's Figs. 3, 6, 7.
+
+    Parameters
+    ----------
+    path : path-like
+        Output image.
+    theta1 : ndarray, shape (n1,)
+    theta2 : ndarray, shape (n2,)
+    eta1, eta2 : ndarray, shape (n1, n2)
+        The change of variables ``eta(theta)`` on the grid.
+    net_lines : int
+        About how many lines of each family to draw.
+
+    Notes
+    -----
+    Left, Omega_r: the faint theta-net and the eta-net as level curves, blue the
+    eta1-curves (eta2 = const), red the eta2-curves (eta1 = const).  Right, Omega_r*: the
+    image of the faint theta-net and the eta-net as axis-parallel lines clipped to the
+    region.
+    """
+    from matplotlib.patches import Polygon
+
+    T1, T2 = np.meshgrid(np.asarray(theta1, float), np.asarray(theta2, float), indexing="ij")
+    eta1, eta2 = (np.asarray(a, dtype=float) for a in (eta1, eta2))
+    if eta1.shape != T1.shape or eta2.shape != T1.shape:
+        raise ValueError(f"eta1, eta2 must have shape {T1.shape}, got {eta1.shape}, {eta2.shape}")
+
+    def levels(values):
+        return np.linspace(values.min(), values.max(), net_lines + 2)[1:-1]
+
+    fig = _new_figure(9.6, 4.6)
+    for k, (X, Y, labels) in enumerate(((T1, T2, THETA_LABELS), (eta1, eta2, ("η¹", "η²")))):
+        ax = fig.add_subplot(1, 2, k + 1)
+        bx = np.concatenate([X[:, 0], X[-1, :], X[::-1, -1], X[0, ::-1]])
+        by = np.concatenate([Y[:, 0], Y[-1, :], Y[::-1, -1], Y[0, ::-1]])
+        ax.fill(bx, by, color="0.95", zorder=0)
+        for j in _net_indices(X.shape[1], net_lines):
+            ax.plot(X[:, j], Y[:, j], color="0.75", lw=0.5, zorder=1)
+        for i in _net_indices(X.shape[0], net_lines):
+            ax.plot(X[i, :], Y[i, :], color="0.75", lw=0.5, zorder=1)
+        if k == 0:
+            ax.contour(T1, T2, eta2, levels=levels(eta2), colors=NET_COLOURS[0], linewidths=0.9, linestyles="solid")
+            ax.contour(T1, T2, eta1, levels=levels(eta1), colors=NET_COLOURS[1], linewidths=0.9, linestyles="solid")
+            ax.set_title("Ω_r with the η-net")
+        else:
+            clip = Polygon(np.column_stack([bx, by]), closed=True, transform=ax.transData, fill=False)
+            for value in levels(eta2):
+                line, = ax.plot([eta1.min(), eta1.max()], [value, value], color=NET_COLOURS[0], lw=0.9)
+                line.set_clip_path(clip)
+            for value in levels(eta1):
+                line, = ax.plot([value, value], [eta2.min(), eta2.max()], color=NET_COLOURS[1], lw=0.9)
+                line.set_clip_path(clip)
+            ax.set_title("Ω_r* with the η-net (grey: image of the θ-net)")
+        ax.plot(bx, by, color="black", lw=1.2)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel(labels[0])
+        ax.set_ylabel(labels[1])
+        _net_legend(ax, ("η¹", "η²"), loc="upper right")
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
