@@ -1,0 +1,50 @@
+"""Forward verification of a growth design by 3D nonlinear finite elements (NGSolve).
+
+The shell ``X = s(theta) + Z n(theta)``, ``0 <= Z <= 2h``, is meshed as the parameter box
+``Omega_r x [0, 2h]`` with structured hexahedra; the energy per parameter volume is
+``det(G gradX) W(grad(phi) (G gradX)^-1)`` with the exact reference map ``X`` (section 2.1,
+``Eq:Energyphi``), so the geometry is exact at any polynomial order.  The growth is applied
+in load steps ``G_s = I + s (G - I)``, ``0 <= s <= 1``, solved with a trust-region Newton
+method, and the grown base surface is compared with the target by a best rigid motion.
+
+This package does not import NGSolve on import: :func:`simulate_growth` and the NGSolve
+helpers load it on first use, so the rest of growshell works without the ``fem`` extra.
+
+Public API
+----------
+``GrowthProblem``, ``SimulationSettings``, ``SimulationResult``, ``settings_from_case``,
+``simulate_growth``, ``write_outputs``, ``Z`` (the thickness symbol), ``kabsch``,
+``shape_error``.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from growshell.fem.symbols import THETA1, THETA2, Z
+from growshell.fem.problem import (
+    DEFAULTS,
+    GrowthProblem,
+    SimulationResult,
+    SimulationSettings,
+    settings_from_case,
+)
+from growshell.fem.shape_error import kabsch, shape_error
+
+__all__ = [
+    "THETA1", "THETA2", "Z",
+    "DEFAULTS", "GrowthProblem", "SimulationSettings", "SimulationResult", "settings_from_case",
+    "simulate_growth", "write_outputs", "problem_from_design", "kabsch", "shape_error",
+]
+
+_LAZY = {
+    "simulate_growth": "growshell.fem.api",
+    "problem_from_design": "growshell.fem.api",
+    "write_outputs": "growshell.fem.outputs",
+}
+
+
+def __getattr__(name):  # NGSolve is imported only when a simulation is asked for
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,342 @@
+"""Forward simulation of a growth design: :func:`simulate_growth`.
+
+The growth path is followed on a coarser "path" discretisation (half the elements,
+order 3), whose end state is interpolated onto the final discretisation and re-solved to a
+tight tolerance with the requested material.  With ``path = "compressible-start"`` the
+path uses a compressible law (``initial_poisson_ratio``), which is legitimate because the
+designed target is stress-free, so its shape does not depend on the isotropic law; with
+``path = "direct"`` the requested law is used on every load step, nearly or exactly
+incompressible materials through the mixed displacement-pressure formulation solved by an
+augmented Lagrangian.  ``simulation.json`` records which path and formulations were used.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import sympy
+
+from growshell.errors import ConvergenceError, GrowshellError
+from growshell.fem.problem import DEFAULTS, GrowthProblem, SimulationResult, SimulationSettings
+from growshell.fem.reference import rename_symbols
+from growshell.fem.shape_error import bounding_box_diagonal, shape_error
+from growshell.fem.symbols import THETA1, THETA2
+
+__all__ = ["simulate_growth", "problem_from_design", "choose_supports", "NEARLY_INCOMPRESSIBLE"]
+
+log = logging.getLogger(__name__)
+
+#: Poisson ratios from which the direct path switches to the mixed formulation.
+NEARLY_INCOMPRESSIBLE = 0.45
+
+
+def problem_from_design(case, design, prefer_symbolic: bool = True) -> GrowthProblem:
+    """A :class:`GrowthProblem` from a ``growshell.case.Case`` and a ``GrowthDesign``
+    (symbolic ``G0 + Z G1`` when the design has it, else its tables)."""
+    from growshell.fem.symbols import Z
+
+    dom = case.domain
+    sym = None
+    if prefer_symbolic:
+        g0 = getattr(design, "G0_symbolic", None)
+        g1 = getattr(design, "G1_symbolic", None)
+        if g0 is not None and g1 is not None:
+            sym = sympy.Matrix(g0) + Z * sympy.Matrix(g1)
+    table = None
+    if sym is None:
+        table = (np.asarray(design.theta1), np.asarray(design.theta2), np.asarray(design.G0), np.asarray(design.G1))
+    return GrowthProblem(reference=case.reference, target=case.target,
+                         domain=(tuple(dom.theta1), tuple(dom.theta2)), thickness=case.thickness,
+                         growth_symbolic=sym, growth_table=table, name=getattr(case, "name", "shell"))
+
+
+# ---------------------------------------------------------------------------- helpers
+def _surface_function(exprs):
+    exprs = [rename_symbols(e) for e in exprs]
+    f = sympy.lambdify((THETA1, THETA2), exprs, modules="numpy")
+
+    def evaluate(a, b):
+        a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
+        return np.stack([np.broadcast_to(np.asarray(v, float), a.shape) for v in f(a, b)], axis=-1)
+
+    return evaluate
+
+
+def choose_supports(box, reference_fn, target_fn, candidates: int = 7):
+    """Three base vertices (i, j) spanning a large triangle in the reference and the target.
+
+    The supports (one vertex fixed, one held in two components, one in one component)
+    remove the rigid motions only, so they carry no load at an equilibrium.
+    """
+    n1, n2, _ = box.elements
+    imax = n1 - 1 if box.periodic else n1
+    I = np.unique(np.round(np.linspace(0, imax, min(candidates, imax + 1))).astype(int))
+    J = np.unique(np.round(np.linspace(0, n2, min(candidates, n2 + 1))).astype(int))
+    ii, jj = (a.ravel() for a in np.meshgrid(I, J, indexing="ij"))
+    t1 = box.t1[ii]
+    t2 = box.t2[jj]
+    P = reference_fn(t1, t2)
+    Q = target_fn(t1, t2)
+    dP = bounding_box_diagonal(P) or 1.0
+    dQ = bounding_box_diagonal(Q) or 1.0
+    combos = np.array(list(itertools.combinations(range(len(ii)), 3)))
+
+    def area(X):
+        a, b, c = X[combos[:, 0]], X[combos[:, 1]], X[combos[:, 2]]
+        return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+    score = np.minimum(area(P) / dP ** 2, area(Q) / dQ ** 2)
+    best = combos[int(np.argmax(score))]
+    # the fully fixed vertex: the one closest to the middle of the parameter domain
+    mid = np.array([0.5 * (box.t1[0] + box.t1[-1]), 0.5 * (box.t2[0] + box.t2[-1])])
+    order = sorted(best, key=lambda k: np.hypot(t1[k] - mid[0], t2[k] - mid[1]))
+    return [(int(ii[k]), int(jj[k])) for k in order]
+
+
+def _half(n: int, minimum: int) -> int:
+    return max(minimum, int(math.ceil(n / 2)))
+
+
+class _Stage:
+    """A recorded state of the growth: load parameter, model and a copy of its vector."""
+
+    def __init__(self, s, model, vec, phase):
+        self.s = float(s)
+        self.model = model
+        self.vec = vec
+        self.phase = phase
+
+
+# ---------------------------------------------------------------------------- main
+def simulate_growth(problem: GrowthProblem, settings: SimulationSettings | None = None, progress=None,
+                    out_dir: str | Path | None = None) -> SimulationResult:
+    """Simulate the growth of ``problem`` to full growth and measure the shape error.
+
+    Parameters
+    ----------
+    problem : GrowthProblem
+    settings : SimulationSettings, optional
+        Defaults: :data:`growshell.fem.DEFAULTS`.
+    progress : callable, optional
+        ``progress(s, info)`` after each accepted load step (``0 < s <= 1``) and once more
+        after the final solve (``info["phase"] == "final"``).
+    out_dir : path, optional
+        If given, all outputs are written there (atomically: a temporary sibling renamed
+        into place on success).
+
+    Raises
+    ------
+    ConvergenceError
+        A load step or the final solve does not converge (message: s reached, residual).
+    GrowshellError
+        The problem is invalid for a simulation (singular reference map, det G <= 0, ...).
+    """
+    import ngsolve as ngs
+
+    settings = settings or DEFAULTS
+    ngs.SetNumThreads(int(settings.threads))
+    with ngs.TaskManager():
+        result = _simulate(problem, settings, progress)
+    if out_dir is not None:
+        from growshell.fem.outputs import write_outputs
+        from growshell.io import atomic_output_dir
+
+        with atomic_output_dir(out_dir) as tmp:
+            write_outputs(result, tmp)
+    return result
+
+
+def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) -> SimulationResult:
+    import ngsolve as ngs
+
+    from growshell.fem.growthfield import GrowthField
+    from growshell.fem.mesh import auto_elements, box_mesh, is_closed_in_theta1
+    from growshell.fem.model import ShellModel
+    from growshell.fem.reference import reference_map
+    from growshell.fem.solver import GrowthLog, grow, solve_state
+
+    t_start = time.perf_counter()
+    timings = {}
+    refmap = reference_map(problem.reference)
+    growth = GrowthField.from_problem(problem)
+    ref_fn = _surface_function(problem.reference)
+    tgt_fn = _surface_function(problem.target)
+    periodic = is_closed_in_theta1(problem.reference, problem.domain)
+    order = settings.order
+    elements = settings.elements or auto_elements(problem.target, problem.domain, order, periodic,
+                                                  problem.thickness)
+    (a1, b1), (a2, b2) = problem.domain
+    T1, T2 = np.meshgrid(np.linspace(a1, b1, 41), np.linspace(a2, b2, 41), indexing="ij")
+    length = bounding_box_diagonal(tgt_fn(T1, T2).reshape(-1, 3))
+    ref_length = bounding_box_diagonal(ref_fn(T1, T2).reshape(-1, 3))
+    if not (length > 0 and math.isfinite(length)):
+        raise GrowshellError("the target surface has no finite extent")
+    mu, lam = settings.lame()
+    _, lam0 = settings.lame(settings.initial_poisson_ratio)
+    shift_unit = mu / ref_length ** 2
+    rho = settings.penalty_factor * mu
+    final_form = "mixed" if settings.incompressible else "displacement"
+    if settings.path == "direct":
+        path_form = "mixed" if (settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE) \
+            else "displacement"
+        path_lam = None if settings.incompressible else lam
+        final_form = path_form
+    else:
+        path_form = "displacement"
+        path_lam = lam0
+    path_order = settings.path_order or max(3, min(order, 3))
+    path_order = min(path_order, order)
+    path_elements = settings.path_elements or (_half(elements[0], 8 if periodic else 4), _half(elements[1], 4),
+                                               elements[2])
+    same_discretisation = (path_elements == tuple(elements) and path_order == order and path_form == final_form)
+    log.info("simulate %s: elements %s order %d (path %s order %d, %s), periodic=%s", problem.name, elements,
+             order, path_elements, path_order, settings.path, periodic)
+
+    # ---------------------------------------------------------------- path
+    t0 = time.perf_counter()
+    pbox = box_mesh(problem.domain, problem.thickness, path_elements, periodic=periodic)
+    supports = choose_supports(pbox, ref_fn, tgt_fn)
+    pmodel = ShellModel(pbox, refmap, growth, path_order, mu, formulation=path_form,
+                        pressure_order=settings.pressure_order, supports=supports, compile=settings.compile,
+                        length_scale=length)
+    timings["setup_path"] = time.perf_counter() - t0
+    stages: list[_Stage] = []
+    x = pmodel.gfu.vec
+    pmodel.set_growth(0.0)
+    pmodel.set_material(path_lam, rho if path_form == "mixed" else None)
+    if settings.record_states:
+        stages.append(_Stage(0.0, pmodel, x.CreateVector(), "path"))
+        stages[-1].vec.data = x
+
+    def record(s, vec):
+        if settings.record_states:
+            v = vec.CreateVector()
+            v.data = vec
+            stages.append(_Stage(s, pmodel, v, "path"))
+
+    glog = GrowthLog()
+    t0 = time.perf_counter()
+    end_tol = settings.tolerance if same_discretisation else min(settings.step_tolerance, 1e-7)
+    try:
+        grow(pmodel, x, lam=path_lam, rho=rho if path_form == "mixed" else None,
+             step_tol=settings.step_tolerance, final_tol=end_tol, max_steps=settings.max_steps,
+             max_newton=settings.max_newton, initial_step=settings.initial_step, max_step=settings.max_step,
+             min_step=settings.min_step, shift_unit=shift_unit, length=length, progress=progress,
+             record=record, glog=glog, phase="growth")
+    except KeyboardInterrupt:
+        raise
+    timings["path"] = time.perf_counter() - t0
+
+    # ---------------------------------------------------------------- final solve
+    t0 = time.perf_counter()
+    if same_discretisation:
+        fmodel = pmodel
+        fres_its = 0
+        final_info = {"newton_iterations": 0, "note": "path discretisation is the final one"}
+        fmodel.set_growth(1.0)
+        fres = solve_state(fmodel, x, settings.tolerance, settings.max_newton, shift_unit, length,
+                           rho if final_form == "mixed" else None)
+        xf = x
+    else:
+        fbox = box_mesh(problem.domain, problem.thickness, elements, periodic=periodic)
+        # supports only remove rigid motions: the held dofs keep their transferred values
+        fsup = choose_supports(fbox, ref_fn, tgt_fn)
+        fmodel = ShellModel(fbox, refmap, growth, order, mu, formulation=final_form,
+                            pressure_order=settings.pressure_order, supports=fsup, compile=settings.compile,
+                            length_scale=length)
+        timings["setup_final"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        fmodel.set_growth(1.0)
+        fmodel.u.Set(pmodel.u)
+        xf = fmodel.gfu.vec
+        fmodel.set_material(None if settings.incompressible else lam, rho if final_form == "mixed" else None)
+        fres = solve_state(fmodel, xf, settings.tolerance, max(settings.max_newton, 60), shift_unit, length,
+                           rho if final_form == "mixed" else None)
+        fres_its = fres.iterations
+        final_info = {"newton_iterations": fres.iterations}
+    if not fres.converged:
+        raise ConvergenceError(f"final solve at s = 1 did not converge ({fres.reason}): Newton correction "
+                               f"{fres.correction:.2e}, residual {fres.residual:.3e}")
+    timings["final"] = time.perf_counter() - t0
+    if progress is not None:
+        progress(1.0, {"phase": "final", "step": glog.steps, "newton": fres_its})
+    if settings.record_states:
+        v = xf.CreateVector()
+        v.data = xf
+        stages.append(_Stage(1.0, fmodel, v, "final"))
+
+    # ---------------------------------------------------------------- post-processing
+    t0 = time.perf_counter()
+    from growshell.fem.postprocess import base_sample, final_measures, sample_stage
+
+    base = base_sample(fmodel, xf, ref_fn, tgt_fn)
+    measures = final_measures(fmodel, xf)
+    err = shape_error(base["simulated"], base["target"])
+    nodes = base["node_mask"]
+    err_nodes = shape_error(base["simulated"][nodes], base["target"][nodes])
+    sampled = [sample_stage(st.model, st.vec, st.s, st.phase, ref_fn) for st in stages]
+    timings["postprocess"] = time.perf_counter() - t0
+    timings["total"] = time.perf_counter() - t_start
+
+    path_desc = {
+        "path": settings.path,
+        "growth_path": {
+            "formulation": path_form,
+            "material": ("incompressible" if path_lam is None else
+                         f"compressible, nu = {settings.initial_poisson_ratio if settings.path != 'direct' else settings.poisson_ratio}"),
+            "elements": list(path_elements), "order": path_order, "dofs": int(pmodel.fes.ndof),
+        },
+        "final_solve": {
+            "formulation": final_form,
+            "material": "incompressible" if settings.incompressible else f"compressible, nu = {settings.poisson_ratio}",
+            "elements": list(elements), "order": order, "dofs": int(fmodel.fes.ndof),
+        },
+    }
+    summary = {
+        "name": problem.name,
+        "path_used": settings.path,
+        "path": path_desc,
+        "mesh": {"elements": list(elements), "order": order, "periodic_theta1": bool(periodic),
+                 "dofs": int(fmodel.fes.ndof), "free_coupling_dofs": int(fmodel.freedofs.NumSet()),
+                 "pressure_order": fmodel.pressure_order, "integration_points": int(fmodel.ip.shape[0]),
+                 "path_elements": list(path_elements), "path_order": path_order,
+                 "path_dofs": int(pmodel.fes.ndof)},
+        "material": {"law": "neo-Hookean", "youngs_modulus": settings.youngs_modulus,
+                     "poisson_ratio": None if settings.incompressible else settings.poisson_ratio,
+                     "incompressible": bool(settings.incompressible), "shear_modulus": mu,
+                     "lame_lambda": None if settings.incompressible else lam,
+                     "path_poisson_ratio": (None if path_lam is None else
+                                            (settings.initial_poisson_ratio if settings.path != "direct"
+                                             else settings.poisson_ratio)),
+                     "augmented_lagrangian_penalty": rho if "mixed" in (path_form, final_form) else None},
+        "growth": {"kind": growth.kind, "load": "G_s = I + s (G - I)"},
+        "thickness": problem.thickness,
+        "supports": fmodel.support_info,
+        "steps": {"accepted": glog.steps, "tried": glog.tried, "cutbacks": glog.cutbacks,
+                  "s": [round(v, 6) for v in glog.s_history], "newton_per_step": glog.its_history,
+                  "augmented_lagrangian_updates": glog.outer},
+        "newton_iterations": {"path": glog.newton, "final": fres_its, "total": glog.newton + fres_its},
+        "final": {**final_info, "converged": bool(fres.converged), "newton_correction": fres.correction,
+                  "residual": fres.residual, "tolerance": settings.tolerance, "energy": fres.energy},
+        "shape_error": {"rms": err["rms"], "max": err["max"], "rms_abs": err["rms_abs"],
+                        "max_abs": err["max_abs"], "bbox_diagonal": err["diagonal"],
+                        "points": int(len(base["simulated"])), "rms_nodes": err_nodes["rms"],
+                        "max_nodes": err_nodes["max"], "nodes": int(nodes.sum()),
+                        "alignment": "best rigid motion (Kabsch) of the simulated base surface onto the target"},
+        "energy": measures,
+        "wall_time": timings,
+        "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in settings.as_dict().items()},
+        "ngsolve": ngs.__version__,
+        "_base_shape": tuple(base["shape"]),
+    }
+    aligned = err["aligned"]
+    return SimulationResult(summary=summary, theta1=base["theta1"], theta2=base["theta2"], base_positions=aligned,
+                            target_positions=base["target"], distance=err["distance"], rms_error=err["rms"],
+                            max_error=err["max"], elastic_energy=measures["elastic_energy"],
+                            rotation=err["rotation"], translation=err["translation"], node_mask=nodes,
+                            stages=sampled, volume_sample={})

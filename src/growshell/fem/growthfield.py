@@ -1,0 +1,43 @@
+"""The growth tensor field G(theta1, theta2, Z): symbolic (compiled) or tabulated (splines)."""
+
+from __future__ import annotations
+
+import numpy as np
+import sympy
+
+from growshell.fem.coefficients import TableInterpolant, lambdify_matrix, matrix_to_cf
+from growshell.fem.reference import rename_symbols
+
+__all__ = ["GrowthField"]
+
+
+class GrowthField:
+    """``G`` as a numpy function and, for symbolic designs, as an NGSolve coefficient function."""
+
+    def __init__(self, symbolic=None, table=None):
+        if symbolic is None and table is None:
+            raise ValueError("a growth field needs a symbolic tensor or a table")
+        self.symbolic = None if symbolic is None else sympy.Matrix(symbolic).applyfunc(rename_symbols)
+        self.table = table
+        if self.symbolic is not None:
+            self._numeric = lambdify_matrix(self.symbolic)
+            self.kind = "symbolic"
+        else:
+            self._numeric = TableInterpolant(*table)
+            self.kind = "table"
+
+    @classmethod
+    def from_problem(cls, problem) -> "GrowthField":
+        if problem.growth_symbolic is not None:
+            return cls(symbolic=problem.growth_symbolic)
+        return cls(table=problem.growth_table)
+
+    def __call__(self, t1, t2, Zv) -> np.ndarray:
+        """G at points -> (..., 3, 3)."""
+        return self._numeric(t1, t2, Zv)
+
+    def coefficient(self):
+        """An NGSolve (3, 3) CoefficientFunction of the parameter-box coordinates, or None."""
+        if self.symbolic is None:
+            return None
+        return matrix_to_cf(self.symbolic)

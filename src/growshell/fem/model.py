@@ -1,0 +1,402 @@
+"""The finite element model of a growing shell on the parameter box (NGSolve).
+
+Unknown: the displacement ``u(theta1, theta2, Z)`` (VectorH1, periodic in theta1 for a
+closed reference), and for the mixed formulation a discontinuous pressure ``p``.  With
+``M_s = G_s gradX`` and ``G_s = I + s (G - I)`` the energy per parameter volume is
+``det(M_s) W((gradX + grad u) M_s^-1)``.  ``gradX``, ``M_s^-1`` and ``det M_s`` live at the
+integration points (IntegrationRuleSpace), so the geometry and the growth are exact there,
+symbolic growth being compiled from sympy and tabulated growth evaluated by bicubic
+splines.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+import time
+
+import numpy as np
+
+from growshell.errors import GrowshellError
+from growshell.fem.coefficients import matrix_to_cf
+from growshell.fem.material import compressible_density, mixed_density
+
+__all__ = ["ShellModel"]
+
+log = logging.getLogger(__name__)
+
+
+class ShellModel:
+    """Energy, gradient and trust-region Newton steps of one discretisation.
+
+    Parameters
+    ----------
+    box : growshell.fem.mesh.BoxMesh
+    refmap : growshell.fem.reference.ReferenceMap
+    growth : growshell.fem.growthfield.GrowthField
+    order : int
+        Polynomial order of the displacement.
+    mu : float
+        Shear modulus.
+    formulation : "displacement" or "mixed"
+    pressure_order : int
+        Order of the discontinuous pressure (mixed only).
+    supports : sequence of (i, j) index pairs of three base vertices (A, B, C)
+    compile : "real" (C++ code), "plain" or "none"
+    """
+
+    def __init__(self, box, refmap, growth, order: int, mu: float, formulation: str = "displacement",
+                 pressure_order: int | None = None, supports=None, compile: str = "real",
+                 length_scale: float = 1.0):
+        import ngsolve as ngs
+        from ngsolve.comp import IntegrationRuleSpace
+
+        t0 = time.perf_counter()
+        self.ngs = ngs
+        self.box = box
+        self.mesh = mesh = box.mesh
+        self.refmap = refmap
+        self.growth = growth
+        self.order = int(order)
+        self.formulation = formulation
+        self.mu_value = float(mu)
+        self.length_scale = float(length_scale)
+        V = ngs.VectorH1(mesh, order=self.order)
+        if box.periodic:
+            V = ngs.Periodic(V)
+        self.V = V
+        if formulation == "mixed":
+            self.pressure_order = max(0, self.order - 2) if pressure_order is None else int(pressure_order)
+            Q = ngs.L2(mesh, order=self.pressure_order)
+            self.Q = Q
+            self.fes = ngs.FESpace([V, Q])
+            self.urange = self.fes.Range(0)
+            self.prange = self.fes.Range(1)
+        elif formulation == "displacement":
+            self.pressure_order = None
+            self.Q = None
+            self.fes = V
+            self.urange = None
+            self.prange = None
+        else:
+            raise ValueError(f"unknown formulation {formulation!r}")
+        self.gfu = ngs.GridFunction(self.fes)
+        self.u = self.gfu.components[0] if self.Q is not None else self.gfu
+
+        # --- fields at the integration points
+        self.irspace = IntegrationRuleSpace(mesh, order=self.order)
+        self.intrules = self.irspace.GetIntegrationRules()
+        self.ir9 = ngs.VectorValued(self.irspace, 9)
+        coords = []
+        for c in (ngs.x, ngs.y, ngs.z):
+            g = ngs.GridFunction(self.irspace)
+            g.Interpolate(c)
+            coords.append(g.vec.FV().NumPy().copy())
+        self.ip = np.stack(coords, axis=1)  # (N, 3): theta1, theta2, Z
+        n = self.ip.shape[0]
+        self.gf_gradX = ngs.GridFunction(self.ir9)
+        self.gf_gradX.Interpolate(matrix_to_cf(refmap.gradX).Reshape((9,)))
+        gradX = self.gf_gradX.vec.FV().NumPy().reshape(3, 3, n).transpose(2, 0, 1).copy()
+        self.gradX_ip = gradX
+        Gcf = growth.coefficient()
+        if Gcf is not None:
+            g = ngs.GridFunction(self.ir9)
+            g.Interpolate(Gcf.Reshape((9,)))
+            G = g.vec.FV().NumPy().reshape(3, 3, n).transpose(2, 0, 1).copy()
+        else:
+            G = growth(self.ip[:, 0], self.ip[:, 1], self.ip[:, 2])
+        if not np.all(np.isfinite(G)):
+            raise GrowshellError("the growth tensor is not finite at some integration points")
+        self.G_ip = G
+        self.MG_ip = G @ gradX  # G gradX
+        self.det_gradX = np.linalg.det(gradX)
+        if np.min(self.det_gradX) <= 0:
+            raise GrowshellError("the reference shell map X = s + Z n is singular or inverted "
+                                 "(shell too thick for its curvature?)")
+        if np.min(np.linalg.det(self.MG_ip)) <= 0:
+            raise GrowshellError("the growth tensor has det G <= 0 at some integration points")
+        self.gf_Minv = ngs.GridFunction(self.ir9)
+        self.gf_detM = ngs.GridFunction(self.irspace)
+        self.gf_w0 = ngs.GridFunction(self.irspace)
+        self.gf_w0.vec.FV().NumPy()[:] = self.det_gradX
+        self.s = None
+
+        # --- material parameters (changeable without rebuilding the forms)
+        self.p_mu = ngs.Parameter(self.mu_value)
+        self.p_lam = ngs.Parameter(0.0)       # displacement: lambda
+        self.p_invlam = ngs.Parameter(0.0)    # mixed: 1/lambda (0: incompressible)
+        self.p_invrho = ngs.Parameter(0.0)    # mixed: augmented Lagrangian 1/rho
+        self.gf_pk = ngs.GridFunction(self.Q) if self.Q is not None else None
+        self.incompressible = False
+        self._build_forms(compile)
+
+        # --- supports: three base vertices, 3 + 2 + 1 components
+        self.freedofs = ngs.BitArray(self.fes.FreeDofs(True))  # coupling dofs (static condensation)
+        self.support_info = self._constrain(supports)
+        self.volume = float(np.sum(self._weights_ip() * self.det_gradX))
+        self.timings = {"setup": time.perf_counter() - t0}
+        self.counters = {"hessian": 0, "factor": 0, "energy": 0, "gradient": 0}
+        log.info("model: %d elements, order %d, %s, %d dofs (%d coupling)", mesh.ne, self.order,
+                 formulation, self.fes.ndof, self.freedofs.NumSet())
+
+    # ------------------------------------------------------------------ forms
+    def _weights_ip(self):
+        """Integration weights times |parameter Jacobian| at the integration points."""
+        if not hasattr(self, "_w_ip"):
+            ngs = self.ngs
+            g = ngs.GridFunction(self.irspace)
+            g.vec[:] = 1.0
+            # integrate each basis function: the IR space dofs are point values, so the
+            # weights follow from the linear form of the constant 1
+            v = self.irspace.TestFunction()
+            f = ngs.LinearForm(self.irspace)
+            f += v * ngs.dx(intrules=self.intrules)
+            f.Assemble()
+            self._w_ip = f.vec.FV().NumPy().copy()
+        return self._w_ip
+
+    def _matrix(self, gf):
+        return self.ngs.CoefficientFunction(tuple(gf[i] for i in range(9)), dims=(3, 3))
+
+    def _build_forms(self, compile_mode: str):
+        ngs = self.ngs
+        dx = ngs.dx(intrules=self.intrules)
+        gradX = self._matrix(self.gf_gradX)
+        Minv = self._matrix(self.gf_Minv)
+        detM = self.gf_detM
+        if self.Q is None:
+            u = self.fes.TrialFunction()
+            A = (gradX + ngs.grad(u)) * Minv
+            dens = detM * compressible_density(A, self.p_mu, self.p_lam)
+            mass = self.gf_w0 * ngs.InnerProduct(u, u)
+        else:
+            u, p = self.fes.TrialFunction()
+            A = (gradX + ngs.grad(u)) * Minv
+            dens = detM * mixed_density(A, p, self.p_mu, self.p_invlam, self.gf_pk, self.p_invrho)
+            mass = self.gf_w0 * ngs.InnerProduct(u, u)
+
+        def compiled(cf):
+            if compile_mode == "real":
+                return cf.Compile(realcompile=True, wait=True)
+            if compile_mode == "plain":
+                return cf.Compile()
+            return cf
+
+        t0 = time.perf_counter()
+        dens_c = compiled(dens)
+        self.a = ngs.BilinearForm(self.fes, symmetric=True, condense=True)
+        self.a += ngs.Variation(dens_c * dx)
+        self.mass_c = ngs.BilinearForm(self.fes, symmetric=True, condense=True)
+        self.mass_c += ngs.Variation(0.5 * mass * dx)
+        self.mass_full = ngs.BilinearForm(self.fes, symmetric=True)
+        self.mass_full += ngs.Variation(0.5 * mass * dx)
+        zero = self.gfu.vec.CreateVector()
+        zero[:] = 0.0
+        self.mass_c.AssembleLinearization(zero)
+        self.mass_full.AssembleLinearization(zero)
+        self._mass_c_values = self.mass_c.mat.AsVector().FV().NumPy().copy()
+        if self.Q is not None:
+            uq, pq = self.fes.TrialFunction(), None
+            p_t = self.Q.TrialFunction()
+            q_t = self.Q.TestFunction()
+            self.mass_p = ngs.BilinearForm(self.Q, symmetric=True)
+            self.mass_p += detM * p_t * q_t * dx
+            del uq, pq
+        self.compile_time = time.perf_counter() - t0
+        self._dens = dens
+
+    # ------------------------------------------------------------------ supports
+    def _constrain(self, supports):
+        ngs = self.ngs
+        box = self.box
+        if supports is None:
+            raise ValueError("supports are required")
+        (ia, ja), (ib, jb), (ic, jc) = supports
+        X0 = self.refmap.numeric_position()
+        pts = [X0(box.t1[i], box.t2[j], 0.0) for i, j in supports]
+        a, b, c = (np.asarray(p, float) for p in pts)
+        t = b - a
+        kb = int(np.argmax(np.abs(t)))  # B slides along this axis
+        nrm = np.cross(b - a, c - a)
+        kc = int(np.argmax(np.abs(nrm)))  # C is held in this component
+        fixed = []
+        for (i, j), comps in zip(supports, ([0, 1, 2], [k for k in range(3) if k != kb], [kc])):
+            v = int(box.vertex[i, j, 0])
+            dofs = self.fes.GetDofNrs(ngs.NodeId(ngs.VERTEX, v))
+            dofs = [d for d in dofs if d >= 0]
+            if len(dofs) < 3:
+                raise GrowshellError(f"support vertex {v} has no displacement dofs")
+            for k in comps:
+                self.freedofs.Clear(dofs[k])
+                fixed.append(dofs[k])
+        return {"vertices": [[int(i), int(j)] for i, j in supports],
+                "theta": [[float(box.t1[i]), float(box.t2[j])] for i, j in supports],
+                "components": [[0, 1, 2], [k for k in range(3) if k != kb], [kc]],
+                "dofs": fixed}
+
+    # ------------------------------------------------------------------ loading / material
+    def set_growth(self, s: float) -> None:
+        """Apply ``G_s = I + s (G - I)`` (updates ``M_s^-1`` and ``det M_s``)."""
+        s = float(s)
+        if self.s == s:
+            return
+        Ms = self.gradX_ip + s * (self.MG_ip - self.gradX_ip)
+        det = np.linalg.det(Ms)
+        if np.min(det) <= 0:
+            raise GrowshellError(f"det(G_s gradX) <= 0 at s = {s:.4g}: the growth path is singular")
+        Minv = np.linalg.inv(Ms)
+        n = Ms.shape[0]
+        self.gf_Minv.vec.FV().NumPy()[:] = Minv.transpose(1, 2, 0).reshape(9 * n)
+        self.gf_detM.vec.FV().NumPy()[:] = det
+        self.s = s
+        if self.Q is not None:
+            self.mass_p.Assemble()
+            self._mass_p_inv = self.mass_p.mat.Inverse(inverse="sparsecholesky")
+
+    def set_material(self, lam: float | None, rho: float | None = None) -> None:
+        """``lam`` = Lame's first parameter, None for incompressible (mixed only);
+        ``rho`` = augmented-Lagrangian penalty (mixed only, None: no proximal term)."""
+        if self.Q is None:
+            if lam is None:
+                raise ValueError("the displacement formulation needs a finite lambda")
+            self.p_lam.Set(float(lam))
+        else:
+            self.p_invlam.Set(0.0 if lam is None else 1.0 / float(lam))
+            self.p_invrho.Set(0.0 if rho is None else 1.0 / float(rho))
+        self.incompressible = lam is None
+        self.lam_value = lam
+        self.rho_value = rho
+
+    def set_multiplier(self, vec) -> None:
+        """The centre ``p_k`` of the proximal term (mixed only) from a full state vector."""
+        if self.Q is not None:
+            self.gf_pk.vec.data = vec[self.prange]
+
+    # ------------------------------------------------------------------ evaluation
+    def new_vector(self):
+        v = self.gfu.vec.CreateVector()
+        v[:] = 0.0
+        return v
+
+    def _pressure_update(self, x) -> None:
+        """Replace the pressure part of ``x`` by its maximiser p*(u) (mixed only)."""
+        r = self.new_vector()
+        self.a.Apply(x, r)
+        c = 1.0 / (self.p_invlam.Get() + self.p_invrho.Get())
+        xp = x[self.prange]
+        xp.data += c * (self._mass_p_inv * r[self.prange])
+
+    def energy(self, x) -> float:
+        """Energy at ``x`` (for the mixed formulation after maximising over p, in place)."""
+        self.counters["energy"] += 1
+        if self.Q is not None:
+            if self.p_invlam.Get() + self.p_invrho.Get() <= 0:
+                raise ValueError("the mixed formulation needs a finite lambda or a proximal term")
+            self._pressure_update(x)
+            if not np.all(np.isfinite(x.FV().NumPy())):
+                return math.nan
+        e = self.a.Energy(x)
+        return float(e) if math.isfinite(e) else math.nan
+
+    def gradient(self, x):
+        self.counters["gradient"] += 1
+        g = self.new_vector()
+        self.a.Apply(x, g)
+        return g
+
+    def assemble_hessian(self, x) -> None:
+        """Assemble (and condense) the Hessian of the energy at ``x``."""
+        self.a.AssembleLinearization(x)
+        self.counters["hessian"] += 1
+        self._hess_values = self.a.mat.AsVector().FV().NumPy().copy()
+        if self._hess_values.shape != self._mass_c_values.shape:
+            raise RuntimeError("Hessian and mass matrix have different sparsity patterns")
+
+    def solve(self, g, shift: float):
+        """Newton step ``d`` solving ``(H + shift D) d = -g`` with the last assembled Hessian.
+
+        D is the (condensed) mass matrix on the coupling dofs.  Returns ``(d, dDd)``, or
+        ``(None, nan)`` when the factorisation fails.
+        """
+        ngs = self.ngs
+        vals = self.a.mat.AsVector().FV().NumPy()
+        vals[:] = self._hess_values
+        if shift:
+            vals += shift * self._mass_c_values
+        self.counters["factor"] += 1
+        try:
+            inv = getattr(self, "_factor", None)
+            if inv is None:
+                inv = self._factor = self.a.mat.Inverse(self.freedofs, inverse="sparsecholesky")
+            else:  # same sparsity pattern: numeric refactorisation only
+                inv.Update()
+        except Exception as exc:  # singular pivot
+            log.debug("factorisation failed: %s", exc)
+            self._factor = None
+            return None, math.nan
+        self._inv = inv
+        self._inv_shift = shift
+        d = self._apply_inverse(inv, g)
+        dc = self.new_vector()
+        dc.data = d
+        dc.FV().NumPy()[~self.free_mask] = 0.0
+        Md = self.new_vector()
+        Md.data = self.mass_c.mat * dc
+        dDd = float(ngs.InnerProduct(dc, Md))  # Hessian of 0.5 * mass: the mass matrix
+        return d, dDd
+
+    def _apply_inverse(self, inv, g):
+        rhs = self.new_vector()
+        rhs.data = -1.0 * g
+        rhs.data += self.a.harmonic_extension_trans * rhs
+        d = self.new_vector()
+        d.data = inv * rhs
+        d.data += self.a.harmonic_extension * d
+        d.data += self.a.inner_solve * rhs
+        return d
+
+    def solve_last(self, g):
+        """``-(H + shift D)^-1 g`` with the last factorisation (None if there is none)."""
+        inv = getattr(self, "_inv", None)
+        if inv is None:
+            return None
+        return self._apply_inverse(inv, g)
+
+    def load_derivative(self, x, s: float, ds: float = 1e-4):
+        """``d g / d s`` at ``x`` by a central difference in the load parameter."""
+        s0 = self.s
+        self.set_growth(s + ds)
+        gp = self.gradient(x)
+        self.set_growth(max(0.0, s - ds) if s - ds >= 0 else s)
+        gm = self.gradient(x)
+        h = ds + (ds if s - ds >= 0 else 0.0)
+        self.set_growth(s0)
+        out = self.new_vector()
+        out.data = (1.0 / h) * (gp - gm)
+        return out
+
+    @property
+    def free_mask(self) -> np.ndarray:
+        if getattr(self, "_free_mask", None) is None:
+            self._free_mask = np.array(list(self.freedofs), dtype=bool)
+        return self._free_mask
+
+    def mass_norm(self, d) -> float:
+        """RMS of the displacement part of ``d`` over the reference shell."""
+        Md = self.new_vector()
+        Md.data = self.mass_full.mat * d
+        return math.sqrt(max(0.0, float(self.ngs.InnerProduct(d, Md))) / self.volume)
+
+    def energy_noise(self) -> float:
+        """Rounding level of energy differences: ``1e-19 mu V sqrt(#integration points)``."""
+        return 1e-19 * self.mu_value * self.volume * math.sqrt(self.ip.shape[0])
+
+    def free_norm(self, g) -> float:
+        """Euclidean norm of ``g`` on the free coupling dofs."""
+        return float(np.linalg.norm(g.FV().NumPy()[self.free_mask]))
+
+    # ------------------------------------------------------------------ post-processing
+    def elastic_energy(self, x) -> float:
+        """The energy at ``x`` (the mixed formulation at converged multipliers, p = p*(u))."""
+        return float(self.a.Energy(x))

@@ -1,0 +1,240 @@
+"""Files of a forward simulation: CSV, JSON, ParaView time series, PNG figures.
+
+``write_outputs(result, directory)`` writes
+
+- ``deformed_base.csv``: columns ``theta1,theta2,x,y,z``, one row per base-surface mesh node
+  (Z = 0), the grown positions moved by the best rigid motion onto the target;
+- ``simulation.json``: the summary (mesh, dofs, material, steps, Newton iterations,
+  cut-backs, timings, residual, shape error, energy, path);
+- ``growth.pvd`` and ``growth_NNNN.vtu``: the growth stages (volume of the shell, the
+  positions moved by the same rigid motion) with the displacement, the growth tensor
+  ``G_s``, the Cauchy stress, its von Mises value and ``det A``;
+- ``final_shape.png`` (grown base surface coloured by the distance to the target, over the
+  semi-transparent target) and ``growth_stages.png``.
+
+The caller provides the directory (``simulate_growth(out_dir=...)`` writes into an atomic
+temporary directory, see :func:`growshell.io.atomic_output_dir`).
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+__all__ = ["write_outputs", "write_base_csv", "write_pvd", "plot_final_shape", "plot_growth_stages",
+           "CSV_COLUMNS"]
+
+log = logging.getLogger(__name__)
+
+CSV_COLUMNS = ("theta1", "theta2", "x", "y", "z")
+
+
+def write_base_csv(path, theta1, theta2, positions) -> Path:
+    path = Path(path)
+    data = np.column_stack([np.asarray(theta1, float), np.asarray(theta2, float), np.asarray(positions, float)])
+    with path.open("w", encoding="utf-8", newline="\n") as fh:
+        fh.write(",".join(CSV_COLUMNS) + "\n")
+        for row in data:
+            fh.write(",".join(f"{v:.15g}" for v in row) + "\n")
+    return path
+
+
+def _hex_cells(shape) -> np.ndarray:
+    m1, m2, m3 = shape
+    idx = np.arange(m1 * m2 * m3).reshape(shape)
+    a = idx[:-1, :-1, :-1]
+    b = idx[1:, :-1, :-1]
+    c = idx[1:, 1:, :-1]
+    d = idx[:-1, 1:, :-1]
+    e = idx[:-1, :-1, 1:]
+    f = idx[1:, :-1, 1:]
+    g = idx[1:, 1:, 1:]
+    h = idx[:-1, 1:, 1:]
+    return np.stack([a, b, c, d, e, f, g, h], axis=-1).reshape(-1, 8)
+
+
+def _vtu_text(points, cells, point_data) -> str:
+    def arr(values, ncomp, name, dtype="Float64"):
+        flat = np.asarray(values, float).reshape(-1)
+        body = " ".join(f"{v:.10g}" for v in flat)
+        return (f'        <DataArray type="{dtype}" Name={quoteattr(name)} NumberOfComponents="{ncomp}" '
+                f'format="ascii">{body}</DataArray>\n')
+
+    npts = len(points)
+    ncells = len(cells)
+    out = ['<?xml version="1.0"?>\n',
+           '<VTKFile type="UnstructuredGrid" version="0.1" byte_order="LittleEndian">\n',
+           '  <UnstructuredGrid>\n',
+           f'    <Piece NumberOfPoints="{npts}" NumberOfCells="{ncells}">\n',
+           '      <Points>\n', arr(points, 3, "Points"), '      </Points>\n',
+           '      <Cells>\n',
+           '        <DataArray type="Int64" Name="connectivity" format="ascii">'
+           + " ".join(str(int(v)) for v in cells.reshape(-1)) + '</DataArray>\n',
+           '        <DataArray type="Int64" Name="offsets" format="ascii">'
+           + " ".join(str(8 * (k + 1)) for k in range(ncells)) + '</DataArray>\n',
+           '        <DataArray type="UInt8" Name="types" format="ascii">'
+           + " ".join("12" for _ in range(ncells)) + '</DataArray>\n',
+           '      </Cells>\n', '      <PointData>\n']
+    for name, values in point_data.items():
+        values = np.asarray(values, float).reshape(npts, -1)
+        out.append(arr(values, values.shape[1], name))
+    out += ['      </PointData>\n', '    </Piece>\n', '  </UnstructuredGrid>\n', '</VTKFile>\n']
+    return "".join(out)
+
+
+def write_pvd(directory, stages, rotation=None, translation=None, basename: str = "growth") -> Path:
+    """One ``.vtu`` per stage and a ``.pvd`` collection (time = growth parameter s)."""
+    directory = Path(directory)
+    R = np.eye(3) if rotation is None else np.asarray(rotation)
+    t = np.zeros(3) if translation is None else np.asarray(translation)
+    entries = []
+    for k, st in enumerate(stages):
+        name = f"{basename}_{k:04d}.vtu"
+        pts = st["position"] @ R.T + t
+        cells = _hex_cells(st["shape"])
+        data = {"displacement": st["displacement"], "reference_position": st["reference"],
+                "theta1_theta2_Z": np.column_stack([st["theta1"], st["theta2"], st["Z"]]),
+                "growth_tensor": st["growth"].reshape(-1, 9), "cauchy_stress": st["stress"].reshape(-1, 9),
+                "von_mises_stress": st["von_mises"], "elastic_volume_ratio": st["elastic_stretch_det"]}
+        (directory / name).write_text(_vtu_text(pts, cells, data), encoding="utf-8")
+        entries.append((st["s"], name, st["phase"]))
+    lines = ['<?xml version="1.0"?>\n', '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n',
+             '  <Collection>\n']
+    for k, (s, name, phase) in enumerate(entries):
+        # a final re-solve at s = 1 gets a slightly later time so that both states are kept
+        time = s + (1e-6 if phase == "final" and k and entries[k - 1][0] == s else 0.0)
+        lines.append(f'    <DataSet timestep="{time:.9g}" group="" part="0" file={quoteattr(name)}/>\n')
+    lines += ['  </Collection>\n', '</VTKFile>\n']
+    path = directory / f"{basename}.pvd"
+    path.write_text("".join(lines), encoding="utf-8")
+    return path
+
+
+def _figure(width, height):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), dpi=110)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _equal_axes(ax, pts):
+    lo = pts.min(axis=0)
+    hi = pts.max(axis=0)
+    c = 0.5 * (lo + hi)
+    r = 0.5 * float(np.max(hi - lo)) or 1.0
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(c[2] - r, c[2] + r)
+    try:
+        ax.set_box_aspect((1, 1, 1))
+    except AttributeError:  # pragma: no cover - old matplotlib
+        pass
+
+
+def plot_final_shape(path, result, title: str = "") -> Path:
+    """Grown base surface coloured by distance/diagonal over the semi-transparent target."""
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    shape = result.summary.get("_base_shape")
+    P = result.base_positions
+    Q = result.target_positions
+    diag = result.summary["shape_error"]["bbox_diagonal"]
+    err = result.distance / diag
+    fig = _figure(7.5, 6.2)
+    ax = fig.add_subplot(111, projection="3d")
+    if shape is not None:
+        n1, n2 = shape
+        Pg, Qg, Eg = P.reshape(n1, n2, 3), Q.reshape(n1, n2, 3), err.reshape(n1, n2)
+        norm = Normalize(vmin=0.0, vmax=max(float(err.max()), 1e-16))
+        cmap = colormaps["viridis"]
+        cell = 0.25 * (Eg[:-1, :-1] + Eg[1:, :-1] + Eg[:-1, 1:] + Eg[1:, 1:])
+        ax.plot_surface(Qg[..., 0], Qg[..., 1], Qg[..., 2], color="0.6", alpha=0.25, linewidth=0,
+                        shade=False, zorder=1)
+        ax.plot_surface(Pg[..., 0], Pg[..., 1], Pg[..., 2], facecolors=cmap(norm(cell)), linewidth=0,
+                        shade=False, rstride=1, cstride=1, zorder=2)
+        sm = ScalarMappable(norm=norm, cmap=cmap)
+        fig.colorbar(sm, ax=ax, shrink=0.7, label="distance to target / bbox diagonal")
+    else:
+        sc = ax.scatter(P[:, 0], P[:, 1], P[:, 2], c=err, s=4)
+        fig.colorbar(sc, ax=ax, shrink=0.7, label="distance to target / bbox diagonal")
+    _equal_axes(ax, np.vstack([P, Q]))
+    se = result.summary["shape_error"]
+    ax.set_title((title + "\n" if title else "") +
+                 f"grown (colour) vs target (grey): RMS {se['rms']:.2e}, max {se['max']:.2e}", fontsize=9)
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    fig.savefig(path)
+    return Path(path)
+
+
+def plot_growth_stages(path, stages, rotation=None, translation=None, count: int = 4, title: str = "") -> Path:
+    """A few growth stages (base surfaces) coloured by von Mises stress / mu."""
+    from matplotlib import colormaps
+    from matplotlib.colors import Normalize
+
+    R = np.eye(3) if rotation is None else np.asarray(rotation)
+    t = np.zeros(3) if translation is None else np.asarray(translation)
+    if not stages:
+        raise ValueError("no growth stages recorded")
+    svals = np.array([st["s"] for st in stages])
+    picks = []
+    for target in np.linspace(0.0, 1.0, count):
+        k = int(np.argmin(np.abs(svals - target) + 1e-9 * np.arange(len(svals))[::-1]))
+        if target == 1.0:
+            k = len(stages) - 1
+        if k not in picks:
+            picks.append(k)
+    fig = _figure(3.4 * len(picks), 3.8)
+    cmap = colormaps["magma"]
+    allpts = []
+    for k in picks:
+        st = stages[k]
+        m1, m2, _ = st["shape"]
+        allpts.append((st["position"] @ R.T + t).reshape(m1, m2, -1, 3)[:, :, 0])
+    box = np.vstack([p.reshape(-1, 3) for p in allpts])
+    vm_all = np.concatenate([stages[k]["von_mises"] for k in picks])
+    mu_ref = max(float(np.percentile(vm_all, 99)), 1e-30)
+    norm = Normalize(vmin=0.0, vmax=mu_ref)
+    for col, (k, pts) in enumerate(zip(picks, allpts)):
+        st = stages[k]
+        m1, m2, _ = st["shape"]
+        vm = st["von_mises"].reshape(m1, m2, -1)[:, :, 0]
+        cell = 0.25 * (vm[:-1, :-1] + vm[1:, :-1] + vm[:-1, 1:] + vm[1:, 1:])
+        ax = fig.add_subplot(1, len(picks), col + 1, projection="3d")
+        ax.plot_surface(pts[..., 0], pts[..., 1], pts[..., 2], facecolors=cmap(norm(cell)), linewidth=0,
+                        shade=False)
+        _equal_axes(ax, box)
+        ax.set_title(f"s = {st['s']:.3f}" + (" (final)" if st["phase"] == "final" else ""), fontsize=9)
+        ax.set_axis_off()
+    fig.suptitle((title + ": " if title else "") + "growth stages, colour: von Mises stress "
+                 f"(0 .. {mu_ref:.3g})", fontsize=9)
+    fig.savefig(path)
+    return Path(path)
+
+
+def write_outputs(result, directory, title: str | None = None) -> dict:
+    """Write all outputs of ``result`` into ``directory`` (which must exist)."""
+    from growshell.io import write_json
+
+    directory = Path(directory)
+    title = result.summary.get("name", "") if title is None else title
+    written = {}
+    mask = result.node_mask
+    written["csv"] = write_base_csv(directory / "deformed_base.csv", result.theta1[mask], result.theta2[mask],
+                                    result.base_positions[mask])
+    summary = {k: v for k, v in result.summary.items() if not k.startswith("_")}
+    written["json"] = write_json(directory / "simulation.json", summary)
+    if result.stages:
+        written["pvd"] = write_pvd(directory, result.stages, result.rotation, result.translation)
+        written["stages_png"] = plot_growth_stages(directory / "growth_stages.png", result.stages,
+                                                   result.rotation, result.translation, title=title)
+    written["final_png"] = plot_final_shape(directory / "final_shape.png", result, title=title)
+    return written

@@ -1,0 +1,122 @@
+"""Sampling of a solved model: base surface, volume fields of growth stages, final measures."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from growshell.fem.coefficients import lambdify_matrix
+
+__all__ = ["base_sample", "sample_stage", "final_measures", "evaluate"]
+
+
+def _inside(values, lo, hi):
+    """Pull points on the box faces a hair inside (robust point location)."""
+    eps = 1e-12 * max(1.0, abs(hi - lo))
+    return np.clip(values, lo + eps, hi - eps)
+
+
+def evaluate(model, cf, t1, t2, z):
+    """Evaluate a CoefficientFunction at parameter points -> (N, dim) array."""
+    box = model.box
+    a = _inside(np.asarray(t1, float).ravel(), box.t1[0], box.t1[-1])
+    b = _inside(np.asarray(t2, float).ravel(), box.t2[0], box.t2[-1])
+    c = _inside(np.asarray(z, float).ravel(), box.z[0], box.z[-1])
+    vals = np.asarray(cf(model.mesh(a, b, c)), float)
+    return vals.reshape(a.size, -1)
+
+
+def base_sample(model, x, reference_fn, target_fn) -> dict:
+    """The base surface Z = 0 on a theta grid refined ``order`` times per element."""
+    box = model.box
+    p = model.order
+    n1, n2, _ = box.elements
+    t1 = np.linspace(box.t1[0], box.t1[-1], n1 * p + 1)
+    t2 = np.linspace(box.t2[0], box.t2[-1], n2 * p + 1)
+    T1, T2 = np.meshgrid(t1, t2, indexing="ij")
+    model.gfu.vec.data = x
+    u = evaluate(model, model.u, T1, T2, np.zeros_like(T1))
+    X = reference_fn(T1, T2).reshape(-1, 3)
+    I, J = np.meshgrid(np.arange(n1 * p + 1), np.arange(n2 * p + 1), indexing="ij")
+    mask = ((I % p == 0) & (J % p == 0)).ravel()
+    return {"theta1": T1.ravel(), "theta2": T2.ravel(), "simulated": X + u,
+            "target": target_fn(T1, T2).reshape(-1, 3), "node_mask": mask, "shape": T1.shape}
+
+
+def _stress(A, q, mu):
+    J = np.linalg.det(A)
+    B = A @ np.swapaxes(A, -1, -2)
+    eye = np.eye(3)
+    return (mu * (B - eye) + q[..., None, None] * eye) / J[..., None, None]
+
+
+def _von_mises(S):
+    dev = S - np.trace(S, axis1=-2, axis2=-1)[..., None, None] / 3 * np.eye(3)
+    return np.sqrt(1.5 * np.sum(dev * dev, axis=(-2, -1)))
+
+
+def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: int = 2) -> dict:
+    """Volume fields of a growth stage on a grid refined ``subdivision`` times per element."""
+    import ngsolve as ngs
+
+    box = model.box
+    n1, n2, n3 = box.elements
+    m = int(subdivision)
+    t1 = np.linspace(box.t1[0], box.t1[-1], n1 * m + 1)
+    t2 = np.linspace(box.t2[0], box.t2[-1], n2 * m + 1)
+    zz = np.linspace(box.z[0], box.z[-1], n3 * 2 + 1)
+    T1, T2, ZZ = np.meshgrid(t1, t2, zz, indexing="ij")
+    model.gfu.vec.data = vec
+    u = evaluate(model, model.u, T1, T2, ZZ)
+    gu = evaluate(model, ngs.grad(model.u), T1, T2, ZZ).reshape(-1, 3, 3)
+    if not hasattr(model, "_gradX_numeric"):
+        model._gradX_numeric = lambdify_matrix(model.refmap.gradX)
+        model._X_numeric = model.refmap.numeric_position()
+    gX = model._gradX_numeric(T1.ravel(), T2.ravel(), ZZ.ravel())
+    X = model._X_numeric(T1.ravel(), T2.ravel(), ZZ.ravel())
+    G = model.growth(T1.ravel(), T2.ravel(), ZZ.ravel())
+    Gs = np.eye(3) + s * (G - np.eye(3))
+    Ms = Gs @ gX
+    A = (gX + gu) @ np.linalg.inv(Ms)
+    mu = model.p_mu.Get()
+    if model.Q is not None:
+        q = evaluate(model, model.gfu.components[1], T1, T2, ZZ).ravel()
+    else:
+        q = model.p_lam.Get() * np.log(np.linalg.det(A))
+    S = _stress(A, q, mu)
+    return {"s": float(s), "phase": phase, "shape": T1.shape, "theta1": T1.ravel(), "theta2": T2.ravel(),
+            "Z": ZZ.ravel(), "reference": X, "displacement": u, "position": X + u, "growth": Gs,
+            "stress": S, "von_mises": _von_mises(S), "elastic_stretch_det": np.linalg.det(A)}
+
+
+def final_measures(model, x) -> dict:
+    """Elastic energy and strain / stress measures of the solved state at the integration points."""
+    import ngsolve as ngs
+
+    model.gfu.vec.data = x
+    energy = model.elastic_energy(x)
+    dx = ngs.dx(intrules=model.intrules)
+    gradX = model._matrix(model.gf_gradX)
+    Minv = model._matrix(model.gf_Minv)
+    A = (gradX + ngs.grad(model.u)) * Minv
+    C = A.trans * A
+    E = C - ngs.Id(3)
+    J = ngs.Det(A)
+    mu = model.p_mu.Get()
+    q = model.gfu.components[1] if model.Q is not None else model.p_lam * ngs.log(J)
+    S = (mu * (A * A.trans - ngs.Id(3)) + q * ngs.Id(3)) / J
+    dev = S - ngs.Trace(S) / 3 * ngs.Id(3)
+    vm = ngs.sqrt(1.5 * ngs.InnerProduct(dev, dev))
+    strain = ngs.sqrt(ngs.InnerProduct(E, E))
+    vol = ngs.Integrate(model.gf_detM * dx, model.mesh)
+    out = {"elastic_energy": energy, "grown_volume": vol,
+           "elastic_energy_per_mu_volume": energy / (mu * vol)}
+    for name, cf in (("strain", strain), ("von_mises_over_mu", vm / mu), ("volume_change", ngs.log(J))):
+        g = ngs.GridFunction(model.irspace)
+        g.Interpolate(cf)
+        vals = g.vec.FV().NumPy()
+        rms = math.sqrt(max(0.0, ngs.Integrate(cf * cf * model.gf_detM * dx, model.mesh)) / vol)
+        out[f"{name}_rms"] = rms
+        out[f"{name}_max"] = float(np.max(np.abs(vals)))
+    return out

@@ -1,0 +1,339 @@
+"""Trust-region Newton and adaptive load stepping for the growth problem.
+
+Newton's method with a mass-matrix shift, ``(K + lambda M) d = -g``: a step is accepted on
+the ratio of the actual to the predicted energy decrease, non-finite energies are
+rejected, ``lambda`` adapts to the ratio and is floored to exactly 0, so that the last
+iterations are pure Newton steps and convergence is judged on the pure Newton correction.
+The growth is applied in load steps ``G_s = I + s (G - I)`` with a secant predictor,
+adaptive step sizes and cut-backs.  For the mixed formulation the pressure is a true
+unknown, found by an augmented Lagrangian (proximal point) outer iteration: the inner
+problems carry the proximal term ``-(p - p_k)^2 / (2 rho)``, which vanishes on convergence.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from growshell.errors import ConvergenceError
+
+__all__ = ["NewtonResult", "trust_region_newton", "solve_state", "grow", "GrowthLog"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class NewtonResult:
+    converged: bool
+    iterations: int           # Hessian assemblies
+    factorizations: int
+    energy: float
+    correction: float         # last pure Newton correction (RMS, relative)
+    residual: float           # gradient norm on the free dofs
+    shift: float              # final trust-region shift (0 on convergence)
+    reason: str = ""
+
+
+def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0.0,
+                        shift_unit: float = 1.0, length: float = 1.0) -> NewtonResult:
+    """Minimise the model's energy from ``x`` (updated in place).
+
+    Parameters
+    ----------
+    tol : float
+        Converged when a pure Newton correction (shift 0) has RMS below ``tol * length``;
+        that correction is applied.
+    shift_unit : float
+        Scale of the shift ``lambda`` (stiffness per mass, e.g. ``mu / L^2``).
+
+    Notes
+    -----
+    A rejected full step is first backtracked along the same direction (energy
+    evaluations are cheap, factorisations are not); only if that fails is the shift
+    raised and the system refactored.  Where the predicted decrease is at the level of the
+    rounding errors of the energy, a step is accepted when it lowers the residual norm.
+    """
+    ngs = model.ngs
+    E = model.energy(x)
+    if not math.isfinite(E):
+        return NewtonResult(False, 0, 0, E, math.inf, math.inf, shift0, "non-finite initial energy")
+    g = model.gradient(x)
+    gnorm = model.free_norm(g)
+    floor = 1e-7 * shift_unit
+    shift = shift0 if shift0 >= floor else 0.0
+    its = facts = 0
+    corr = math.inf
+    trial = model.new_vector()
+    assembled = False
+    eps_floor = model.energy_noise()
+    newton_failed_here = False
+    while its < maxit and facts < 4 * maxit:
+        if not assembled:
+            model.assemble_hessian(x)
+            its += 1
+            assembled = True
+            newton_failed_here = False
+        d, dDd = model.solve(g, shift)
+        facts += 1
+        if d is None:
+            shift = max(10 * shift, 1e-4 * shift_unit)
+            if shift > 1e14 * shift_unit:
+                return NewtonResult(False, its, facts, E, corr, gnorm, shift, "singular Hessian")
+            continue
+        gd = float(ngs.InnerProduct(g, d))
+        if not math.isfinite(gd) or gd >= 0:  # not a descent direction: Hessian indefinite
+            stiff = abs(gd) / dDd if dDd > 0 and math.isfinite(gd) else shift_unit
+            shift = max(10 * shift, 2 * stiff, 1e-4 * shift_unit)
+            if shift > 1e14 * shift_unit:
+                return NewtonResult(False, its, facts, E, corr, gnorm, shift, "no descent direction")
+            continue
+        step_rms = model.mass_norm(d) / length
+        if shift == 0.0:
+            corr = step_rms
+            if step_rms < tol:
+                x.data += d
+                Et = model.energy(x)
+                g = model.gradient(x)
+                return NewtonResult(True, its, facts, Et if math.isfinite(Et) else E, corr,
+                                    model.free_norm(g), 0.0, "converged")
+        elif step_rms < 10 * tol and shift < 1e-2 * shift_unit and not newton_failed_here:
+            shift = 0.0  # close to the solution: the next steps are pure Newton steps
+            continue
+        dKd = -gd - shift * dDd  # d^T H d
+        accepted = False
+        alpha = 1.0
+        ratio = -math.inf
+        for _ in range(4):
+            trial.data = x + alpha * d
+            Et = model.energy(trial)
+            if not math.isfinite(Et):
+                alpha *= 0.3
+                continue
+            pred = -(alpha * gd + 0.5 * alpha * alpha * dKd)
+            ared = E - Et
+            eps = 1e-13 * max(abs(E), abs(Et)) + eps_floor
+            if pred <= 100 * eps:
+                gt = model.gradient(trial)
+                gtn = model.free_norm(gt)
+                ratio = 1.0 if (gtn < gnorm or ared >= -eps) else -1.0
+            else:
+                gt = None
+                ratio = ared / pred
+            log.debug("  it %d shift %.2e alpha %.2f pred %.3e ared %.3e ratio %.3f step %.2e", its,
+                      shift / shift_unit, alpha, pred, ared, ratio, step_rms)
+            if ratio > 0.1:
+                accepted = True
+                break
+            if ratio < -50 or alpha < 0.2:
+                break
+            alpha *= 0.5
+        if accepted:
+            x.data = trial
+            E = Et
+            g = gt if gt is not None else model.gradient(x)
+            gnorm = model.free_norm(g)
+            assembled = False
+            if alpha < 1.0:
+                shift = max(2 * shift, floor)
+            elif ratio > 0.9:
+                shift = shift / 10
+            elif ratio > 0.75:
+                shift = shift / 4
+            elif ratio < 0.25:
+                shift = max(2 * shift, floor)
+            if 0 < shift < floor:
+                shift = 0.0
+        else:
+            if shift == 0.0:
+                newton_failed_here = True
+            # a shift that would shorten the rejected step several times
+            stiff = -gd / dDd if dDd > 0 else shift_unit
+            shift = max(8 * shift, stiff * (1.0 if ratio > -1 else 4.0), floor)
+            if shift > 1e14 * shift_unit:
+                return NewtonResult(False, its, facts, E, corr, gnorm, shift, "trust region collapsed")
+    return NewtonResult(False, its, facts, E, corr, gnorm, shift,
+                        "too many iterations" if its >= maxit else "too many factorisations")
+
+
+@dataclass
+class GrowthLog:
+    """Counters of a growth path."""
+
+    steps: int = 0                 # accepted load steps
+    tried: int = 0                 # tried load steps (cut-backs included)
+    cutbacks: int = 0
+    newton: int = 0                # Hessian assemblies
+    factorizations: int = 0
+    outer: int = 0                 # augmented-Lagrangian multiplier updates
+    s_history: list = field(default_factory=list)
+    its_history: list = field(default_factory=list)
+
+
+def solve_state(model, x, tol: float, maxit: int, shift_unit: float, length: float,
+                rho: float | None = None, outer_max: int = 60, glog: GrowthLog | None = None) -> NewtonResult:
+    """Solve the current load step: Newton for the displacement formulation; for the mixed
+    one the augmented-Lagrangian loop (inner Newton, multiplier update) until the
+    multipliers stop changing, then a last solve without the proximal term where possible."""
+    if model.Q is None:
+        res = trust_region_newton(model, x, tol, maxit, 0.0, shift_unit, length)
+        if glog is not None:
+            glog.newton += res.iterations
+            glog.factorizations += res.factorizations
+        return res
+    total_its = total_f = 0
+    res = None
+    model.set_material(model.lam_value, rho)
+    model.set_multiplier(x)
+    mu = model.p_mu.Get()
+    pscale = mu * math.sqrt(model.volume)
+    inner_tol = max(tol, 1e-5)
+    for k in range(outer_max):
+        res = trust_region_newton(model, x, inner_tol, maxit, 0.0, shift_unit, length)
+        total_its += res.iterations
+        total_f += res.factorizations
+        if glog is not None:
+            glog.newton += res.iterations
+            glog.factorizations += res.factorizations
+            glog.outer += 1
+        if not res.converged:
+            res.iterations, res.factorizations = total_its, total_f
+            return res
+        # multiplier change ||p* - p_k|| (weighted by det M)
+        dp = model.new_vector()
+        dp.data = x
+        xp = dp[model.prange]
+        xp.data -= model.gf_pk.vec
+        change = math.sqrt(max(0.0, model.ngs.InnerProduct(xp, model.mass_p.mat * xp))) / pscale
+        log.debug(" AL outer %d: multiplier change %.3e (inner its %d)", k, change, res.iterations)
+        model.set_multiplier(x)
+        if change < tol and res.correction < tol:
+            break
+        inner_tol = max(tol, min(1e-5, 0.1 * change))
+    else:
+        res.converged = False
+        res.reason = "augmented Lagrangian did not converge"
+    res.iterations, res.factorizations = total_its, total_f
+    return res
+
+
+def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
+         step_tol: float, final_tol: float, max_steps: int, max_newton: int,
+         initial_step: float, max_step: float, min_step: float, shift_unit: float,
+         length: float, progress=None, record=None, glog: GrowthLog | None = None,
+         phase: str = "growth", use_tangent: bool = False, predictor_order: int = 2) -> GrowthLog:
+    """Follow the growth path ``s_start -> s_end`` from the equilibrium ``x`` (in place).
+
+    Raises
+    ------
+    ConvergenceError
+        When a load step cannot be solved even with the smallest step size, or
+        ``max_steps`` load steps have been tried.
+    """
+    glog = glog or GrowthLog()
+    model.set_material(lam, rho)
+    s = s_start
+    ds = initial_step
+    x_prev = None
+    ds_prev = None
+    x_save = model.new_vector()
+    last = None
+    tangent = None
+    v0 = model.new_vector()
+    v0.data = x
+    history = [(s, v0)]
+
+    def path_tangent(s_now):
+        """-H^-1 dg/ds at the converged state (None when unavailable)."""
+        dgds = model.load_derivative(x, s_now)
+        t = model.solve_last(dgds)
+        if t is None or not np.all(np.isfinite(t.FV().NumPy())):
+            return None
+        return t
+
+    if use_tangent:
+        model.set_growth(s)
+        e0 = model.energy(x)
+        if math.isfinite(e0):
+            model.assemble_hessian(x)
+            d0, _ = model.solve(model.gradient(x), 0.0)
+            if d0 is not None:
+                tangent = path_tangent(s)
+    while s < s_end - 1e-14:
+        if glog.tried >= max_steps:
+            raise ConvergenceError(
+                f"growth did not finish within max_steps = {max_steps} load steps: reached s = {s:.4g}"
+                + (f", last residual {last.residual:.3e}" if last else ""))
+        s_try = min(s_end, s + ds)
+        if s_end - s_try < 0.2 * ds:
+            s_try = s_end
+        step = s_try - s
+        x_save.data = x
+        if tangent is not None:  # Euler predictor along the path tangent
+            x.data += step * tangent
+        elif len(history) >= 3 and predictor_order >= 2:  # quadratic extrapolation
+            (s0, v0), (s1, v1), (s2, v2) = history[-3:]
+            c0 = (s_try - s1) * (s_try - s2) / ((s0 - s1) * (s0 - s2))
+            c1 = (s_try - s0) * (s_try - s2) / ((s1 - s0) * (s1 - s2))
+            c2 = (s_try - s0) * (s_try - s1) / ((s2 - s0) * (s2 - s1))
+            x.data = c0 * v0 + c1 * v1
+            x.data += c2 * v2
+        elif x_prev is not None:  # secant predictor
+            x.data += (step / ds_prev) * (x - x_prev)
+        model.set_growth(s_try)
+        glog.tried += 1
+        tol = final_tol if s_try >= s_end else step_tol
+        t0 = time.perf_counter()
+        res = solve_state(model, x, tol, max_newton, shift_unit, length, rho, glog=glog)
+        if not res.converged and (x_prev is not None or tangent is not None):
+            x.data = x_save  # retry without the predictor
+            res2 = solve_state(model, x, tol, max_newton, shift_unit, length, rho, glog=glog)
+            if res2.converged:
+                res = res2
+        last = res
+        if res.converged:
+            log.info("%s: s = %.4f (ds %.4f) converged, %d its, correction %.1e, %.2fs", phase, s_try, step,
+                     res.iterations, res.correction, time.perf_counter() - t0)
+            glog.steps += 1
+            glog.s_history.append(s_try)
+            glog.its_history.append(res.iterations)
+            x_prev = model.new_vector()
+            x_prev.data = x_save
+            ds_prev = step
+            s = s_try
+            v = model.new_vector()
+            v.data = x
+            history.append((s, v))
+            del history[:-3]
+            if use_tangent and s < s_end:
+                tangent = path_tangent(s)
+            if record is not None:
+                record(s, x)
+            if progress is not None:
+                progress(s, {"phase": phase, "step": glog.steps, "newton": res.iterations})
+            if res.iterations <= 5:
+                ds = min(max_step, 1.6 * step)
+            elif res.iterations <= 9:
+                ds = min(max_step, step)
+            else:
+                ds = 0.6 * step
+        else:
+            log.info("%s: s = %.4f (ds %.4f) failed (%s, %d its): cutting back", phase, s_try, step, res.reason,
+                     res.iterations)
+            glog.cutbacks += 1
+            x.data = x_save
+            if use_tangent:
+                model.set_growth(s)
+                model.assemble_hessian(x)
+                model.solve(model.gradient(x), 0.0)
+                tangent = path_tangent(s)
+            ds = 0.5 * step
+            if ds < min_step:
+                raise ConvergenceError(
+                    f"load step failed at s = {s_try:.4g} (reached s = {s:.4g}, step {step:.2e}): "
+                    f"{res.reason}, residual {res.residual:.3e}")
+    model.set_growth(s_end)
+    return glog
