@@ -238,6 +238,19 @@ def plot_surfaces_3d(path, surfaces: Mapping[str, np.ndarray], title: str = "", 
     return _save(fig, path)
 
 
+def _draw_region(ax, X: np.ndarray, Y: np.ndarray, net_lines: int, colours, fill: str, lw: float):
+    """Fill the region of the grid ``(X, Y)`` (n1, n2), draw its net and boundary; return the boundary."""
+    bx = np.concatenate([X[:, 0], X[-1, :], X[::-1, -1], X[0, ::-1]])
+    by = np.concatenate([Y[:, 0], Y[-1, :], Y[::-1, -1], Y[0, ::-1]])
+    ax.fill(bx, by, color=fill, zorder=0)
+    for j in _net_indices(X.shape[1], net_lines):
+        ax.plot(X[:, j], Y[:, j], color=colours[0], lw=lw, zorder=1)
+    for i in _net_indices(X.shape[0], net_lines):
+        ax.plot(X[i, :], Y[i, :], color=colours[1], lw=lw, zorder=1)
+    ax.plot(bx, by, color="black", lw=1.2, zorder=3)
+    return bx, by
+
+
 def plot_parameter_domains(path, panels: Mapping[str, tuple[np.ndarray, np.ndarray]],
                            labels: Mapping[str, tuple[str, str]] | Sequence[tuple[str, str]] | None = None,
                            net_lines: int = 16, title: str = "") -> Path:
@@ -282,14 +295,7 @@ def plot_parameter_domains(path, panels: Mapping[str, tuple[np.ndarray, np.ndarr
         if X.shape != Y.shape or X.ndim != 2 or min(X.shape) < 2:
             raise ValueError(f"panel {name!r}: X, Y must share a shape (n1>=2, n2>=2), got {X.shape}, {Y.shape}")
         ax = fig.add_subplot(1, len(names), k + 1)
-        bx = np.concatenate([X[:, 0], X[-1, :], X[::-1, -1], X[0, ::-1]])
-        by = np.concatenate([Y[:, 0], Y[-1, :], Y[::-1, -1], Y[0, ::-1]])
-        ax.fill(bx, by, color="0.93", zorder=0)
-        for j in _net_indices(X.shape[1], net_lines):
-            ax.plot(X[:, j], Y[:, j], color=NET_COLOURS[0], lw=0.8)
-        for i in _net_indices(X.shape[0], net_lines):
-            ax.plot(X[i, :], Y[i, :], color=NET_COLOURS[1], lw=0.8)
-        ax.plot(bx, by, color="black", lw=1.2)
+        _draw_region(ax, X, Y, net_lines, NET_COLOURS, fill="0.93", lw=0.8)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(name)
         ax.set_xlabel(xlab)
@@ -377,13 +383,7 @@ def plot_change_of_variables(path, theta1, theta2, eta1: np.ndarray, eta2: np.nd
     fig = _new_figure(9.6, 4.6)
     for k, (X, Y, labels) in enumerate(((T1, T2, THETA_LABELS), (eta1, eta2, ("η¹", "η²")))):
         ax = fig.add_subplot(1, 2, k + 1)
-        bx = np.concatenate([X[:, 0], X[-1, :], X[::-1, -1], X[0, ::-1]])
-        by = np.concatenate([Y[:, 0], Y[-1, :], Y[::-1, -1], Y[0, ::-1]])
-        ax.fill(bx, by, color="0.95", zorder=0)
-        for j in _net_indices(X.shape[1], net_lines):
-            ax.plot(X[:, j], Y[:, j], color="0.75", lw=0.5, zorder=1)
-        for i in _net_indices(X.shape[0], net_lines):
-            ax.plot(X[i, :], Y[i, :], color="0.75", lw=0.5, zorder=1)
+        bx, by = _draw_region(ax, X, Y, net_lines, ("0.75", "0.75"), fill="0.95", lw=0.5)
         if k == 0:
             ax.contour(T1, T2, eta2, levels=levels(eta2), colors=NET_COLOURS[0], linewidths=0.9, linestyles="solid")
             ax.contour(T1, T2, eta1, levels=levels(eta1), colors=NET_COLOURS[1], linewidths=0.9, linestyles="solid")
@@ -397,7 +397,6 @@ def plot_change_of_variables(path, theta1, theta2, eta1: np.ndarray, eta2: np.nd
                 line, = ax.plot([value, value], [eta2.min(), eta2.max()], color=NET_COLOURS[1], lw=0.9)
                 line.set_clip_path(clip)
             ax.set_title("Ω_r* with the η-net (grey: image of the θ-net)")
-        ax.plot(bx, by, color="black", lw=1.2)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel(labels[0])
         ax.set_ylabel(labels[1])
