@@ -156,3 +156,22 @@ def test_debug_shows_the_traceback(tmp_path):
     case.write_text(GOOD.replace("0.02", "-1"))
     with pytest.raises(Exception, match="shell.thickness"):
         main(["--debug", "design", str(case), "--out", str(tmp_path / "o")])
+
+
+def test_general_case_outputs(tmp_path, capsys):
+    """The Cereus (analytic map): eta columns, the Omega_r* figure, G_1 printed as Eq:G1e1."""
+    case = tmp_path / "cereus.toml"
+    case.write_text(bundled_examples()["cereus-forbesii-spiralis"])
+    out = tmp_path / "out"
+    status, _, err = run_cli(capsys, "-q", "design", str(case), "--out", str(out), "--grid", "21", "11")
+    assert status == 0, err
+    with open(out / "growth.csv") as fh:
+        header = next(csv.reader(fh))
+    assert header == G_COLUMNS + ["eta1", "eta2"]
+    assert (out / "parameter_domains.png").is_file()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scheme"] == "general" and summary["equation"] == "Eq:GT2"
+    assert summary["change_of_variables"] == "analytic"
+    assert "cosh(pi*(eta1 - eta2))" in summary["growth_functions"]["G1"]["text"]
+    for check in ("metric", "stress_free", "QG", "eta_net"):
+        assert summary["checks"][check]["passed"], check

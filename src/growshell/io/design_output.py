@@ -60,8 +60,12 @@ def design_summary(design, files: list[str]) -> dict:
         functions = {name: _expression_entry(e) for name, e in design.functions.as_dict().items()}
         functions["lambda1"] = _expression_entry(design.functions.lambda1)
         functions["lambda2"] = _expression_entry(design.functions.lambda2)
-    for name, expr in design.extra.get("symbolic_functions", {}).items():
-        functions[name] = _expression_entry(expr)
+    # general case with an analytic map: the growth functions of G_1 (Eq:G1, as Eq:G1e1)
+    for name, expr in design.extra.get("G1_functions", {}).items():
+        functions[f"G1: {name}"] = _expression_entry(expr)
+    if "G1_text" in design.extra:
+        functions["G1"] = {"text": design.extra["G1_text"],
+                           "variables": design.extra.get("G1_variables", "eta")}
     return {
         "growshell_version": __version__,
         "python": platform.python_version(),
@@ -70,6 +74,7 @@ def design_summary(design, files: list[str]) -> dict:
         "scheme": design.scheme,
         "equation": "Eq:GT1" if design.scheme == "special" else "Eq:GT2",
         "change_of_variables": design.extra.get("change_of_variables"),
+        "eta_normalisation": design.extra.get("normalisation"),
         "grid": [int(design.theta1.size), int(design.theta2.size)],
         "domain": {"theta1": [float(v) for v in case.domain.theta1],
                    "theta2": [float(v) for v in case.domain.theta2]},
