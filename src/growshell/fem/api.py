@@ -191,8 +191,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) ->
         path_lam = lam0
     path_order = settings.path_order or max(3, min(order, 3))
     path_order = min(path_order, order)
-    path_elements = settings.path_elements or (_half(elements[0], 8 if periodic else 4), _half(elements[1], 4),
-                                               elements[2])
+    path_elements = tuple(settings.path_elements or elements)
     same_discretisation = (path_elements == tuple(elements) and path_order == order and path_form == final_form)
     log.info("simulate %s: elements %s order %d (path %s order %d, %s), periodic=%s", problem.name, elements,
              order, path_elements, path_order, settings.path, periodic)
@@ -227,7 +226,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) ->
              step_tol=settings.step_tolerance, final_tol=end_tol, max_steps=settings.max_steps,
              max_newton=settings.max_newton, initial_step=settings.initial_step, max_step=settings.max_step,
              min_step=settings.min_step, shift_unit=shift_unit, length=length, progress=progress,
-             record=record, glog=glog, phase="growth")
+             record=record, glog=glog, phase="growth", predictor_order=settings.predictor_order)
     except KeyboardInterrupt:
         raise
     timings["path"] = time.perf_counter() - t0

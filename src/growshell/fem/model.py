@@ -188,7 +188,9 @@ class ShellModel:
         self.a = ngs.BilinearForm(self.fes, symmetric=True, condense=True)
         self.a += ngs.Variation(dens_c * dx)
         self.mass_c = ngs.BilinearForm(self.fes, symmetric=True, condense=True)
-        self.mass_c += ngs.Variation(0.5 * mass * dx)
+        # (the pressure term only makes the local blocks invertible: it has no coupling to u,
+        # so the condensed shift matrix on the coupling dofs is the displacement mass alone)
+        self.mass_c += ngs.Variation(0.5 * (mass + (self.gf_w0 * p * p if self.Q is not None else 0)) * dx)
         self.mass_full = ngs.BilinearForm(self.fes, symmetric=True)
         self.mass_full += ngs.Variation(0.5 * mass * dx)
         zero = self.gfu.vec.CreateVector()

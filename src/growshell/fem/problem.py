@@ -151,7 +151,8 @@ class SimulationSettings:
     min_step: float = 1e-5
     record_states: bool = True          # keep the growth stages for the PVD/PNG outputs
     compile: str = "real"               # coefficient functions: "real" (C++), "plain" or "none"
-    path_elements: tuple | None = None  # mesh of the growth path (None: about half of elements)
+    path_elements: tuple | None = None  # mesh of the growth path (None: the final elements)
+    predictor_order: int = 2            # load-step predictor: 0 none, 1 secant, 2 quadratic
 
     def __post_init__(self):
         if self.elements is not None:

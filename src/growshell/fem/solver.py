@@ -281,7 +281,7 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
             c2 = (s_try - s0) * (s_try - s1) / ((s2 - s0) * (s2 - s1))
             x.data = c0 * v0 + c1 * v1
             x.data += c2 * v2
-        elif x_prev is not None:  # secant predictor
+        elif x_prev is not None and predictor_order >= 1:  # secant predictor
             x.data += (step / ds_prev) * (x - x_prev)
         model.set_growth(s_try)
         glog.tried += 1

@@ -1,0 +1,157 @@
+"""Simulations on small meshes: invariance, exact answers, failure paths, outputs, CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import sympy
+
+ngsolve = pytest.importorskip("ngsolve")
+
+from growshell.errors import ConvergenceError, GrowshellError  # noqa: E402
+from growshell.fem import (GrowthProblem, SimulationSettings, THETA1, THETA2, Z, simulate_growth,  # noqa: E402
+                           write_outputs)
+
+REF = (4 * sympy.cos(THETA1), 4 * sympy.sin(THETA1), THETA2)
+DOMAIN = ((0.0, math.pi / 2), (0.0, 2.0))
+FAST = dict(elements=(4, 2, 1), order=3, compile="plain", tolerance=1e-9, threads=1)
+
+
+def _scaled(g):
+    return tuple(g * c for c in REF)
+
+
+def test_identity_growth_keeps_the_shell():
+    p = GrowthProblem(REF, REF, DOMAIN, 0.02, growth_symbolic=sympy.eye(3), name="identity")
+    r = simulate_growth(p, SimulationSettings(**FAST))
+    assert r.rms_error < 1e-12 and r.max_error < 1e-12
+    assert abs(r.summary["energy"]["elastic_energy_per_mu_volume"]) < 1e-14
+    assert r.summary["final"]["converged"]
+    assert r.summary["newton_iterations"]["total"] <= 2 * r.summary["steps"]["accepted"] + 2
+
+
+@pytest.mark.parametrize("settings", [
+    dict(),                                        # compressible path, nu = 0.4995 final solve
+    dict(path="direct"),                           # nu = 0.4995 throughout (mixed, augmented Lagrangian)
+    dict(incompressible=True),                     # exactly incompressible final state
+], ids=["compressible-start", "direct", "incompressible"])
+def test_uniform_growth_is_a_scaled_reference(settings):
+    g = 1.15
+    p = GrowthProblem(REF, _scaled(g), DOMAIN, 0.02, growth_symbolic=g * sympy.eye(3), name="uniform")
+    r = simulate_growth(p, SimulationSettings(**FAST, **settings))
+    # exact up to the interpolation of the cylinder by Q3 elements over pi/8
+    assert r.rms_error < 5e-5 and r.max_error < 1e-4
+    assert r.summary["energy"]["elastic_energy_per_mu_volume"] < 1e-9
+    assert r.summary["path_used"] == SimulationSettings(**settings).path
+
+
+def _compatible_problem(g=1.2):
+    G = sympy.diag((4 * g + Z) / (4 + Z), 1 / g, 1)  # exact: circumference (4 + Z) -> (4 g + Z)
+    tgt = (4 * g * sympy.cos(THETA1), 4 * g * sympy.sin(THETA1), THETA2 / g)
+    return GrowthProblem(REF, tgt, DOMAIN, 0.02, growth_symbolic=_rotate_to_cylinder(G), name="compatible")
+
+
+def test_stress_free_state_does_not_depend_on_the_law_coarse():
+    """Coarse version: nu = 0.4995 and exact incompressibility agree within the Q3 error."""
+    p = _compatible_problem()
+    a = simulate_growth(p, SimulationSettings(**FAST))
+    b = simulate_growth(p, SimulationSettings(**FAST, incompressible=True))
+    diag = a.summary["shape_error"]["bbox_diagonal"]
+    assert a.rms_error < 5e-5 and b.rms_error < 5e-5
+    assert np.max(np.linalg.norm(a.base_positions - b.base_positions, axis=1)) < 5e-5 * diag
+    assert b.summary["mesh"]["pressure_order"] == 1 and b.summary["path"]["final_solve"]["formulation"] == "mixed"
+
+
+@pytest.mark.slow
+def test_stress_free_state_does_not_depend_on_the_law():
+    """A compatible growth (cylinder of radius 4 -> 4 g, length / g, thickness kept): the
+    nu = 0.4995 final solve, exact incompressibility and the direct nearly incompressible
+    path give the same shape, up to the discretisation error."""
+    p = _compatible_problem()
+    shapes = []
+    for settings in (dict(), dict(incompressible=True), dict(path="direct")):
+        r = simulate_growth(p, SimulationSettings(**{**FAST, "order": 4}, **settings))
+        assert r.summary["final"]["converged"]
+        assert r.rms_error < 5e-6
+        assert r.summary["energy"]["elastic_energy_per_mu_volume"] < 1e-10
+        shapes.append(r.base_positions)
+    diag = r.summary["shape_error"]["bbox_diagonal"]
+    for other in shapes[1:]:
+        assert np.max(np.linalg.norm(other - shapes[0], axis=1)) < 1e-6 * diag
+
+
+def _rotate_to_cylinder(D):
+    """Cartesian tensor sum D_ab ghat_a ghat_b in the cylinder frame (ghat1, ghat2, n)."""
+    g1 = sympy.Matrix([-sympy.sin(THETA1), sympy.cos(THETA1), 0])
+    g2 = sympy.Matrix([0, 0, 1])
+    n = sympy.Matrix([sympy.cos(THETA1), sympy.sin(THETA1), 0])
+    Q = sympy.Matrix.hstack(g1, g2, n)
+    return Q * sympy.Matrix(D) * Q.T
+
+
+def test_tabulated_growth_matches_symbolic():
+    g = 1.1
+    t1 = np.linspace(*DOMAIN[0], 9)
+    t2 = np.linspace(*DOMAIN[1], 7)
+    G0 = np.broadcast_to(g * np.eye(3), (9, 7, 3, 3)).copy()
+    G1 = np.zeros_like(G0)
+    p = GrowthProblem(REF, _scaled(g), DOMAIN, 0.02, growth_table=(t1, t2, G0, G1), name="table")
+    r = simulate_growth(p, SimulationSettings(**FAST))
+    assert r.summary["growth"]["kind"] == "table"
+    assert r.rms_error < 5e-5
+
+
+def test_outputs(tmp_path):
+    g = 1.1
+    p = GrowthProblem(REF, _scaled(g), DOMAIN, 0.02, growth_symbolic=g * sympy.eye(3), name="uniform")
+    seen = []
+    r = simulate_growth(p, SimulationSettings(**FAST), progress=lambda s, info: seen.append((s, info["phase"])))
+    assert seen and seen[-1] == (1.0, "final")
+    assert all(0 < s <= 1 for s, _ in seen)
+    files = write_outputs(r, tmp_path)
+    lines = (tmp_path / "deformed_base.csv").read_text().splitlines()
+    assert lines[0] == "theta1,theta2,x,y,z"
+    assert len(lines) - 1 == (4 + 1) * (2 + 1)  # all base-surface mesh nodes
+    row = np.array(lines[1].split(","), float)
+    assert row.shape == (5,)
+    summary = json.loads((tmp_path / "simulation.json").read_text())
+    for key in ("mesh", "material", "steps", "newton_iterations", "final", "shape_error", "energy",
+                "wall_time", "path_used", "path"):
+        assert key in summary
+    assert summary["mesh"]["dofs"] > 0 and summary["steps"]["cutbacks"] >= 0
+    pvd = (tmp_path / "growth.pvd").read_text()
+    assert pvd.count("<DataSet") == len(r.stages) and (tmp_path / "growth_0000.vtu").is_file()
+    for name in ("final_shape.png", "growth_stages.png"):
+        assert (tmp_path / name).stat().st_size > 1000
+    assert set(files) >= {"csv", "json", "pvd", "final_png", "stages_png"}
+
+
+def test_out_dir_is_written_atomically(tmp_path):
+    g = 1.1
+    p = GrowthProblem(REF, _scaled(g), DOMAIN, 0.02, growth_symbolic=g * sympy.eye(3), name="uniform")
+    out = tmp_path / "run"
+    simulate_growth(p, SimulationSettings(**FAST, record_states=False), out_dir=out)
+    assert (out / "simulation.json").is_file() and (out / "deformed_base.csv").is_file()
+    assert not [q for q in tmp_path.iterdir() if q.name.startswith(".")]
+
+
+def test_failure_max_steps(tmp_path):
+    lam1 = 2 - sympy.cos(THETA2)  # incompatible: the shell must bend a lot
+    G = _rotate_to_cylinder(sympy.diag(lam1, 1.5 + Z, 1))
+    p = GrowthProblem(REF, REF, DOMAIN, 0.02, growth_symbolic=G, name="hard")
+    out = tmp_path / "never"
+    with pytest.raises(ConvergenceError) as info:
+        simulate_growth(p, SimulationSettings(**FAST, max_steps=1), out_dir=out)
+    msg = str(info.value)
+    assert "\n" not in msg and "s = " in msg
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_failure_absurd_growth():
+    G = sympy.diag(-1, 1, 1)
+    p = GrowthProblem(REF, REF, DOMAIN, 0.02, growth_symbolic=G, name="absurd")
+    with pytest.raises(GrowshellError, match="det"):
+        simulate_growth(p, SimulationSettings(**FAST))
