@@ -97,6 +97,15 @@ def _check_field(name: str, value, shape) -> np.ndarray:
     return arr
 
 
+def _panel_figure(theta1, theta2, fields: Mapping[str, np.ndarray], what: str):
+    """A figure for one colour-map panel per field over Omega_r: ``(fig, T1, T2, (nrows, ncols))``."""
+    if not fields:
+        raise ValueError(f"no {what} to plot")
+    T1, T2 = np.meshgrid(np.asarray(theta1, dtype=float), np.asarray(theta2, dtype=float), indexing="ij")
+    nrows, ncols = _panel_grid(len(fields))
+    return _new_figure(4.8 * ncols, 3.9 * nrows + 0.4), T1, T2, (nrows, ncols)
+
+
 def plot_growth_functions(path, theta1, theta2, fields: Mapping[str, np.ndarray], title: str = "") -> Path:
     """Colour maps of scalar fields over the parameter domain Omega_r.
 
@@ -116,13 +125,8 @@ def plot_growth_functions(path, theta1, theta2, fields: Mapping[str, np.ndarray]
     -------
     pathlib.Path
     """
-    t1, t2 = np.asarray(theta1, dtype=float), np.asarray(theta2, dtype=float)
-    shape = (t1.size, t2.size)
-    if not fields:
-        raise ValueError("no fields to plot")
-    nrows, ncols = _panel_grid(len(fields))
-    fig = _new_figure(4.8 * ncols, 3.9 * nrows + 0.4)
-    T1, T2 = np.meshgrid(t1, t2, indexing="ij")
+    fig, T1, T2, (nrows, ncols) = _panel_figure(theta1, theta2, fields, "fields")
+    shape = T1.shape
     for k, (name, value) in enumerate(fields.items()):
         ax = fig.add_subplot(nrows, ncols, k + 1)
         _color_map(fig, ax, T1, T2, _check_field(name, value, shape), name, *THETA_LABELS)
@@ -326,13 +330,8 @@ def plot_check_residuals(path, theta1, theta2, residuals: Mapping[str, np.ndarra
     -------
     pathlib.Path
     """
-    t1, t2 = np.asarray(theta1, dtype=float), np.asarray(theta2, dtype=float)
-    shape = (t1.size, t2.size)
-    if not residuals:
-        raise ValueError("no residuals to plot")
-    nrows, ncols = _panel_grid(len(residuals))
-    fig = _new_figure(4.8 * ncols, 3.9 * nrows + 0.4)
-    T1, T2 = np.meshgrid(t1, t2, indexing="ij")
+    fig, T1, T2, (nrows, ncols) = _panel_figure(theta1, theta2, residuals, "residuals")
+    shape = T1.shape
     for k, (name, value) in enumerate(residuals.items()):
         mag = np.abs(_check_field(name, value, shape))
         positive = mag[np.isfinite(mag) & (mag > 0)]
