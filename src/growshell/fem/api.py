@@ -27,7 +27,7 @@ from growshell.fem.reference import rename_symbols
 from growshell.fem.shape_error import bounding_box_diagonal, shape_error
 from growshell.fem.symbols import THETA1, THETA2
 
-__all__ = ["simulate_growth", "resolve", "problem_from_design", "choose_supports", "NEARLY_INCOMPRESSIBLE"]
+__all__ = ["simulate_growth", "problem_from_design", "choose_supports", "NEARLY_INCOMPRESSIBLE"]
 
 log = logging.getLogger(__name__)
 
@@ -151,27 +151,7 @@ def simulate_growth(problem: GrowthProblem, settings: SimulationSettings | None 
     return result
 
 
-def resolve(problem: GrowthProblem, start: SimulationResult, settings: SimulationSettings | None = None,
-            progress=None) -> SimulationResult:
-    """Re-solve the fully grown state of ``start`` on the discretisation of ``settings``.
-
-    The end state of ``start`` is interpolated onto the new mesh and the equilibrium at
-    s = 1 is solved to ``settings.tolerance`` (no growth path).  Used for mesh refinement
-    studies; the result's summary has ``path_used = "resolved"``.
-    """
-    import ngsolve as ngs
-
-    settings = settings or DEFAULTS
-    if start.state is None:
-        raise GrowshellError("the earlier result carries no solver state")
-    ngs.SetNumThreads(int(settings.threads))
-    with ngs.TaskManager():
-        result = _simulate(problem, settings, progress, start=start)
-    result.summary["path_used"] = "resolved"
-    return result
-
-
-def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, start=None) -> SimulationResult:
+def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) -> SimulationResult:
     import ngsolve as ngs
 
     from growshell.fem.growthfield import GrowthField
@@ -200,10 +180,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     _, lam0 = settings.lame(settings.initial_poisson_ratio)
     shift_unit = mu / ref_length ** 2
     rho = settings.penalty_factor * mu
-    # the nearly incompressible final state in the mixed form (projected volume change): the
-    # pure displacement form locks mildly at nu = 0.4995 with one element through the thickness
-    nearly = settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE
-    final_form = "mixed" if nearly else "displacement"
+    final_form = "mixed" if settings.incompressible else "displacement"
     if settings.path == "direct":
         path_form = "mixed" if (settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE) \
             else "displacement"
@@ -220,61 +197,39 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
              order, path_elements, path_order, settings.path, periodic)
 
     # ---------------------------------------------------------------- path
+    t0 = time.perf_counter()
+    pbox = box_mesh(problem.domain, problem.thickness, path_elements, periodic=periodic)
+    supports = choose_supports(pbox, ref_fn, tgt_fn)
+    pmodel = ShellModel(pbox, refmap, growth, path_order, mu, formulation=path_form,
+                        pressure_order=settings.pressure_order, supports=supports, compile=settings.compile,
+                        length_scale=length)
+    timings["setup_path"] = time.perf_counter() - t0
     stages: list[_Stage] = []
-    glog = GrowthLog()
-    mlog = GrowthLog()  # material continuation
-    if start is not None:  # re-solve the fully grown state of an earlier run on a new discretisation
-        pmodel, x = start.state
-        path_elements, path_order, path_form = pmodel.box.elements, pmodel.order, pmodel.formulation
-        path_lam = pmodel.lam_value
-        same_discretisation = False
-        timings["setup_path"] = timings["path"] = 0.0
-    else:
-        t0 = time.perf_counter()
-        pbox = box_mesh(problem.domain, problem.thickness, path_elements, periodic=periodic)
-        supports = choose_supports(pbox, ref_fn, tgt_fn)
-        pmodel = ShellModel(pbox, refmap, growth, path_order, mu, formulation=path_form,
-                            pressure_order=settings.pressure_order, supports=supports, compile=settings.compile,
-                            length_scale=length)
-        timings["setup_path"] = time.perf_counter() - t0
-        x = pmodel.gfu.vec
-        pmodel.set_growth(0.0)
-        pmodel.set_material(path_lam, rho if path_form == "mixed" else None)
+    x = pmodel.gfu.vec
+    pmodel.set_growth(0.0)
+    pmodel.set_material(path_lam, rho if path_form == "mixed" else None)
+    if settings.record_states:
+        stages.append(_Stage(0.0, pmodel, x.CreateVector(), "path"))
+        stages[-1].vec.data = x
+
+    def record(s, vec):
         if settings.record_states:
-            stages.append(_Stage(0.0, pmodel, x.CreateVector(), "path"))
-            stages[-1].vec.data = x
+            v = vec.CreateVector()
+            v.data = vec
+            stages.append(_Stage(s, pmodel, v, "path"))
 
-        def record(s, vec):
-            if settings.record_states:
-                v = vec.CreateVector()
-                v.data = vec
-                stages.append(_Stage(s, pmodel, v, "path"))
-
-        t0 = time.perf_counter()
-        end_tol = settings.tolerance if same_discretisation else min(settings.step_tolerance, 1e-6)
+    glog = GrowthLog()
+    t0 = time.perf_counter()
+    end_tol = settings.tolerance if same_discretisation else min(settings.step_tolerance, 1e-7)
+    try:
         grow(pmodel, x, lam=path_lam, rho=rho if path_form == "mixed" else None,
              step_tol=settings.step_tolerance, final_tol=end_tol, max_steps=settings.max_steps,
              max_newton=settings.max_newton, initial_step=settings.initial_step, max_step=settings.max_step,
              min_step=settings.min_step, shift_unit=shift_unit, length=length, progress=progress,
              record=record, glog=glog, phase="growth", predictor_order=settings.predictor_order)
-        timings["path"] = time.perf_counter() - t0
-        if settings.path != "direct":
-            # material continuation on the path discretisation: nu_0 -> nu (bulk modulus
-            # interpolated geometrically), the final solve then only refines
-            t0 = time.perf_counter()
-            nu_end = min(settings.poisson_ratio, NEARLY_INCOMPRESSIBLE) if nearly else settings.poisson_ratio
-            k0 = lam0 + 2 * mu / 3
-            k1 = settings.lame(nu_end)[1] + 2 * mu / 3
-
-            def set_bulk(t, _m=pmodel):
-                _m.set_material(k0 * (k1 / k0) ** t - 2 * mu / 3)
-
-            grow(pmodel, x, lam=None, step_tol=settings.step_tolerance, final_tol=end_tol,
-                 max_steps=settings.max_steps, max_newton=settings.max_newton, initial_step=0.25, max_step=1.0,
-                 min_step=settings.min_step, shift_unit=shift_unit, length=length, glog=mlog, phase="material",
-                 predictor_order=settings.predictor_order, apply=set_bulk, label="t")
-            path_lam = settings.lame(nu_end)[1]
-            timings["material_continuation"] = time.perf_counter() - t0
+    except KeyboardInterrupt:
+        raise
+    timings["path"] = time.perf_counter() - t0
 
     # ---------------------------------------------------------------- final solve
     t0 = time.perf_counter()
@@ -283,9 +238,8 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         fres_its = 0
         final_info = {"newton_iterations": 0, "note": "path discretisation is the final one"}
         fmodel.set_growth(1.0)
-        final_rho = rho if (final_form == "mixed" and settings.incompressible) else None
-        fmodel.set_material(None if settings.incompressible else lam, final_rho)
-        fres = solve_state(fmodel, x, settings.tolerance, 4 * settings.max_newton, shift_unit, length, final_rho)
+        fres = solve_state(fmodel, x, settings.tolerance, settings.max_newton, shift_unit, length,
+                           rho if final_form == "mixed" else None)
         xf = x
     else:
         fbox = box_mesh(problem.domain, problem.thickness, elements, periodic=periodic)
@@ -299,9 +253,9 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         fmodel.set_growth(1.0)
         fmodel.u.Set(pmodel.u)
         xf = fmodel.gfu.vec
-        final_rho = rho if (final_form == "mixed" and settings.incompressible) else None
-        fmodel.set_material(None if settings.incompressible else lam, final_rho)
-        fres = solve_state(fmodel, xf, settings.tolerance, 4 * settings.max_newton, shift_unit, length, final_rho)
+        fmodel.set_material(None if settings.incompressible else lam, rho if final_form == "mixed" else None)
+        fres = solve_state(fmodel, xf, settings.tolerance, max(settings.max_newton, 60), shift_unit, length,
+                           rho if final_form == "mixed" else None)
         fres_its = fres.iterations
         final_info = {"newton_iterations": fres.iterations}
     if not fres.converged:
@@ -319,16 +273,12 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     t0 = time.perf_counter()
     from growshell.fem.postprocess import base_sample, final_measures, sample_stage
 
-    x_final = xf.CreateVector()
-    x_final.data = xf
     base = base_sample(fmodel, xf, ref_fn, tgt_fn)
     measures = final_measures(fmodel, xf)
     err = shape_error(base["simulated"], base["target"])
     nodes = base["node_mask"]
     err_nodes = shape_error(base["simulated"][nodes], base["target"][nodes])
     sampled = [sample_stage(st.model, st.vec, st.s, st.phase, ref_fn) for st in stages]
-    fmodel.gfu.vec.data = x_final
-    xf = fmodel.gfu.vec
     timings["postprocess"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_start
 
@@ -369,11 +319,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         "steps": {"accepted": glog.steps, "tried": glog.tried, "cutbacks": glog.cutbacks,
                   "s": [round(v, 6) for v in glog.s_history], "newton_per_step": glog.its_history,
                   "augmented_lagrangian_updates": glog.outer},
-        "material_continuation": {"steps": mlog.steps, "cutbacks": mlog.cutbacks, "newton": mlog.newton,
-                                  "from_poisson_ratio": settings.initial_poisson_ratio if settings.path != "direct"
-                                  else None},
-        "newton_iterations": {"path": glog.newton, "material": mlog.newton, "final": fres_its,
-                              "total": glog.newton + mlog.newton + fres_its},
+        "newton_iterations": {"path": glog.newton, "final": fres_its, "total": glog.newton + fres_its},
         "final": {**final_info, "converged": bool(fres.converged), "newton_correction": fres.correction,
                   "residual": fres.residual, "tolerance": settings.tolerance, "energy": fres.energy},
         "shape_error": {"rms": err["rms"], "max": err["max"], "rms_abs": err["rms_abs"],
@@ -392,4 +338,4 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
                             target_positions=base["target"], distance=err["distance"], rms_error=err["rms"],
                             max_error=err["max"], elastic_energy=measures["elastic_energy"],
                             rotation=err["rotation"], translation=err["translation"], node_mask=nodes,
-                            stages=sampled, volume_sample={}, state=(fmodel, xf))
+                            stages=sampled, volume_sample={})

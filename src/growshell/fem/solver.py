@@ -178,9 +178,7 @@ def solve_state(model, x, tol: float, maxit: int, shift_unit: float, length: flo
     """Solve the current load step: Newton for the displacement formulation; for the mixed
     one the augmented-Lagrangian loop (inner Newton, multiplier update) until the
     multipliers stop changing, then a last solve without the proximal term where possible."""
-    if model.Q is None or (rho is None and model.lam_value is not None):
-        if model.Q is not None:
-            model.set_material(model.lam_value, None)  # p = lam * Pi ln J: a plain minimisation
+    if model.Q is None:
         res = trust_region_newton(model, x, tol, maxit, 0.0, shift_unit, length)
         if glog is not None:
             glog.newton += res.iterations
@@ -226,12 +224,8 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
          step_tol: float, final_tol: float, max_steps: int, max_newton: int,
          initial_step: float, max_step: float, min_step: float, shift_unit: float,
          length: float, progress=None, record=None, glog: GrowthLog | None = None,
-         phase: str = "growth", use_tangent: bool = False, predictor_order: int = 2,
-         apply=None, label: str = "s") -> GrowthLog:
+         phase: str = "growth", use_tangent: bool = False, predictor_order: int = 2) -> GrowthLog:
     """Follow the growth path ``s_start -> s_end`` from the equilibrium ``x`` (in place).
-
-    ``apply(t)`` sets the continuation parameter (default: the growth, ``model.set_growth``,
-    with the material ``lam``, ``rho``); ``label`` names it in messages.
 
     Raises
     ------
@@ -240,9 +234,7 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
         ``max_steps`` load steps have been tried.
     """
     glog = glog or GrowthLog()
-    if apply is None:
-        model.set_material(lam, rho)
-        apply = model.set_growth
+    model.set_material(lam, rho)
     s = s_start
     ds = initial_step
     x_prev = None
@@ -256,14 +248,14 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
 
     def path_tangent(s_now):
         """-H^-1 dg/ds at the converged state (None when unavailable)."""
-        dgds = model.load_derivative(x, s_now)  # (growth only)
+        dgds = model.load_derivative(x, s_now)
         t = model.solve_last(dgds)
         if t is None or not np.all(np.isfinite(t.FV().NumPy())):
             return None
         return t
 
     if use_tangent:
-        apply(s)
+        model.set_growth(s)
         e0 = model.energy(x)
         if math.isfinite(e0):
             model.assemble_hessian(x)
@@ -273,7 +265,7 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
     while s < s_end - 1e-14:
         if glog.tried >= max_steps:
             raise ConvergenceError(
-                f"{phase} did not finish within max_steps = {max_steps} load steps: reached {label} = {s:.4g}"
+                f"growth did not finish within max_steps = {max_steps} load steps: reached s = {s:.4g}"
                 + (f", last residual {last.residual:.3e}" if last else ""))
         s_try = min(s_end, s + ds)
         if s_end - s_try < 0.2 * ds:
@@ -291,7 +283,7 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
             x.data += c2 * v2
         elif x_prev is not None and predictor_order >= 1:  # secant predictor
             x.data += (step / ds_prev) * (x - x_prev)
-        apply(s_try)
+        model.set_growth(s_try)
         glog.tried += 1
         tol = final_tol if s_try >= s_end else step_tol
         t0 = time.perf_counter()
@@ -334,14 +326,14 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
             glog.cutbacks += 1
             x.data = x_save
             if use_tangent:
-                apply(s)
+                model.set_growth(s)
                 model.assemble_hessian(x)
                 model.solve(model.gradient(x), 0.0)
                 tangent = path_tangent(s)
             ds = 0.5 * step
             if ds < min_step:
                 raise ConvergenceError(
-                    f"{phase} step failed at {label} = {s_try:.4g} (reached {label} = {s:.4g}, step {step:.2e}): "
+                    f"load step failed at s = {s_try:.4g} (reached s = {s:.4g}, step {step:.2e}): "
                     f"{res.reason}, residual {res.residual:.3e}")
-    apply(s_end)
+    model.set_growth(s_end)
     return glog
