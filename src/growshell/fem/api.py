@@ -27,7 +27,7 @@ from growshell.fem.reference import rename_symbols
 from growshell.fem.shape_error import bounding_box_diagonal, shape_error
 from growshell.fem.symbols import THETA1, THETA2
 
-__all__ = ["simulate_growth", "problem_from_design", "choose_supports", "NEARLY_INCOMPRESSIBLE"]
+__all__ = ["simulate_growth", "resolve", "problem_from_design", "choose_supports", "NEARLY_INCOMPRESSIBLE"]
 
 log = logging.getLogger(__name__)
 
@@ -110,6 +110,8 @@ class _Stage:
         self.model = model
         self.vec = vec
         self.phase = phase
+        self.thickness_factor = model.thickness_factor
+        self.lam = getattr(model, "lam_value", None)
 
 
 # ---------------------------------------------------------------------------- main
@@ -151,14 +153,34 @@ def simulate_growth(problem: GrowthProblem, settings: SimulationSettings | None 
     return result
 
 
-def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) -> SimulationResult:
+def resolve(problem: GrowthProblem, start: SimulationResult, settings: SimulationSettings | None = None,
+            progress=None) -> SimulationResult:
+    """Re-solve the fully grown state of ``start`` on the discretisation of ``settings``.
+
+    The end state of ``start`` is interpolated onto the new mesh and the equilibrium at
+    s = 1 is solved to ``settings.tolerance`` (no growth path).  Used for mesh refinement
+    studies; the result's summary has ``path_used = "resolved"``.
+    """
+    import ngsolve as ngs
+
+    settings = settings or DEFAULTS
+    if start.state is None:
+        raise GrowshellError("the earlier result carries no solver state")
+    ngs.SetNumThreads(int(settings.threads))
+    with ngs.TaskManager():
+        result = _simulate(problem, settings, progress, start=start)
+    result.summary["path_used"] = "resolved"
+    return result
+
+
+def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, start=None) -> SimulationResult:
     import ngsolve as ngs
 
     from growshell.fem.growthfield import GrowthField
     from growshell.fem.mesh import auto_elements, box_mesh, is_closed_in_theta1
     from growshell.fem.model import ShellModel
     from growshell.fem.reference import reference_map
-    from growshell.fem.solver import GrowthLog, grow, solve_state
+    from growshell.fem.solver import GrowthLog, grow, solve_state, thickness_continuation
 
     t_start = time.perf_counter()
     timings = {}
@@ -180,7 +202,10 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) ->
     _, lam0 = settings.lame(settings.initial_poisson_ratio)
     shift_unit = mu / ref_length ** 2
     rho = settings.penalty_factor * mu
-    final_form = "mixed" if settings.incompressible else "displacement"
+    # the nearly incompressible final state in the mixed form (projected volume change): the
+    # pure displacement form locks mildly at nu = 0.4995 with one element through the thickness
+    nearly = settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE
+    final_form = "mixed" if nearly else "displacement"
     if settings.path == "direct":
         path_form = "mixed" if (settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE) \
             else "displacement"
@@ -197,39 +222,77 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) ->
              order, path_elements, path_order, settings.path, periodic)
 
     # ---------------------------------------------------------------- path
-    t0 = time.perf_counter()
-    pbox = box_mesh(problem.domain, problem.thickness, path_elements, periodic=periodic)
-    supports = choose_supports(pbox, ref_fn, tgt_fn)
-    pmodel = ShellModel(pbox, refmap, growth, path_order, mu, formulation=path_form,
-                        pressure_order=settings.pressure_order, supports=supports, compile=settings.compile,
-                        length_scale=length)
-    timings["setup_path"] = time.perf_counter() - t0
     stages: list[_Stage] = []
-    x = pmodel.gfu.vec
-    pmodel.set_growth(0.0)
-    pmodel.set_material(path_lam, rho if path_form == "mixed" else None)
-    if settings.record_states:
-        stages.append(_Stage(0.0, pmodel, x.CreateVector(), "path"))
-        stages[-1].vec.data = x
-
-    def record(s, vec):
-        if settings.record_states:
-            v = vec.CreateVector()
-            v.data = vec
-            stages.append(_Stage(s, pmodel, v, "path"))
-
     glog = GrowthLog()
-    t0 = time.perf_counter()
-    end_tol = settings.tolerance if same_discretisation else min(settings.step_tolerance, 1e-7)
-    try:
+    mlog = GrowthLog()  # material continuation
+    tlog = GrowthLog()  # thickness continuation
+    thick = 1.0
+    if start is not None:  # re-solve the fully grown state of an earlier run on a new discretisation
+        pmodel, x = start.state
+        path_elements, path_order, path_form = pmodel.box.elements, pmodel.order, pmodel.formulation
+        path_lam = pmodel.lam_value
+        same_discretisation = False
+        timings["setup_path"] = timings["path"] = 0.0
+    else:
+        t0 = time.perf_counter()
+        pbox = box_mesh(problem.domain, problem.thickness, path_elements, periodic=periodic)
+        supports = choose_supports(pbox, ref_fn, tgt_fn)
+        pmodel = ShellModel(pbox, refmap, growth, path_order, mu, formulation=path_form,
+                            pressure_order=settings.pressure_order, supports=supports, compile=settings.compile,
+                            length_scale=length)
+        timings["setup_path"] = time.perf_counter() - t0
+        x = pmodel.gfu.vec
+        pmodel.set_growth(0.0)
+        pmodel.set_material(path_lam, rho if path_form == "mixed" else None)
+
+        def record(s, vec):
+            if settings.record_states:
+                v = vec.CreateVector()
+                v.data = vec
+                stages.append(_Stage(s, pmodel, v, "path"))
+
+        thick = 1.0
+        if settings.path != "direct" and settings.path_thickness_factor > 1.0:
+            for thick in (settings.path_thickness_factor, math.sqrt(settings.path_thickness_factor), 1.0):
+                try:
+                    pmodel.set_thickness_factor(thick)
+                    break
+                except GrowshellError:
+                    log.info("path thickness factor %g not admissible", thick)
+        if settings.record_states:
+            stages.append(_Stage(0.0, pmodel, x.CreateVector(), "path"))
+            stages[-1].vec.data = x
+        t0 = time.perf_counter()
+        end_tol = settings.tolerance if same_discretisation else min(settings.step_tolerance, 1e-6)
         grow(pmodel, x, lam=path_lam, rho=rho if path_form == "mixed" else None,
              step_tol=settings.step_tolerance, final_tol=end_tol, max_steps=settings.max_steps,
              max_newton=settings.max_newton, initial_step=settings.initial_step, max_step=settings.max_step,
              min_step=settings.min_step, shift_unit=shift_unit, length=length, progress=progress,
              record=record, glog=glog, phase="growth", predictor_order=settings.predictor_order)
-    except KeyboardInterrupt:
-        raise
-    timings["path"] = time.perf_counter() - t0
+        timings["path"] = time.perf_counter() - t0
+        if thick > 1.0:
+            t0 = time.perf_counter()
+            thickness_continuation(pmodel, x, tol=settings.step_tolerance, final_tol=end_tol,
+                                   max_newton=2 * settings.max_newton, shift_unit=shift_unit, length=length,
+                                   glog=tlog)
+            timings["thickness_continuation"] = time.perf_counter() - t0
+        if settings.path != "direct":
+            # material continuation on the path discretisation: nu_0 -> nu (bulk modulus
+            # interpolated geometrically), the final solve then only refines
+            t0 = time.perf_counter()
+            nu_end = min(settings.poisson_ratio, NEARLY_INCOMPRESSIBLE) if nearly else settings.poisson_ratio
+            k0 = lam0 + 2 * mu / 3
+            k1 = settings.lame(nu_end)[1] + 2 * mu / 3
+
+            def set_bulk(t, _m=pmodel):
+                _m.set_material(k0 * (k1 / k0) ** t - 2 * mu / 3)
+
+            grow(pmodel, x, lam=None, step_tol=settings.step_tolerance, final_tol=end_tol,
+                 max_steps=settings.max_steps, max_newton=settings.max_newton, initial_step=0.25, max_step=1.0,
+                 min_step=settings.min_step, shift_unit=shift_unit, length=length, glog=mlog, phase="material",
+                 predictor_order=settings.predictor_order, apply=set_bulk, label="t")
+            path_lam = settings.lame(nu_end)[1]
+            timings["material_continuation"] = time.perf_counter() - t0
 
     # ---------------------------------------------------------------- final solve
     t0 = time.perf_counter()
@@ -238,8 +301,9 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) ->
         fres_its = 0
         final_info = {"newton_iterations": 0, "note": "path discretisation is the final one"}
         fmodel.set_growth(1.0)
-        fres = solve_state(fmodel, x, settings.tolerance, settings.max_newton, shift_unit, length,
-                           rho if final_form == "mixed" else None)
+        final_rho = rho if (final_form == "mixed" and settings.incompressible) else None
+        fmodel.set_material(None if settings.incompressible else lam, final_rho)
+        fres = solve_state(fmodel, x, settings.tolerance, 4 * settings.max_newton, shift_unit, length, final_rho)
         xf = x
     else:
         fbox = box_mesh(problem.domain, problem.thickness, elements, periodic=periodic)
@@ -253,9 +317,9 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) ->
         fmodel.set_growth(1.0)
         fmodel.u.Set(pmodel.u)
         xf = fmodel.gfu.vec
-        fmodel.set_material(None if settings.incompressible else lam, rho if final_form == "mixed" else None)
-        fres = solve_state(fmodel, xf, settings.tolerance, max(settings.max_newton, 60), shift_unit, length,
-                           rho if final_form == "mixed" else None)
+        final_rho = rho if (final_form == "mixed" and settings.incompressible) else None
+        fmodel.set_material(None if settings.incompressible else lam, final_rho)
+        fres = solve_state(fmodel, xf, settings.tolerance, 4 * settings.max_newton, shift_unit, length, final_rho)
         fres_its = fres.iterations
         final_info = {"newton_iterations": fres.iterations}
     if not fres.converged:
@@ -273,12 +337,18 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) ->
     t0 = time.perf_counter()
     from growshell.fem.postprocess import base_sample, final_measures, sample_stage
 
+    x_final = xf.CreateVector()
+    x_final.data = xf
     base = base_sample(fmodel, xf, ref_fn, tgt_fn)
     measures = final_measures(fmodel, xf)
     err = shape_error(base["simulated"], base["target"])
     nodes = base["node_mask"]
     err_nodes = shape_error(base["simulated"][nodes], base["target"][nodes])
-    sampled = [sample_stage(st.model, st.vec, st.s, st.phase, ref_fn) for st in stages]
+    sampled = [sample_stage(st.model, st.vec, st.s, st.phase, ref_fn, thickness_factor=st.thickness_factor,
+                            lam=st.lam)
+               for st in stages]
+    fmodel.gfu.vec.data = x_final
+    xf = fmodel.gfu.vec
     timings["postprocess"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_start
 
@@ -318,8 +388,14 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) ->
         "supports": fmodel.support_info,
         "steps": {"accepted": glog.steps, "tried": glog.tried, "cutbacks": glog.cutbacks,
                   "s": [round(v, 6) for v in glog.s_history], "newton_per_step": glog.its_history,
-                  "augmented_lagrangian_updates": glog.outer},
-        "newton_iterations": {"path": glog.newton, "final": fres_its, "total": glog.newton + fres_its},
+                  "augmented_lagrangian_updates": glog.outer, "snap_throughs": glog.snaps},
+        "thickness_continuation": {"path_thickness_factor": thick, "steps": tlog.steps,
+                                   "cutbacks": tlog.cutbacks, "newton": tlog.newton},
+        "material_continuation": {"steps": mlog.steps, "cutbacks": mlog.cutbacks, "newton": mlog.newton,
+                                  "from_poisson_ratio": settings.initial_poisson_ratio if settings.path != "direct"
+                                  else None},
+        "newton_iterations": {"path": glog.newton, "thickness": tlog.newton, "material": mlog.newton,
+                              "final": fres_its, "total": glog.newton + tlog.newton + mlog.newton + fres_its},
         "final": {**final_info, "converged": bool(fres.converged), "newton_correction": fres.correction,
                   "residual": fres.residual, "tolerance": settings.tolerance, "energy": fres.energy},
         "shape_error": {"rms": err["rms"], "max": err["max"], "rms_abs": err["rms_abs"],
@@ -338,4 +414,4 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress) ->
                             target_positions=base["target"], distance=err["distance"], rms_error=err["rms"],
                             max_error=err["max"], elastic_energy=measures["elastic_energy"],
                             rotation=err["rotation"], translation=err["translation"], node_mask=nodes,
-                            stages=sampled, volume_sample={})
+                            stages=sampled, volume_sample={}, state=(fmodel, xf))

@@ -13,6 +13,11 @@ from growshell.fem.symbols import THETA1, THETA2
 
 __all__ = ["BoxMesh", "box_mesh", "is_closed_in_theta1", "auto_elements", "BOUNDARIES"]
 
+#: auto_elements: largest turning of the target normal (rad) and change of the log metric
+#: per element, for order 4 (proportional to the order).
+ALPHA = 0.5
+BETA = 0.6
+
 log = logging.getLogger(__name__)
 
 #: Boundary names: base (Z = 0), top (Z = 2h), and the four lateral faces.
@@ -136,8 +141,8 @@ def auto_elements(target, domain, order: int, periodic: bool, thickness: float,
     """Element counts from the target: the turning of its normal and the variation of its metric.
 
     Along each parameter direction the number of elements is chosen such that one element
-    spans at most ``0.32 (order / 4)`` radians of turning of the target normal and at most a
-    change of ``log sqrt(E)`` and ``log sqrt(G)`` of ``0.45 (order / 4)``, with at least 6
+    spans at most ``ALPHA (order / 4)`` radians of turning of the target normal and at most a
+    change of ``log sqrt(E)`` and ``log sqrt(G)`` of ``BETA (order / 4)``, with at least 6
     elements (8 around a closed shell).  One element through the thickness.
     """
     exprs = _by_name(target)
@@ -163,8 +168,8 @@ def auto_elements(target, domain, order: int, periodic: bool, thickness: float,
     def metric(axis):
         return max(float(np.max(np.sum(np.abs(np.diff(lv, axis=axis)), axis=axis))) for lv in logs)
 
-    alpha = 0.32 * order / 4
-    beta = 0.45 * order / 4
+    alpha = ALPHA * order / 4
+    beta = BETA * order / 4
     n1 = max(math.ceil(turning(0) / alpha), math.ceil(metric(0) / beta), 8 if periodic else 6)
     n2 = max(math.ceil(turning(1) / alpha), math.ceil(metric(1) / beta), 6)
     log.debug("auto elements: turning %.3g %.3g rad, metric %.3g %.3g -> %d x %d", turning(0), turning(1),

@@ -237,6 +237,76 @@ class ShellModel:
                 "components": [[0, 1, 2], [k for k in range(3) if k != kb], [kc]],
                 "dofs": fixed}
 
+    # ------------------------------------------------------------------ thickness factor
+    thickness_factor = 1.0
+
+    def set_thickness_factor(self, c: float) -> None:
+        """Scale the shell thickness: the physical ``Z = c z`` for the mesh coordinate z.
+
+        ``gradX`` and ``G`` are re-evaluated at the integration points (numpy, exact); used
+        to follow the growth path on a thicker, stiffer-in-bending shell first.
+        """
+        c = float(c)
+        if c == self.thickness_factor:
+            return
+        from growshell.fem.coefficients import lambdify_matrix
+
+        if not hasattr(self, "_gradX_numeric"):
+            self._gradX_numeric = lambdify_matrix(self.refmap.gradX)
+        t1, t2, z = self.ip[:, 0], self.ip[:, 1], c * self.ip[:, 2]
+        gX = self._gradX_numeric(t1, t2, z)
+        gX[:, :, 2] *= c
+        G = self.growth(t1, t2, z)
+        det_x = np.linalg.det(gX)
+        MG = G @ gX
+        if np.min(det_x) <= 0 or not np.all(np.isfinite(G)) or np.min(np.linalg.det(MG)) <= 0:
+            raise GrowshellError(f"thickness factor {c:g}: singular reference map or growth")
+        n = gX.shape[0]
+        self.gradX_ip, self.G_ip, self.MG_ip, self.det_gradX = gX, G, MG, det_x
+        self.gf_gradX.vec.FV().NumPy()[:] = gX.transpose(1, 2, 0).reshape(9 * n)
+        self.volume = float(np.sum(self._weights_ip() * det_x))
+        self.thickness_factor = c
+        s, self.s = self.s, None
+        if s is not None:
+            self.set_growth(s)
+
+    def rescale_state(self, c_new: float) -> None:
+        """Change the thickness factor and map the state so that the base surface stays and
+        the thickness fibres stretch with it: ``phi_new = phi_0 + (c_new / c) (phi - phi_0)``,
+        ``phi_0`` the base position; the displacement is L2-projected (integration points)."""
+        import ngsolve as ngs
+
+        from growshell.fem.postprocess import evaluate
+
+        c_old = self.thickness_factor
+        if not hasattr(self, "_X_numeric"):
+            self._X_numeric = self.refmap.numeric_position()
+        t1, t2, z = self.ip[:, 0], self.ip[:, 1], self.ip[:, 2]
+        uz = evaluate(self, self.u, t1, t2, z)
+        u0 = evaluate(self, self.u, t1, t2, np.zeros_like(z))
+        X0 = self._X_numeric(t1, t2, np.zeros_like(z))
+        phi_z = self._X_numeric(t1, t2, c_old * z) + uz
+        phi_0 = X0 + u0
+        phi_new = phi_0 + (c_new / c_old) * (phi_z - phi_0)
+        u_new = phi_new - self._X_numeric(t1, t2, c_new * z)
+        self.set_thickness_factor(c_new)
+        if not hasattr(self, "_proj"):
+            V = self.V
+            u, v = V.TnT()
+            dx = ngs.dx(intrules=self.intrules)
+            m = ngs.BilinearForm(V, symmetric=True)
+            m += ngs.InnerProduct(u, v) * dx
+            m.Assemble()
+            gir = ngs.GridFunction(ngs.VectorValued(self.irspace, 3))
+            f = ngs.LinearForm(V)
+            f += ngs.InnerProduct(gir, v) * dx
+            self._proj = (m, m.mat.Inverse(V.FreeDofs(), inverse="sparsecholesky"), gir, f, ngs.GridFunction(V))
+        m, minv, gir, f, gv = self._proj
+        gir.vec.FV().NumPy()[:] = u_new.T.reshape(-1)
+        f.Assemble()
+        gv.vec.data = minv * f.vec
+        self.u.vec.data = gv.vec
+
     # ------------------------------------------------------------------ loading / material
     def set_growth(self, s: float) -> None:
         """Apply ``G_s = I + s (G - I)`` (updates ``M_s^-1`` and ``det M_s``)."""

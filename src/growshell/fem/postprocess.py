@@ -56,8 +56,11 @@ def _von_mises(S):
     return np.sqrt(1.5 * np.sum(dev * dev, axis=(-2, -1)))
 
 
-def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: int = 2) -> dict:
-    """Volume fields of a growth stage on a grid refined ``subdivision`` times per element."""
+def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: int = 2,
+                 thickness_factor: float = 1.0, lam: float | None = None) -> dict:
+    """Volume fields of a growth stage on a grid refined ``subdivision`` times per element.
+
+    ``thickness_factor``: the stage was solved on a shell ``c`` times thicker (Z = c z)."""
     import ngsolve as ngs
 
     box = model.box
@@ -73,9 +76,12 @@ def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: in
     if not hasattr(model, "_gradX_numeric"):
         model._gradX_numeric = lambdify_matrix(model.refmap.gradX)
         model._X_numeric = model.refmap.numeric_position()
-    gX = model._gradX_numeric(T1.ravel(), T2.ravel(), ZZ.ravel())
-    X = model._X_numeric(T1.ravel(), T2.ravel(), ZZ.ravel())
-    G = model.growth(T1.ravel(), T2.ravel(), ZZ.ravel())
+    c = float(thickness_factor)
+    Zc = c * ZZ.ravel()
+    gX = model._gradX_numeric(T1.ravel(), T2.ravel(), Zc)
+    gX[:, :, 2] *= c
+    X = model._X_numeric(T1.ravel(), T2.ravel(), Zc)
+    G = model.growth(T1.ravel(), T2.ravel(), Zc)
     Gs = np.eye(3) + s * (G - np.eye(3))
     Ms = Gs @ gX
     A = (gX + gu) @ np.linalg.inv(Ms)
@@ -83,10 +89,10 @@ def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: in
     if model.Q is not None:
         q = evaluate(model, model.gfu.components[1], T1, T2, ZZ).ravel()
     else:
-        q = model.p_lam.Get() * np.log(np.linalg.det(A))
+        q = (model.p_lam.Get() if lam is None else lam) * np.log(np.linalg.det(A))
     S = _stress(A, q, mu)
     return {"s": float(s), "phase": phase, "shape": T1.shape, "theta1": T1.ravel(), "theta2": T2.ravel(),
-            "Z": ZZ.ravel(), "reference": X, "displacement": u, "position": X + u, "growth": Gs,
+            "Z": Zc, "thickness_factor": c, "reference": X, "displacement": u, "position": X + u, "growth": Gs,
             "stress": S, "von_mises": _von_mises(S), "elastic_stretch_det": np.linalg.det(A)}
 
 

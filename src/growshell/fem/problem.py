@@ -136,23 +136,24 @@ class SimulationSettings:
     poisson_ratio: float = 0.4995
     incompressible: bool = False
     path: str = "compressible-start"
-    initial_poisson_ratio: float = 0.3
+    initial_poisson_ratio: float = 0.0
     max_steps: int = 400
     tolerance: float = 1e-10
     # --- not in the case file ---
     path_order: int | None = None       # polynomial order of the growth path (None: order - 1, >= 3)
-    step_tolerance: float = 1e-6        # convergence of intermediate load steps (relative)
+    step_tolerance: float = 3e-4        # convergence of intermediate load steps (relative)
     pressure_order: int | None = None   # mixed formulation: order of the pressure (None: order - 2)
-    penalty_factor: float = 50.0        # augmented Lagrangian: penalty / mu
+    penalty_factor: float = 10.0        # augmented Lagrangian: penalty / mu
     threads: int = 2
-    max_newton: int = 40                # Newton iterations per load step
-    initial_step: float = 0.05
+    max_newton: int = 25                # Newton iterations per load step (final solve: 4 x)
+    initial_step: float = 0.01
     max_step: float = 0.25
     min_step: float = 1e-5
     record_states: bool = True          # keep the growth stages for the PVD/PNG outputs
     compile: str = "real"               # coefficient functions: "real" (C++), "plain" or "none"
     path_elements: tuple | None = None  # mesh of the growth path (None: the final elements)
-    predictor_order: int = 2            # load-step predictor: 0 none, 1 secant, 2 quadratic
+    predictor_order: int = 1            # load-step predictor: 0 none, 1 secant, 2 quadratic
+    path_thickness_factor: float = 5.0  # compressible-start: grow a c times thicker shell first (1: off)
 
     def __post_init__(self):
         if self.elements is not None:
@@ -269,3 +270,4 @@ class SimulationResult:
     node_mask: np.ndarray
     stages: list = field(default_factory=list, repr=False)
     volume_sample: dict = field(default_factory=dict, repr=False)
+    state: Any = field(default=None, repr=False, compare=False)  # (final model, vector): for resolve()

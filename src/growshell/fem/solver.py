@@ -169,6 +169,7 @@ class GrowthLog:
     newton: int = 0                # Hessian assemblies
     factorizations: int = 0
     outer: int = 0                 # augmented-Lagrangian multiplier updates
+    snaps: int = 0                 # jumps over limit points
     s_history: list = field(default_factory=list)
     its_history: list = field(default_factory=list)
 
@@ -178,7 +179,9 @@ def solve_state(model, x, tol: float, maxit: int, shift_unit: float, length: flo
     """Solve the current load step: Newton for the displacement formulation; for the mixed
     one the augmented-Lagrangian loop (inner Newton, multiplier update) until the
     multipliers stop changing, then a last solve without the proximal term where possible."""
-    if model.Q is None:
+    if model.Q is None or (rho is None and model.lam_value is not None):
+        if model.Q is not None:
+            model.set_material(model.lam_value, None)  # p = lam * Pi ln J: a plain minimisation
         res = trust_region_newton(model, x, tol, maxit, 0.0, shift_unit, length)
         if glog is not None:
             glog.newton += res.iterations
@@ -224,8 +227,12 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
          step_tol: float, final_tol: float, max_steps: int, max_newton: int,
          initial_step: float, max_step: float, min_step: float, shift_unit: float,
          length: float, progress=None, record=None, glog: GrowthLog | None = None,
-         phase: str = "growth", use_tangent: bool = False, predictor_order: int = 2) -> GrowthLog:
+         phase: str = "growth", use_tangent: bool = False, predictor_order: int = 2,
+         apply=None, label: str = "s") -> GrowthLog:
     """Follow the growth path ``s_start -> s_end`` from the equilibrium ``x`` (in place).
+
+    ``apply(t)`` sets the continuation parameter (default: the growth, ``model.set_growth``,
+    with the material ``lam``, ``rho``); ``label`` names it in messages.
 
     Raises
     ------
@@ -234,7 +241,9 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
         ``max_steps`` load steps have been tried.
     """
     glog = glog or GrowthLog()
-    model.set_material(lam, rho)
+    if apply is None:
+        model.set_material(lam, rho)
+        apply = model.set_growth
     s = s_start
     ds = initial_step
     x_prev = None
@@ -242,20 +251,22 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
     x_save = model.new_vector()
     last = None
     tangent = None
+    snapped_at = None
+    snap_below = max(min_step, 1e-3 * (s_end - s_start))
     v0 = model.new_vector()
     v0.data = x
     history = [(s, v0)]
 
     def path_tangent(s_now):
         """-H^-1 dg/ds at the converged state (None when unavailable)."""
-        dgds = model.load_derivative(x, s_now)
+        dgds = model.load_derivative(x, s_now)  # (growth only)
         t = model.solve_last(dgds)
         if t is None or not np.all(np.isfinite(t.FV().NumPy())):
             return None
         return t
 
     if use_tangent:
-        model.set_growth(s)
+        apply(s)
         e0 = model.energy(x)
         if math.isfinite(e0):
             model.assemble_hessian(x)
@@ -265,7 +276,7 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
     while s < s_end - 1e-14:
         if glog.tried >= max_steps:
             raise ConvergenceError(
-                f"growth did not finish within max_steps = {max_steps} load steps: reached s = {s:.4g}"
+                f"{phase} did not finish within max_steps = {max_steps} load steps: reached {label} = {s:.4g}"
                 + (f", last residual {last.residual:.3e}" if last else ""))
         s_try = min(s_end, s + ds)
         if s_end - s_try < 0.2 * ds:
@@ -283,7 +294,7 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
             x.data += c2 * v2
         elif x_prev is not None and predictor_order >= 1:  # secant predictor
             x.data += (step / ds_prev) * (x - x_prev)
-        model.set_growth(s_try)
+        apply(s_try)
         glog.tried += 1
         tol = final_tol if s_try >= s_end else step_tol
         t0 = time.perf_counter()
@@ -326,14 +337,86 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
             glog.cutbacks += 1
             x.data = x_save
             if use_tangent:
-                model.set_growth(s)
+                apply(s)
                 model.assemble_hessian(x)
                 model.solve(model.gradient(x), 0.0)
                 tangent = path_tangent(s)
             ds = 0.5 * step
+            if ds < snap_below and not snapped_at == s and label == "s":
+                # tiny steps keep failing: a limit point of the branch (snap-through) is
+                # likely; jump over it with a large step and more iterations
+                snapped_at = s
+                for jump in (4 * snap_below, 16 * snap_below):
+                    s_jump = min(s_end, s + jump)
+                    apply(s_jump)
+                    glog.tried += 1
+                    res = solve_state(model, x, final_tol if s_jump >= s_end else step_tol, 4 * max_newton,
+                                      shift_unit, length, rho, glog=glog)
+                    if res.converged:
+                        log.info("%s: snapped through from s = %.4f to %.4f (%d its)", phase, s, s_jump,
+                                 res.iterations)
+                        glog.steps += 1
+                        glog.snaps += 1
+                        glog.s_history.append(s_jump)
+                        glog.its_history.append(res.iterations)
+                        s = s_jump
+                        x_prev = None
+                        history = [(s, x.CreateVector())]
+                        history[0][1].data = x
+                        ds = initial_step
+                        if record is not None:
+                            record(s, x)
+                        if progress is not None:
+                            progress(s, {"phase": phase, "step": glog.steps, "newton": res.iterations})
+                        break
+                    glog.cutbacks += 1
+                    x.data = x_save
+                else:
+                    raise ConvergenceError(
+                        f"{phase} step failed at {label} = {s_try:.4g} (reached {label} = {s:.4g}; "
+                        f"no snap-through found): {res.reason}, residual {res.residual:.3e}")
+                continue
             if ds < min_step:
                 raise ConvergenceError(
-                    f"load step failed at s = {s_try:.4g} (reached s = {s:.4g}, step {step:.2e}): "
+                    f"{phase} step failed at {label} = {s_try:.4g} (reached {label} = {s:.4g}, step {step:.2e}): "
                     f"{res.reason}, residual {res.residual:.3e}")
-    model.set_growth(s_end)
+    apply(s_end)
+    return glog
+
+
+def thickness_continuation(model, x, *, tol: float, final_tol: float, max_newton: int, shift_unit: float,
+                           length: float, glog: GrowthLog | None = None, progress=None) -> GrowthLog:
+    """Bring a state solved with thickness factor c > 1 down to c = 1 (the real shell).
+
+    Steps ``c -> c / r`` (``r`` adaptive), each mapped by :meth:`ShellModel.rescale_state`
+    and re-solved at full growth.
+    """
+    glog = glog or GrowthLog()
+    c = model.thickness_factor
+    r = 2.5
+    saved = model.new_vector()
+    while c > 1.0:
+        c_next = max(1.0, c / r)
+        if c_next < 1.0 + 0.1 * (c - 1.0):
+            c_next = 1.0
+        saved.data = x
+        model.rescale_state(c_next)
+        glog.tried += 1
+        res = solve_state(model, x, final_tol if c_next == 1.0 else tol, max_newton, shift_unit, length,
+                          None, glog=glog)
+        if res.converged:
+            log.info("thickness: factor %.3g -> %.3g converged, %d its", c, c_next, res.iterations)
+            glog.steps += 1
+            glog.its_history.append(res.iterations)
+            c = c_next
+            r = min(2 * r, 8.0)
+        else:
+            log.info("thickness: factor %.3g -> %.3g failed (%s): smaller step", c, c_next, res.reason)
+            glog.cutbacks += 1
+            x.data = saved
+            model.set_thickness_factor(c)
+            r = math.sqrt(r)
+            if r < 1.02:
+                raise ConvergenceError(f"thickness continuation failed at factor {c:.3g} "
+                                       f"(at s = 1): {res.reason}, residual {res.residual:.3e}")
     return glog

@@ -1,0 +1,105 @@
+"""Forward-simulate every bundled example to full growth and print a table.
+
+    python benchmarks/simulate_examples.py [NAME ...] [--out DIR] [--path direct] [--threads 2]
+
+For each case in ``src/growshell/examples``: design the growth tensor
+(:func:`growshell.growth.design.design`), simulate it at the default resolution
+(``[simulation]`` of the case, else growshell.fem defaults) and report dofs, wall time,
+load steps, Newton iterations, the shape error (RMS and max distance over the target's
+bounding-box diagonal) and the path used.  Targets: RMS < 0.05 % (sweet melon < 0.01 %),
+wall time < 5 min (sweet melon < 2 min) on a 2-core machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from growshell.case import load_case  # noqa: E402
+from growshell.errors import GrowshellError  # noqa: E402
+from growshell.fem import settings_from_case, simulate_growth, write_outputs  # noqa: E402
+from growshell.fem.api import problem_from_design  # noqa: E402
+from growshell.growth.design import design  # noqa: E402
+
+EXAMPLES = ROOT / "src" / "growshell" / "examples"
+TARGET_RMS = {"sweet-melon": 1e-4}
+TARGET_TIME = {"sweet-melon": 120.0}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("names", nargs="*", help="example names (default: all)")
+    ap.add_argument("--out", type=Path, help="write the outputs of each example into OUT/NAME")
+    ap.add_argument("--path", choices=("compressible-start", "direct"), help="override the load path")
+    ap.add_argument("--incompressible", action="store_true", help="exactly incompressible material")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--grid", type=int, nargs=2, default=(101, 101), help="design grid")
+    ap.add_argument("--json", type=Path, help="write the table as JSON")
+    ap.add_argument("-v", "--verbose", action="store_true")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(relativeCreated)9.0f %(name)s: %(message)s")
+    files = sorted(EXAMPLES.glob("*.toml"))
+    if args.names:
+        files = [f for f in files if f.stem in args.names]
+    rows = []
+    header = (f"{'example':26s} {'elements':>10s} {'p':>2s} {'dofs':>7s} {'time/s':>7s} {'path/s':>7s} "
+              f"{'steps':>5s} {'cut':>4s} {'newton':>6s} {'RMS':>9s} {'max':>9s}  path")
+    print(header)
+    print("-" * len(header))
+    ok = True
+    for f in files:
+        case = load_case(f)
+        overrides = {"threads": args.threads}
+        if args.path:
+            overrides["path"] = args.path
+        if args.incompressible:
+            overrides["incompressible"] = True
+        settings = settings_from_case(case.simulation, **overrides)
+        t0 = time.perf_counter()
+        try:
+            d = design(case, grid=tuple(args.grid))
+            problem = problem_from_design(case, d)
+            t_design = time.perf_counter() - t0
+            res = simulate_growth(problem, settings)
+        except GrowshellError as exc:
+            print(f"{case.name:26s} FAILED: {exc}")
+            rows.append({"example": case.name, "error": str(exc)})
+            ok = False
+            continue
+        total = time.perf_counter() - t0
+        s = res.summary
+        el = "x".join(str(n) for n in s["mesh"]["elements"])
+        rms, mx = s["shape_error"]["rms"], s["shape_error"]["max"]
+        sim_time = s["wall_time"]["total"]
+        path = s["path_used"] + ("/incompressible" if settings.incompressible else "")
+        print(f"{case.name:26s} {el:>10s} {s['mesh']['order']:>2d} {s['mesh']['dofs']:>7d} {sim_time:7.1f} "
+              f"{s['wall_time']['path']:7.1f} {s['steps']['accepted']:>5d} {s['steps']['cutbacks']:>4d} "
+              f"{s['newton_iterations']['total']:>6d} {rms:9.2e} {mx:9.2e}  {path}", flush=True)
+        good = rms < TARGET_RMS.get(case.name, 5e-4) and sim_time < TARGET_TIME.get(case.name, 300.0)
+        ok &= good
+        rows.append({"example": case.name, "elements": s["mesh"]["elements"], "order": s["mesh"]["order"],
+                     "dofs": s["mesh"]["dofs"], "design_time": t_design, "simulation_time": sim_time,
+                     "path_time": s["wall_time"]["path"], "total_time": total, "steps": s["steps"]["accepted"],
+                     "cutbacks": s["steps"]["cutbacks"], "newton": s["newton_iterations"]["total"], "rms": rms,
+                     "max": mx, "path": path, "growth": s["growth"]["kind"],
+                     "energy_per_mu_volume": s["energy"]["elastic_energy_per_mu_volume"], "meets_targets": good})
+        if args.out:
+            out = args.out / case.name
+            out.mkdir(parents=True, exist_ok=True)
+            write_outputs(res, out)
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=2))
+    print("all targets met" if ok else "some targets NOT met")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
