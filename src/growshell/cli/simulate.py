@@ -52,28 +52,54 @@ def _read_design(directory: Path, case):
 
 
 class _Bar:
-    """A tqdm bar over the growth parameter s (0..1) on stderr."""
+    """A tqdm bar over the growth parameter s (0..1) on stderr, naming the solver phase.
+
+    While it is shown, log records go through ``tqdm.write`` so they do not break the bar.
+    """
+
+    PHASES = {"growth": "growth", "thickness": "thickness continuation", "material": "material continuation",
+              "final": "final solve"}
 
     def __init__(self, enabled: bool, name: str):
         self.bar = None
+        self.name = name
+        self._redirect = None
         if enabled:
             try:
                 from tqdm import tqdm
+                from tqdm.contrib.logging import logging_redirect_tqdm
             except ImportError:  # pragma: no cover - tqdm is a dependency of the fem extra
                 return
-            self.bar = tqdm(total=1000, desc=f"{name}: growth", unit="‰", file=sys.stderr,
-                            bar_format="{desc} {percentage:3.0f}%|{bar}| s={postfix[0]} [{elapsed}]",
-                            postfix=["0"], leave=True)
+            self.bar = tqdm(total=1000, desc=f"{name}: growth", file=sys.stderr,
+                            bar_format="{desc} {percentage:3.0f}%|{bar}| {postfix[0]} [{elapsed}]",
+                            postfix=["s = 0"], leave=True)
+            self._redirect = logging_redirect_tqdm()  # the root logger's handler, its format kept
+            self._redirect.__enter__()
 
     def __call__(self, s, info):
         if self.bar is None:
             return
-        if info.get("phase") == "final":
-            self.bar.set_description_str(self.bar.desc.split(":")[0] + ": final solve done")
-        self.bar.postfix[0] = f"{s:.3f}"
+        phase = info.get("phase", "growth")
+        label = self.PHASES.get(phase, phase)
+        if phase == "final":
+            label += " done" if info.get("done", True) else " ..."
+        self.bar.set_description_str(f"{self.name}: {label}", refresh=False)
+        value = info.get("value")
+        if phase == "growth":
+            self.bar.postfix[0] = f"s = {s:.3f}"
+        elif phase == "thickness" and value is not None:
+            self.bar.postfix[0] = f"factor {value:.3g}"
+        elif phase == "material" and value is not None:
+            self.bar.postfix[0] = f"t = {value:.2f}"
+        else:
+            self.bar.postfix[0] = "s = 1"
         self.bar.update(max(0, int(round(1000 * s)) - self.bar.n))
+        self.bar.refresh()
 
     def close(self):
+        if self._redirect is not None:
+            self._redirect.__exit__(None, None, None)
+            self._redirect = None
         if self.bar is not None:
             self.bar.close()
 

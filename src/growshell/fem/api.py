@@ -125,8 +125,10 @@ def simulate_growth(problem: GrowthProblem, settings: SimulationSettings | None 
     settings : SimulationSettings, optional
         Defaults: :data:`growshell.fem.DEFAULTS`.
     progress : callable, optional
-        ``progress(s, info)`` after each accepted load step (``0 < s <= 1``) and once more
-        after the final solve (``info["phase"] == "final"``).
+        ``progress(s, info)`` after each accepted step: ``info["phase"]`` is ``"growth"``
+        (load parameter ``s``), ``"thickness"`` / ``"material"`` (continuations at ``s = 1``,
+        their parameter in ``info["value"]``), then ``"final"`` before (``info["done"]``
+        False) and after the final solve.
     out_dir : path, optional
         If given, all outputs are written there (atomically: a temporary sibling renamed
         into place on success).
@@ -258,7 +260,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
                     pmodel.set_thickness_factor(thick)
                     break
                 except GrowshellError:
-                    log.info("path thickness factor %g not admissible", thick)
+                    log.debug("path thickness factor %g not admissible", thick)
         if settings.record_states:
             stages.append(_Stage(0.0, pmodel, x.CreateVector(), "path"))
             stages[-1].vec.data = x
@@ -270,12 +272,16 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
              min_step=settings.min_step, shift_unit=shift_unit, length=length, progress=progress,
              record=record, glog=glog, phase="growth", predictor_order=settings.predictor_order)
         timings["path"] = time.perf_counter() - t0
+        log.info("growth path: s = 1 in %d load steps (%d cut-backs), %d Newton iterations, %.1f s", glog.steps,
+                 glog.cutbacks, glog.newton, timings["path"])
         if thick > 1.0:
             t0 = time.perf_counter()
             thickness_continuation(pmodel, x, tol=settings.step_tolerance, final_tol=end_tol,
                                    max_newton=2 * settings.max_newton, shift_unit=shift_unit, length=length,
-                                   glog=tlog)
+                                   glog=tlog, progress=progress)
             timings["thickness_continuation"] = time.perf_counter() - t0
+            log.info("thickness continuation: factor %g -> 1 in %d steps, %d Newton iterations, %.1f s", thick,
+                     tlog.steps, tlog.newton, timings["thickness_continuation"])
         if settings.path != "direct":
             # material continuation on the path discretisation: nu_0 -> nu (bulk modulus
             # interpolated geometrically), the final solve then only refines
@@ -290,12 +296,17 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
             grow(pmodel, x, lam=None, step_tol=settings.step_tolerance, final_tol=end_tol,
                  max_steps=settings.max_steps, max_newton=settings.max_newton, initial_step=0.25, max_step=1.0,
                  min_step=settings.min_step, shift_unit=shift_unit, length=length, glog=mlog, phase="material",
-                 predictor_order=settings.predictor_order, apply=set_bulk, label="t")
+                 predictor_order=settings.predictor_order, apply=set_bulk, label="t", progress=progress)
             path_lam = settings.lame(nu_end)[1]
             timings["material_continuation"] = time.perf_counter() - t0
+            log.info("material continuation: nu %g -> %g in %d steps, %d Newton iterations, %.1f s",
+                     settings.initial_poisson_ratio, nu_end, mlog.steps, mlog.newton,
+                     timings["material_continuation"])
 
     # ---------------------------------------------------------------- final solve
     t0 = time.perf_counter()
+    if progress is not None:
+        progress(1.0, {"phase": "final", "done": False, "step": glog.steps})
     if same_discretisation:
         fmodel = pmodel
         fres_its = 0
@@ -326,8 +337,10 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         raise ConvergenceError(f"final solve at s = 1 did not converge ({fres.reason}): Newton correction "
                                f"{fres.correction:.2e}, residual {fres.residual:.3e}")
     timings["final"] = time.perf_counter() - t0
+    log.info("final solve (%s, order %d, %d dofs): %d Newton iterations, correction %.1e, %.1f s", final_form,
+             order, fmodel.fes.ndof, fres.iterations, fres.correction, timings["final"])
     if progress is not None:
-        progress(1.0, {"phase": "final", "step": glog.steps, "newton": fres_its})
+        progress(1.0, {"phase": "final", "done": True, "step": glog.steps, "newton": fres_its})
     if settings.record_states:
         v = xf.CreateVector()
         v.data = xf

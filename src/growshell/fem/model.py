@@ -14,6 +14,8 @@ from __future__ import annotations
 import itertools
 import logging
 import math
+import os
+import sys
 import time
 
 import numpy as np
@@ -25,6 +27,32 @@ from growshell.fem.material import compressible_density, mixed_density
 __all__ = ["ShellModel"]
 
 log = logging.getLogger(__name__)
+
+
+_REAL_COMPILE_FAILED = False
+
+
+def real_compile(cf):
+    """``cf.Compile(realcompile=True)``, falling back to the interpreted compiled form.
+
+    NGSolve's C++ compiler wrapper ``ngscxx`` lives next to the Python interpreter of the
+    environment; when that directory is not on ``PATH`` (a console script called by its full
+    path) it is put there.  Without a working C++ compiler the coefficient function is
+    compiled without code generation (slower assembly, same numbers) and a warning logged once.
+    """
+    global _REAL_COMPILE_FAILED
+    if not _REAL_COMPILE_FAILED:
+        bindir = os.path.dirname(sys.executable)
+        path = os.environ.get("PATH", "")
+        if os.path.exists(os.path.join(bindir, "ngscxx")) and bindir not in path.split(os.pathsep):
+            os.environ["PATH"] = bindir + (os.pathsep + path if path else "")
+        try:
+            return cf.Compile(realcompile=True, wait=True)
+        except Exception as exc:  # NgException: no compiler / failed compilation
+            _REAL_COMPILE_FAILED = True
+            log.warning("C++ compilation of the energy failed (%s); using the interpreted form",
+                        str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    return cf.Compile()
 
 
 class ShellModel:
@@ -178,7 +206,7 @@ class ShellModel:
 
         def compiled(cf):
             if compile_mode == "real":
-                return cf.Compile(realcompile=True, wait=True)
+                return real_compile(cf)
             if compile_mode == "plain":
                 return cf.Compile()
             return cf

@@ -306,7 +306,7 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
                 res = res2
         last = res
         if res.converged:
-            log.info("%s: s = %.4f (ds %.4f) converged, %d its, correction %.1e, %.2fs", phase, s_try, step,
+            log.debug("%s: s = %.4f (ds %.4f) converged, %d its, correction %.1e, %.2fs", phase, s_try, step,
                      res.iterations, res.correction, time.perf_counter() - t0)
             glog.steps += 1
             glog.s_history.append(s_try)
@@ -324,7 +324,8 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
             if record is not None:
                 record(s, x)
             if progress is not None:
-                progress(s, {"phase": phase, "step": glog.steps, "newton": res.iterations})
+                progress(s if label == "s" else 1.0,
+                         {"phase": phase, "step": glog.steps, "newton": res.iterations, "value": s})
             if res.iterations <= 5:
                 ds = min(max_step, 1.6 * step)
             elif res.iterations <= 9:
@@ -332,7 +333,7 @@ def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
             else:
                 ds = 0.6 * step
         else:
-            log.info("%s: s = %.4f (ds %.4f) failed (%s, %d its): cutting back", phase, s_try, step, res.reason,
+            log.debug("%s: s = %.4f (ds %.4f) failed (%s, %d its): cutting back", phase, s_try, step, res.reason,
                      res.iterations)
             glog.cutbacks += 1
             x.data = x_save
@@ -405,13 +406,16 @@ def thickness_continuation(model, x, *, tol: float, final_tol: float, max_newton
         res = solve_state(model, x, final_tol if c_next == 1.0 else tol, max_newton, shift_unit, length,
                           None, glog=glog)
         if res.converged:
-            log.info("thickness: factor %.3g -> %.3g converged, %d its", c, c_next, res.iterations)
+            log.debug("thickness: factor %.3g -> %.3g converged, %d its", c, c_next, res.iterations)
             glog.steps += 1
             glog.its_history.append(res.iterations)
             c = c_next
             r = min(2 * r, 8.0)
+            if progress is not None:
+                progress(1.0, {"phase": "thickness", "step": glog.steps, "newton": res.iterations,
+                               "value": c})
         else:
-            log.info("thickness: factor %.3g -> %.3g failed (%s): smaller step", c, c_next, res.reason)
+            log.debug("thickness: factor %.3g -> %.3g failed (%s): smaller step", c, c_next, res.reason)
             glog.cutbacks += 1
             x.data = saved
             model.set_thickness_factor(c)
