@@ -105,6 +105,8 @@ def main(argv=None) -> int:
     ap.add_argument("--thickness-examples", nargs="+", default=["sweet-melon", "morning-glory"])
     ap.add_argument("--thicknesses", type=float, nargs="+", default=[0.01, 0.02, 0.04, 0.08])
     ap.add_argument("--orders", type=int, nargs="+", default=[3, 4])
+    ap.add_argument("--meshes", nargs="+", default=["6x3", "8x4", "10x5", "13x7", "16x8", "20x10"],
+                    help="element counts N1xN2 of the mesh study (one element through the thickness)")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", type=Path)
     ap.add_argument("-v", "--verbose", action="store_true")
@@ -114,7 +116,7 @@ def main(argv=None) -> int:
         args.mesh = args.thickness = True
     rows: list = []
     if args.mesh:
-        meshes = [(6, 3, 1), (8, 4, 1), (10, 5, 1), (13, 7, 1), (16, 8, 1), (20, 10, 1)]
+        meshes = [tuple(int(n) for n in m.split("x")) + (1,) for m in args.meshes]
         mesh_study(args.example, meshes, args.orders, args.threads, rows)
     if args.thickness:
         thickness_study(args.thickness_examples, args.thicknesses, args.threads, rows)

@@ -65,6 +65,10 @@ def test_settings_from_case_fills_defaults():
         SimulationSettings(poisson_ratio=0.5)
     with pytest.raises(GrowshellError):
         SimulationSettings(elements=(4, 0, 1))
+    with pytest.raises(GrowshellError, match="final_formulation"):
+        SimulationSettings(final_formulation="hybrid")
+    with pytest.raises(GrowshellError, match="mixed"):
+        SimulationSettings(incompressible=True, final_formulation="displacement")
 
 
 def test_problem_validation():

@@ -1,13 +1,15 @@
 """Forward simulation of a growth design: :func:`simulate_growth`.
 
-The growth path is followed on a coarser "path" discretisation (half the elements,
-order 3), whose end state is interpolated onto the final discretisation and re-solved to a
-tight tolerance with the requested material.  With ``path = "compressible-start"`` the
-path uses a compressible law (``initial_poisson_ratio``), which is legitimate because the
-designed target is stress-free, so its shape does not depend on the isotropic law; with
-``path = "direct"`` the requested law is used on every load step, nearly or exactly
-incompressible materials through the mixed displacement-pressure formulation solved by an
-augmented Lagrangian.  ``simulation.json`` records which path and formulations were used.
+The growth path is followed on a "path" discretisation (the final mesh, order 3), whose end
+state is interpolated onto the final discretisation and re-solved to a tight tolerance with
+the requested material.  With ``path = "compressible-start"`` the path uses a compressible
+law (``initial_poisson_ratio``) on a shell ``path_thickness_factor`` times thicker, then a
+thickness continuation back to 2h and a material continuation to nu = 0.45 at s = 1; this
+is legitimate because the designed target is stress-free, so its shape does not depend on
+the isotropic law or the path; with ``path = "direct"`` the requested law is used on every
+load step, nearly or exactly incompressible materials through the mixed
+displacement-pressure formulation solved by an augmented Lagrangian.  ``simulation.json``
+records which path and formulations were used.
 """
 
 from __future__ import annotations
@@ -207,7 +209,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     # the nearly incompressible final state in the mixed form (projected volume change): the
     # pure displacement form locks mildly at nu = 0.4995 with one element through the thickness
     nearly = settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE
-    final_form = "mixed" if nearly else "displacement"
+    final_form = settings.final_formulation or ("mixed" if nearly else "displacement")
     if settings.path == "direct":
         path_form = "mixed" if (settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE) \
             else "displacement"
@@ -312,7 +314,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         fres_its = 0
         final_info = {"newton_iterations": 0, "note": "path discretisation is the final one"}
         fmodel.set_growth(1.0)
-        final_rho = rho if (final_form == "mixed" and settings.incompressible) else None
+        final_rho = rho if (final_form == "mixed" and (settings.incompressible or settings.final_augmented)) else None
         fmodel.set_material(None if settings.incompressible else lam, final_rho)
         fres = solve_state(fmodel, x, settings.tolerance, 4 * settings.max_newton, shift_unit, length, final_rho)
         xf = x
@@ -328,7 +330,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         fmodel.set_growth(1.0)
         fmodel.u.Set(pmodel.u)
         xf = fmodel.gfu.vec
-        final_rho = rho if (final_form == "mixed" and settings.incompressible) else None
+        final_rho = rho if (final_form == "mixed" and (settings.incompressible or settings.final_augmented)) else None
         fmodel.set_material(None if settings.incompressible else lam, final_rho)
         fres = solve_state(fmodel, xf, settings.tolerance, 4 * settings.max_newton, shift_unit, length, final_rho)
         fres_its = fres.iterations

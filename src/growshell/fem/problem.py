@@ -154,6 +154,8 @@ class SimulationSettings:
     path_elements: tuple | None = None  # mesh of the growth path (None: the final elements)
     predictor_order: int = 1            # load-step predictor: 0 none, 1 secant, 2 quadratic
     path_thickness_factor: float = 5.0  # compressible-start: grow a c times thicker shell first (1: off)
+    final_formulation: str | None = None  # "mixed" / "displacement" (None: mixed from nu >= 0.45)
+    final_augmented: bool = True        # mixed final solve by augmented Lagrangian (else plain Newton)
 
     def __post_init__(self):
         if self.elements is not None:
@@ -179,6 +181,10 @@ class SimulationSettings:
             raise GrowshellError(f"simulation.max_steps must be a positive integer, got {self.max_steps!r}")
         if self.compile not in ("real", "plain", "none"):
             raise GrowshellError(f"compile must be real, plain or none, got {self.compile!r}")
+        if self.final_formulation not in (None, "mixed", "displacement"):
+            raise GrowshellError(f"final_formulation must be mixed or displacement, got {self.final_formulation!r}")
+        if self.incompressible and self.final_formulation == "displacement":
+            raise GrowshellError("an incompressible material needs the mixed formulation")
         if self.path_elements is not None:
             object.__setattr__(self, "path_elements", tuple(int(n) for n in self.path_elements))
         if not 0 < self.tolerance < 1:
