@@ -220,7 +220,15 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         path_lam = lam0
     path_order = settings.path_order or max(3, min(order, 3))
     path_order = min(path_order, order)
-    path_elements = tuple(settings.path_elements or elements)
+    if settings.path_elements:
+        path_elements = tuple(settings.path_elements)
+    elif settings.path != "direct" and settings.path_coarsening < 1.0:
+        # coarsen a direction only where the coarse mesh keeps at least 4 elements
+        path_elements = tuple(max(4, int(math.ceil(settings.path_coarsening * n))) if k < 2 and n >= 8 else n
+                              for k, n in enumerate(elements))
+    else:
+        path_elements = tuple(elements)
+    growth_elements = path_elements
     same_discretisation = (path_elements == tuple(elements) and path_order == order and path_form == final_form)
     log.info("simulate %s: elements %s order %d (path %s order %d, %s), periodic=%s", problem.name, elements,
              order, path_elements, path_order, settings.path, periodic)
@@ -236,6 +244,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         path_elements, path_order, path_form = pmodel.box.elements, pmodel.order, pmodel.formulation
         path_lam = pmodel.lam_value
         same_discretisation = False
+        growth_elements, growth_dofs = path_elements, int(pmodel.fes.ndof)
         timings["setup_path"] = timings["path"] = 0.0
     else:
         t0 = time.perf_counter()
@@ -276,6 +285,29 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         timings["path"] = time.perf_counter() - t0
         log.info("growth path: s = 1 in %d load steps (%d cut-backs), %d Newton iterations, %.1f s", glog.steps,
                  glog.cutbacks, glog.newton, timings["path"])
+        growth_dofs = int(pmodel.fes.ndof)
+        if settings.path != "direct" and tuple(path_elements) != tuple(elements):
+            # the growth path ran on a coarser mesh: carry its end state over to the final
+            # mesh (same order, law and thickness factor) before the continuations
+            t0 = time.perf_counter()
+            tbox = box_mesh(problem.domain, problem.thickness, elements, periodic=periodic)
+            tmodel = ShellModel(tbox, refmap, growth, path_order, mu, formulation="displacement",
+                                supports=choose_supports(tbox, ref_fn, tgt_fn), compile=settings.compile,
+                                length_scale=length)
+            tmodel.set_growth(1.0)
+            tmodel.set_thickness_factor(thick)
+            tmodel.set_material(path_lam, None)
+            tmodel.u.Set(pmodel.u)
+            x = tmodel.gfu.vec
+            res = solve_state(tmodel, x, end_tol, 4 * settings.max_newton, shift_unit, length, None, glog=tlog)
+            if not res.converged:
+                raise ConvergenceError(f"transfer of the grown state (s = 1) from the {'x'.join(map(str, path_elements))} "
+                                       f"path mesh did not converge ({res.reason}): residual {res.residual:.3e}")
+            pmodel = tmodel
+            path_elements = tuple(elements)
+            timings["transfer"] = time.perf_counter() - t0
+            log.info("transfer to the %s mesh: %d Newton iterations, %.1f s", "x".join(map(str, elements)),
+                     res.iterations, timings["transfer"])
         if thick > 1.0:
             t0 = time.perf_counter()
             thickness_continuation(pmodel, x, tol=settings.step_tolerance, final_tol=end_tol,
@@ -284,7 +316,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
             timings["thickness_continuation"] = time.perf_counter() - t0
             log.info("thickness continuation: factor %g -> 1 in %d steps, %d Newton iterations, %.1f s", thick,
                      tlog.steps, tlog.newton, timings["thickness_continuation"])
-        if settings.path != "direct":
+        if settings.path != "direct" and settings.material_continuation:
             # material continuation on the path discretisation: nu_0 -> nu (bulk modulus
             # interpolated geometrically), the final solve then only refines
             t0 = time.perf_counter()
@@ -373,7 +405,8 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
             "formulation": path_form,
             "material": ("incompressible" if path_lam is None else
                          f"compressible, nu = {settings.initial_poisson_ratio if settings.path != 'direct' else settings.poisson_ratio}"),
-            "elements": list(path_elements), "order": path_order, "dofs": int(pmodel.fes.ndof),
+            "elements": list(growth_elements), "order": path_order, "dofs": growth_dofs,
+            "continuations_on": list(path_elements),
         },
         "final_solve": {
             "formulation": final_form,
@@ -389,6 +422,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
                  "dofs": int(fmodel.fes.ndof), "free_coupling_dofs": int(fmodel.freedofs.NumSet()),
                  "pressure_order": fmodel.pressure_order, "integration_points": int(fmodel.ip.shape[0]),
                  "path_elements": list(path_elements), "path_order": path_order,
+                 "growth_path_elements": list(growth_elements),
                  "path_dofs": int(pmodel.fes.ndof)},
         "material": {"law": "neo-Hookean", "youngs_modulus": settings.youngs_modulus,
                      "poisson_ratio": None if settings.incompressible else settings.poisson_ratio,

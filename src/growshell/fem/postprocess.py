@@ -75,6 +75,7 @@ def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: in
     gu = evaluate(model, ngs.grad(model.u), T1, T2, ZZ).reshape(-1, 3, 3)
     if not hasattr(model, "_gradX_numeric"):
         model._gradX_numeric = lambdify_matrix(model.refmap.gradX)
+    if not hasattr(model, "_X_numeric"):
         model._X_numeric = model.refmap.numeric_position()
     c = float(thickness_factor)
     Zc = c * ZZ.ravel()

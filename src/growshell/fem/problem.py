@@ -156,6 +156,8 @@ class SimulationSettings:
     path_thickness_factor: float = 5.0  # compressible-start: grow a c times thicker shell first (1: off)
     final_formulation: str | None = None  # "mixed" / "displacement" (None: mixed from nu >= 0.45)
     final_augmented: bool = True        # mixed final solve by augmented Lagrangian (else plain Newton)
+    material_continuation: bool = False  # compressible-start: raise nu to 0.45 on the path mesh first
+    path_coarsening: float = 0.5        # compressible-start: growth path on ceil(c n) elements (1: final mesh)
 
     def __post_init__(self):
         if self.elements is not None:
