@@ -155,3 +155,36 @@ def test_failure_absurd_growth():
     p = GrowthProblem(REF, REF, DOMAIN, 0.02, growth_symbolic=G, name="absurd")
     with pytest.raises(GrowshellError, match="det"):
         simulate_growth(p, SimulationSettings(**FAST))
+
+
+def test_distortion_measures_the_distance_from_a_stress_free_state():
+    """No growth, target = the reference scaled by g: the shell stays put (distortion 0); the
+    target shell g s + Z n has the principal stretches (g R + Z) / (R + Z), g and 1, so its
+    mean distortion (over the reference volume, weight R + Z) is an integral over Z alone."""
+    from scipy.integrate import quad
+
+    g, R, h2 = 1.1, 4.0, 0.02
+    p = GrowthProblem(REF, _scaled(g), DOMAIN, h2, growth_symbolic=sympy.eye(3), name="unreachable")
+    r = simulate_growth(p, SimulationSettings(**FAST, record_states=False))
+    e = r.summary["energy"]
+    assert e["distortion"] < 1e-12
+
+    def w(z):
+        l1 = (g * R + z) / (R + z)
+        return 0.5 * (l1 * l1 + g * g - 2 - 2 * math.log(l1 * g))
+
+    expected = quad(lambda z: w(z) * (R + z), 0, h2)[0] / quad(lambda z: R + z, 0, h2)[0]
+    assert e["target_distortion"] == pytest.approx(expected, rel=1e-4)  # Q3 interpolation of the target
+    assert r.summary["warnings"] == []  # the final state is less distorted than the target
+
+
+def test_uniform_growth_distortion():
+    """G = g I grows the thickness too: the final state is stress-free (distortion 0) while
+    the target shell g s + Z n keeps the thickness, stretches (1, 1, 1/g) against g I."""
+    g = 1.15
+    p = GrowthProblem(REF, _scaled(g), DOMAIN, 0.02, growth_symbolic=g * sympy.eye(3), name="uniform")
+    r = simulate_growth(p, SimulationSettings(**FAST, record_states=False))
+    e = r.summary["energy"]
+    assert e["distortion"] < 1e-8
+    assert e["target_distortion"] == pytest.approx((g ** -2 - 1 + 2 * math.log(g)) / 2, rel=1e-4)
+    assert r.summary["warnings"] == []

@@ -382,12 +382,22 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
 
     # ---------------------------------------------------------------- post-processing
     t0 = time.perf_counter()
-    from growshell.fem.postprocess import base_sample, final_measures, sample_stage
+    from growshell.fem.postprocess import base_sample, distortion, final_measures, sample_stage, target_distortion
 
     x_final = xf.CreateVector()
     x_final.data = xf
     base = base_sample(fmodel, xf, ref_fn, tgt_fn)
     measures = final_measures(fmodel, xf)
+    fmodel.gfu.vec.data = x_final
+    measures["distortion"] = distortion(fmodel)
+    measures["target_distortion"] = target_distortion(fmodel, problem.target)
+    warnings = []
+    d_fin, d_tgt = measures["distortion"], measures["target_distortion"]
+    if math.isfinite(d_fin) and math.isfinite(d_tgt) and d_fin > 10 * d_tgt + 1e-9:
+        warnings.append(f"the grown shell settled on an equilibrium other than the designed target: its mean "
+                        f"distortion {d_fin:.2e} exceeds that of the target shell ({d_tgt:.2e}) - the growth path "
+                        f"G_s = I + s (G - I) led to another branch")
+        log.warning("%s: %s", problem.name, warnings[-1])
     err = shape_error(base["simulated"], base["target"])
     nodes = base["node_mask"]
     err_nodes = shape_error(base["simulated"][nodes], base["target"][nodes])
@@ -453,6 +463,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
                         "max_nodes": err_nodes["max"], "nodes": int(nodes.sum()),
                         "alignment": "best rigid motion (Kabsch) of the simulated base surface onto the target"},
         "energy": measures,
+        "warnings": warnings,
         "wall_time": timings,
         "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in settings.as_dict().items()},
         "ngsolve": ngs.__version__,

@@ -8,7 +8,7 @@ import numpy as np
 
 from growshell.fem.coefficients import lambdify_matrix
 
-__all__ = ["base_sample", "sample_stage", "final_measures", "evaluate"]
+__all__ = ["base_sample", "sample_stage", "final_measures", "evaluate", "distortion", "target_distortion"]
 
 
 def _inside(values, lo, hi):
@@ -127,3 +127,51 @@ def final_measures(model, x) -> dict:
         out[f"{name}_rms"] = rms
         out[f"{name}_max"] = float(np.max(np.abs(vals)))
     return out
+
+
+def distortion(model, u=None) -> float:
+    """Mean distortion of the elastic deformation ``A = grad(phi) (G gradX)^-1`` of a state:
+    ``(1/V) int (I1(A) - 3 - 2 ln J(A)) / 2 dV`` over the grown volume.
+
+    Non-negative, zero exactly where every ``A`` is a rotation (the stress-free state of
+    ``Eq:Sufficient``), and independent of the bulk modulus, so final states of different
+    laws and the designed target can be compared.  ``u``: a displacement GridFunction of
+    ``model.V`` (default: the model's current displacement).
+    """
+    import ngsolve as ngs
+
+    u = model.u if u is None else u
+    dx = ngs.dx(intrules=model.intrules)
+    A = (model._matrix(model.gf_gradX) + ngs.grad(u)) * model._matrix(model.gf_Minv)
+    J = ngs.Det(A)
+    w = 0.5 * (ngs.InnerProduct(A, A) - 3 - 2 * ngs.log(J))
+    vol = ngs.Integrate(model.gf_detM * dx, model.mesh)
+    value = float(ngs.Integrate(w * model.gf_detM * dx, model.mesh)) / vol
+    return value if math.isfinite(value) else math.nan
+
+
+def target_distortion(model, target) -> float:
+    """:func:`distortion` of the designed target shell ``x(theta) + Z n_t(theta)``
+    interpolated into the model's displacement space (NaN where it cannot be evaluated,
+    e.g. at a pole of the target); the yardstick for the final state's distortion."""
+    import ngsolve as ngs
+    import sympy
+
+    from growshell.errors import GrowshellError
+    from growshell.fem.coefficients import matrix_to_cf
+    from growshell.fem.reference import rename_symbols
+    from growshell.fem.symbols import THETA1, THETA2, Z
+
+    x = sympy.Matrix([rename_symbols(c) for c in target])
+    nt = x.diff(THETA1).cross(x.diff(THETA2))
+    nt = nt / sympy.sqrt(nt.dot(nt))
+    try:
+        cf = matrix_to_cf(x + model.thickness_factor * Z * nt - model.refmap.X.subs(Z, model.thickness_factor * Z))
+    except GrowshellError:
+        return math.nan
+    gf = ngs.GridFunction(model.V)
+    gf.Set(ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3))))
+    if not np.all(np.isfinite(gf.vec.FV().NumPy())):
+        return math.nan
+    return distortion(model, gf)
+
