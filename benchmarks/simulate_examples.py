@@ -82,7 +82,9 @@ def main(argv=None) -> int:
         path = s["path_used"] + ("/incompressible" if settings.incompressible else "")
         print(f"{case.name:26s} {el:>10s} {s['mesh']['order']:>2d} {s['mesh']['dofs']:>7d} {sim_time:7.1f} "
               f"{s['wall_time']['path']:7.1f} {s['steps']['accepted']:>5d} {s['steps']['cutbacks']:>4d} "
-              f"{s['newton_iterations']['total']:>6d} {rms:9.2e} {mx:9.2e}  {path}", flush=True)
+              f"{s['newton_iterations']['total']:>6d} {rms:9.2e} {mx:9.2e}  {path}"
+              + ("  [another equilibrium: distortion %.1e vs target %.1e]"
+                 % (s["energy"]["distortion"], s["energy"]["target_distortion"]) if s["warnings"] else ""), flush=True)
         good = rms < TARGET_RMS.get(case.name, 5e-4) and sim_time < TARGET_TIME.get(case.name, 300.0)
         ok &= good
         rows.append({"example": case.name, "elements": s["mesh"]["elements"], "order": s["mesh"]["order"],
@@ -90,7 +92,9 @@ def main(argv=None) -> int:
                      "path_time": s["wall_time"]["path"], "total_time": total, "steps": s["steps"]["accepted"],
                      "cutbacks": s["steps"]["cutbacks"], "newton": s["newton_iterations"]["total"], "rms": rms,
                      "max": mx, "path": path, "growth": s["growth"]["kind"],
-                     "energy_per_mu_volume": s["energy"]["elastic_energy_per_mu_volume"], "meets_targets": good})
+                     "energy_per_mu_volume": s["energy"]["elastic_energy_per_mu_volume"],
+                     "distortion": s["energy"]["distortion"], "target_distortion": s["energy"]["target_distortion"],
+                     "warnings": s["warnings"], "meets_targets": good})
         if args.out:
             out = args.out / case.name
             out.mkdir(parents=True, exist_ok=True)

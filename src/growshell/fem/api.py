@@ -1,15 +1,16 @@
 """Forward simulation of a growth design: :func:`simulate_growth`.
 
-The growth path is followed on a "path" discretisation (the final mesh, order 3), whose end
-state is interpolated onto the final discretisation and re-solved to a tight tolerance with
-the requested material.  With ``path = "compressible-start"`` the path uses a compressible
-law (``initial_poisson_ratio``) on a shell ``path_thickness_factor`` times thicker, then a
-thickness continuation back to 2h and a material continuation to nu = 0.45 at s = 1; this
-is legitimate because the designed target is stress-free, so its shape does not depend on
-the isotropic law or the path; with ``path = "direct"`` the requested law is used on every
-load step, nearly or exactly incompressible materials through the mixed
-displacement-pressure formulation solved by an augmented Lagrangian.  ``simulation.json``
-records which path and formulations were used.
+With ``path = "compressible-start"`` (default) the growth is followed at order 3 on a mesh
+with ``path_coarsening`` times the elements, with a compressible law
+(``initial_poisson_ratio``) on a shell ``path_thickness_factor`` times thicker; at s = 1 the
+state is carried over to the final mesh, the thickness brought back to 2h (thickness
+continuation), optionally the bulk modulus raised (``material_continuation``), and the fully
+grown state re-solved to a tight tolerance with the requested law and order.  This is
+legitimate because the designed target is stress-free, so its shape depends neither on the
+isotropic law nor on the path.  With ``path = "direct"`` the requested law is used on every
+load step at the real thickness, nearly or exactly incompressible materials through the
+mixed displacement-pressure formulation solved by an augmented Lagrangian.
+``simulation.json`` records which path, meshes and formulations were used.
 """
 
 from __future__ import annotations
@@ -238,6 +239,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     glog = GrowthLog()
     mlog = GrowthLog()  # material continuation
     tlog = GrowthLog()  # thickness continuation
+    xlog = GrowthLog()  # transfer from the coarse growth-path mesh
     thick = 1.0
     if start is not None:  # re-solve the fully grown state of an earlier run on a new discretisation
         pmodel, x = start.state
@@ -299,7 +301,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
             tmodel.set_material(path_lam, None)
             tmodel.u.Set(pmodel.u)
             x = tmodel.gfu.vec
-            res = solve_state(tmodel, x, end_tol, 4 * settings.max_newton, shift_unit, length, None, glog=tlog)
+            res = solve_state(tmodel, x, end_tol, 4 * settings.max_newton, shift_unit, length, None, glog=xlog)
             if not res.converged:
                 raise ConvergenceError(f"transfer of the grown state (s = 1) from the {'x'.join(map(str, path_elements))} "
                                        f"path mesh did not converge ({res.reason}): residual {res.residual:.3e}")
@@ -453,8 +455,9 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         "material_continuation": {"steps": mlog.steps, "cutbacks": mlog.cutbacks, "newton": mlog.newton,
                                   "from_poisson_ratio": settings.initial_poisson_ratio if settings.path != "direct"
                                   else None},
-        "newton_iterations": {"path": glog.newton, "thickness": tlog.newton, "material": mlog.newton,
-                              "final": fres_its, "total": glog.newton + tlog.newton + mlog.newton + fres_its},
+        "newton_iterations": {"path": glog.newton, "transfer": xlog.newton, "thickness": tlog.newton,
+                              "material": mlog.newton, "final": fres_its,
+                              "total": glog.newton + xlog.newton + tlog.newton + mlog.newton + fres_its},
         "final": {**final_info, "converged": bool(fres.converged), "newton_correction": fres.correction,
                   "residual": fres.residual, "tolerance": settings.tolerance, "energy": fres.energy},
         "shape_error": {"rms": err["rms"], "max": err["max"], "rms_abs": err["rms_abs"],
