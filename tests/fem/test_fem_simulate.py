@@ -188,3 +188,31 @@ def test_uniform_growth_distortion():
     assert e["distortion"] < 1e-8
     assert e["target_distortion"] == pytest.approx((g ** -2 - 1 + 2 * math.log(g)) / 2, rel=1e-4)
     assert r.summary["warnings"] == []
+
+
+def test_right_stretch_is_the_polar_factor():
+    from growshell.fem.model import right_stretch
+
+    rng = np.random.default_rng(3)
+    G = np.eye(3) + 0.4 * rng.standard_normal((20, 3, 3))
+    G[np.linalg.det(G) < 0] *= -1
+    U = right_stretch(G)
+    assert np.allclose(U, np.swapaxes(U, -1, -2), atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(U) > 0)
+    assert np.allclose(U @ U, np.swapaxes(G, -1, -2) @ G, atol=1e-12)
+    R = G @ np.linalg.inv(U)
+    assert np.allclose(np.swapaxes(R, -1, -2) @ R, np.eye(3), atol=1e-10)
+    S = U  # a symmetric positive tensor is its own stretch
+    assert np.allclose(right_stretch(S), S, atol=1e-12)
+
+
+@pytest.mark.parametrize("load", ["linear", "stretch"])
+def test_rotated_growth_reaches_the_same_shape(load):
+    """G = g R with a constant rotation R: an isotropic energy sees only G^T G = g^2 I, so
+    either load reaches the reference scaled by g (the linear one via I + s (g R - I))."""
+    g, a = 1.15, 0.5
+    R = sympy.Matrix([[sympy.cos(a), -sympy.sin(a), 0], [sympy.sin(a), sympy.cos(a), 0], [0, 0, 1]])
+    p = GrowthProblem(REF, _scaled(g), DOMAIN, 0.02, growth_symbolic=g * R, name="rotated")
+    r = simulate_growth(p, SimulationSettings(**FAST, load=load, record_states=False))
+    assert r.rms_error < 5e-5 and r.max_error < 1.5e-4
+    assert r.summary["growth"]["load"] == load

@@ -65,6 +65,8 @@ def test_settings_from_case_fills_defaults():
         SimulationSettings(poisson_ratio=0.5)
     with pytest.raises(GrowshellError):
         SimulationSettings(elements=(4, 0, 1))
+    with pytest.raises(GrowshellError, match="load"):
+        SimulationSettings(load="quadratic")
     with pytest.raises(GrowshellError, match="final_formulation"):
         SimulationSettings(final_formulation="hybrid")
     with pytest.raises(GrowshellError, match="mixed"):

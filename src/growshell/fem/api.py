@@ -101,8 +101,8 @@ def choose_supports(box, reference_fn, target_fn, candidates: int = 7):
     return [(int(ii[k]), int(jj[k])) for k in order]
 
 
-def _half(n: int, minimum: int) -> int:
-    return max(minimum, int(math.ceil(n / 2)))
+def summary_ramp(load: str) -> str:
+    return "G_s = I + s (G - I)" if load == "linear" else "U_s = I + s (U - I), U = sqrt(G^T G)"
 
 
 class _Stage:
@@ -219,6 +219,8 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     else:
         path_form = "displacement"
         path_lam = lam0
+    # the load ramps G itself (the paper's G_s = I + s (G - I)) or its right stretch U
+    load = settings.load
     path_order = settings.path_order or max(3, min(order, 3))
     path_order = min(path_order, order)
     if settings.path_elements:
@@ -254,7 +256,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         supports = choose_supports(pbox, ref_fn, tgt_fn)
         pmodel = ShellModel(pbox, refmap, growth, path_order, mu, formulation=path_form,
                             pressure_order=settings.pressure_order, supports=supports, compile=settings.compile,
-                            length_scale=length)
+                            length_scale=length, load=load)
         timings["setup_path"] = time.perf_counter() - t0
         x = pmodel.gfu.vec
         pmodel.set_growth(0.0)
@@ -295,7 +297,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
             tbox = box_mesh(problem.domain, problem.thickness, elements, periodic=periodic)
             tmodel = ShellModel(tbox, refmap, growth, path_order, mu, formulation="displacement",
                                 supports=choose_supports(tbox, ref_fn, tgt_fn), compile=settings.compile,
-                                length_scale=length)
+                                length_scale=length, load=load)
             tmodel.set_growth(1.0)
             tmodel.set_thickness_factor(thick)
             tmodel.set_material(path_lam, None)
@@ -358,7 +360,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         fsup = choose_supports(fbox, ref_fn, tgt_fn)
         fmodel = ShellModel(fbox, refmap, growth, order, mu, formulation=final_form,
                             pressure_order=settings.pressure_order, supports=fsup, compile=settings.compile,
-                            length_scale=length)
+                            length_scale=length, load=load)
         timings["setup_final"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         fmodel.set_growth(1.0)
@@ -398,7 +400,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     if math.isfinite(d_fin) and math.isfinite(d_tgt) and d_fin > 10 * d_tgt + 1e-9:
         warnings.append(f"the grown shell settled on an equilibrium other than the designed target: its mean "
                         f"distortion {d_fin:.2e} exceeds that of the target shell ({d_tgt:.2e}) - the growth path "
-                        f"G_s = I + s (G - I) led to another branch")
+                        f"({summary_ramp(load)}) led to another branch")
         log.warning("%s: %s", problem.name, warnings[-1])
     err = shape_error(base["simulated"], base["target"])
     nodes = base["node_mask"]
@@ -444,7 +446,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
                                             (settings.initial_poisson_ratio if settings.path != "direct"
                                              else settings.poisson_ratio)),
                      "augmented_lagrangian_penalty": rho if "mixed" in (path_form, final_form) else None},
-        "growth": {"kind": growth.kind, "load": "G_s = I + s (G - I)"},
+        "growth": {"kind": growth.kind, "load": load, "ramp": summary_ramp(load)},
         "thickness": problem.thickness,
         "supports": fmodel.support_info,
         "steps": {"accepted": glog.steps, "tried": glog.tried, "cutbacks": glog.cutbacks,

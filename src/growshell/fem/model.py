@@ -29,6 +29,24 @@ __all__ = ["ShellModel"]
 log = logging.getLogger(__name__)
 
 
+def right_stretch(G):
+    """``U = sqrt(G^T G)`` of each 3x3 tensor in ``G (..., 3, 3)`` (polar decomposition G = R U).
+
+    For an isotropic law the energy ``J_G W(F G^-1)`` depends on ``G`` only through
+    ``G^T G``, so ``G`` and ``U`` give the same grown state; ``U`` has no rotational part.
+    """
+    G = np.asarray(G, float)
+    w, V = np.linalg.eigh(np.swapaxes(G, -1, -2) @ G)
+    return (V * np.sqrt(np.maximum(w, 0.0))[..., None, :]) @ np.swapaxes(V, -1, -2)
+
+
+#: Load paths of the growth: ``"linear"`` ramps ``G_s = I + s (G - I)`` (the paper's);
+#: ``"stretch"`` ramps ``U_s = I + s (U - I)`` with ``U = sqrt(G^T G)``: the same end state
+#: for isotropic laws, without the spurious shrinking of ``I + s (G - I)`` when ``G`` holds
+#: a large rotation (the general case, ``Eq:GT2``: ``G = Q^T G1 F0``).
+LOADS = ("linear", "stretch")
+
+
 _REAL_COMPILE_FAILED = False
 
 
@@ -76,7 +94,7 @@ class ShellModel:
 
     def __init__(self, box, refmap, growth, order: int, mu: float, formulation: str = "displacement",
                  pressure_order: int | None = None, supports=None, compile: str = "real",
-                 length_scale: float = 1.0):
+                 length_scale: float = 1.0, load: str = "linear"):
         import ngsolve as ngs
         from ngsolve.comp import IntegrationRuleSpace
 
@@ -88,6 +106,9 @@ class ShellModel:
         self.growth = growth
         self.order = int(order)
         self.formulation = formulation
+        if load not in LOADS:
+            raise ValueError(f"unknown load {load!r}")
+        self.load = load
         self.mu_value = float(mu)
         self.length_scale = float(length_scale)
         V = ngs.VectorH1(mesh, order=self.order)
@@ -137,12 +158,12 @@ class ShellModel:
         if not np.all(np.isfinite(G)):
             raise GrowshellError("the growth tensor is not finite at some integration points")
         self.G_ip = G
-        self.MG_ip = G @ gradX  # G gradX
+        self.MG_ip = self.path_growth(G) @ gradX  # G gradX (U gradX for the stretch load)
         self.det_gradX = np.linalg.det(gradX)
         if np.min(self.det_gradX) <= 0:
             raise GrowshellError("the reference shell map X = s + Z n is singular or inverted "
                                  "(shell too thick for its curvature?)")
-        if np.min(np.linalg.det(self.MG_ip)) <= 0:
+        if np.min(np.linalg.det(G)) <= 0 or np.min(np.linalg.det(self.MG_ip)) <= 0:
             raise GrowshellError("the growth tensor has det G <= 0 at some integration points")
         self.gf_Minv = ngs.GridFunction(self.ir9)
         self.gf_detM = ngs.GridFunction(self.irspace)
@@ -286,8 +307,8 @@ class ShellModel:
         gX[:, :, 2] *= c
         G = self.growth(t1, t2, z)
         det_x = np.linalg.det(gX)
-        MG = G @ gX
-        if np.min(det_x) <= 0 or not np.all(np.isfinite(G)) or np.min(np.linalg.det(MG)) <= 0:
+        MG = self.path_growth(G) @ gX
+        if np.min(det_x) <= 0 or not np.all(np.isfinite(G)) or min(np.min(np.linalg.det(G)), np.min(np.linalg.det(MG))) <= 0:
             raise GrowshellError(f"thickness factor {c:g}: singular reference map or growth")
         n = gX.shape[0]
         self.gradX_ip, self.G_ip, self.MG_ip, self.det_gradX = gX, G, MG, det_x
@@ -336,8 +357,12 @@ class ShellModel:
         self.u.vec.data = gv.vec
 
     # ------------------------------------------------------------------ loading / material
+    def path_growth(self, G):
+        """The tensor ramped by the load: ``G`` itself, or its right stretch ``U``."""
+        return right_stretch(G) if self.load == "stretch" else G
+
     def set_growth(self, s: float) -> None:
-        """Apply ``G_s = I + s (G - I)`` (updates ``M_s^-1`` and ``det M_s``)."""
+        """Apply ``G_s = I + s (G - I)`` (``U_s`` for the stretch load; updates ``M_s^-1``, ``det M_s``)."""
         s = float(s)
         if self.s == s:
             return

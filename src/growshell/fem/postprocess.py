@@ -82,7 +82,7 @@ def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: in
     gX = model._gradX_numeric(T1.ravel(), T2.ravel(), Zc)
     gX[:, :, 2] *= c
     X = model._X_numeric(T1.ravel(), T2.ravel(), Zc)
-    G = model.growth(T1.ravel(), T2.ravel(), Zc)
+    G = model.path_growth(model.growth(T1.ravel(), T2.ravel(), Zc))
     Gs = np.eye(3) + s * (G - np.eye(3))
     Ms = Gs @ gX
     A = (gX + gu) @ np.linalg.inv(Ms)

@@ -158,6 +158,7 @@ class SimulationSettings:
     final_augmented: bool = True        # mixed final solve by augmented Lagrangian (else plain Newton)
     material_continuation: bool = False  # compressible-start: raise nu to 0.45 on the path mesh first
     path_coarsening: float = 0.5        # compressible-start: growth path on ceil(c n) elements (1: final mesh)
+    load: str = "linear"                # "linear" (G_s = I + s (G - I)) or "stretch" (U_s, U = sqrt(G^T G))
 
     def __post_init__(self):
         if self.elements is not None:
@@ -183,6 +184,8 @@ class SimulationSettings:
             raise GrowshellError(f"simulation.max_steps must be a positive integer, got {self.max_steps!r}")
         if self.compile not in ("real", "plain", "none"):
             raise GrowshellError(f"compile must be real, plain or none, got {self.compile!r}")
+        if self.load not in ("linear", "stretch"):
+            raise GrowshellError(f"load must be linear or stretch, got {self.load!r}")
         if self.final_formulation not in (None, "mixed", "displacement"):
             raise GrowshellError(f"final_formulation must be mixed or displacement, got {self.final_formulation!r}")
         if self.incompressible and self.final_formulation == "displacement":
