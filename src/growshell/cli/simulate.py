@@ -57,8 +57,8 @@ class _Bar:
     While it is shown, log records go through ``tqdm.write`` so they do not break the bar.
     """
 
-    PHASES = {"growth": "growth", "thickness": "thickness continuation", "material": "material continuation",
-              "final": "final solve"}
+    PHASES = {"growth": "growth", "transfer": "transfer to the final mesh", "thickness": "thickness continuation",
+              "material": "material continuation", "final": "final solve"}
 
     def __init__(self, enabled: bool, name: str):
         self.bar = None

@@ -129,7 +129,8 @@ def simulate_growth(problem: GrowthProblem, settings: SimulationSettings | None 
         Defaults: :data:`growshell.fem.DEFAULTS`.
     progress : callable, optional
         ``progress(s, info)`` after each accepted step: ``info["phase"]`` is ``"growth"``
-        (load parameter ``s``), ``"thickness"`` / ``"material"`` (continuations at ``s = 1``,
+        (load parameter ``s``), ``"transfer"`` (to the final mesh, at its start),
+        ``"thickness"`` / ``"material"`` (continuations at ``s = 1``,
         their parameter in ``info["value"]``), then ``"final"`` before (``info["done"]``
         False) and after the final solve.
     out_dir : path, optional
@@ -294,6 +295,8 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
             # the growth path ran on a coarser mesh: carry its end state over to the final
             # mesh (same order, law and thickness factor) before the continuations
             t0 = time.perf_counter()
+            if progress is not None:
+                progress(1.0, {"phase": "transfer", "step": glog.steps})
             tbox = box_mesh(problem.domain, problem.thickness, elements, periodic=periodic)
             tmodel = ShellModel(tbox, refmap, growth, path_order, mu, formulation="displacement",
                                 supports=choose_supports(tbox, ref_fn, tgt_fn), compile=settings.compile,
