@@ -101,7 +101,7 @@ def choose_supports(box, reference_fn, target_fn, candidates: int = 7):
     return [(int(ii[k]), int(jj[k])) for k in order]
 
 
-def summary_ramp(load: str) -> str:
+def _ramp_text(load: str) -> str:
     return "G_s = I + s (G - I)" if load == "linear" else "U_s = I + s (U - I), U = sqrt(G^T G)"
 
 
@@ -350,12 +350,6 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         progress(1.0, {"phase": "final", "done": False, "step": glog.steps})
     if same_discretisation:
         fmodel = pmodel
-        fres_its = 0
-        final_info = {"newton_iterations": 0, "note": "path discretisation is the final one"}
-        fmodel.set_growth(1.0)
-        final_rho = rho if (final_form == "mixed" and (settings.incompressible or settings.final_augmented)) else None
-        fmodel.set_material(None if settings.incompressible else lam, final_rho)
-        fres = solve_state(fmodel, x, settings.tolerance, 4 * settings.max_newton, shift_unit, length, final_rho)
         xf = x
     else:
         fbox = box_mesh(problem.domain, problem.thickness, elements, periodic=periodic)
@@ -366,12 +360,16 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
                             length_scale=length, load=load)
         timings["setup_final"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        fmodel.set_growth(1.0)
         fmodel.u.Set(pmodel.u)
         xf = fmodel.gfu.vec
-        final_rho = rho if (final_form == "mixed" and (settings.incompressible or settings.final_augmented)) else None
-        fmodel.set_material(None if settings.incompressible else lam, final_rho)
-        fres = solve_state(fmodel, xf, settings.tolerance, 4 * settings.max_newton, shift_unit, length, final_rho)
+    fmodel.set_growth(1.0)
+    final_rho = rho if (final_form == "mixed" and (settings.incompressible or settings.final_augmented)) else None
+    fmodel.set_material(None if settings.incompressible else lam, final_rho)
+    fres = solve_state(fmodel, xf, settings.tolerance, 4 * settings.max_newton, shift_unit, length, final_rho)
+    if same_discretisation:
+        fres_its = 0
+        final_info = {"newton_iterations": 0, "note": "path discretisation is the final one"}
+    else:
         fres_its = fres.iterations
         final_info = {"newton_iterations": fres.iterations}
     if not fres.converged:
@@ -394,8 +392,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     x_final = xf.CreateVector()
     x_final.data = xf
     base = base_sample(fmodel, xf, ref_fn, tgt_fn)
-    measures = final_measures(fmodel, xf)
-    fmodel.gfu.vec.data = x_final
+    measures = final_measures(fmodel, xf)  # (leaves xf in fmodel.gfu)
     measures["distortion"] = distortion(fmodel)
     measures["target_distortion"] = target_distortion(fmodel, problem.target)
     warnings = []
@@ -403,7 +400,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     if math.isfinite(d_fin) and math.isfinite(d_tgt) and d_fin > 10 * d_tgt + 1e-9:
         warnings.append(f"the grown shell settled on an equilibrium other than the designed target: its mean "
                         f"distortion {d_fin:.2e} exceeds that of the target shell ({d_tgt:.2e}) - the growth path "
-                        f"({summary_ramp(load)}) led to another branch")
+                        f"({_ramp_text(load)}) led to another branch")
         log.warning("%s: %s", problem.name, warnings[-1])
     err = shape_error(base["simulated"], base["target"])
     nodes = base["node_mask"]
@@ -449,7 +446,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
                                             (settings.initial_poisson_ratio if settings.path != "direct"
                                              else settings.poisson_ratio)),
                      "augmented_lagrangian_penalty": rho if "mixed" in (path_form, final_form) else None},
-        "growth": {"kind": growth.kind, "load": load, "ramp": summary_ramp(load)},
+        "growth": {"kind": growth.kind, "load": load, "ramp": _ramp_text(load)},
         "thickness": problem.thickness,
         "supports": fmodel.support_info,
         "steps": {"accepted": glog.steps, "tried": glog.tried, "cutbacks": glog.cutbacks,

@@ -23,6 +23,7 @@ import numpy as np
 from growshell.errors import GrowshellError
 from growshell.fem.coefficients import matrix_to_cf
 from growshell.fem.material import compressible_density, mixed_density
+from growshell.fem.problem import LOADS
 
 __all__ = ["ShellModel"]
 
@@ -38,13 +39,6 @@ def right_stretch(G):
     G = np.asarray(G, float)
     w, V = np.linalg.eigh(np.swapaxes(G, -1, -2) @ G)
     return (V * np.sqrt(np.maximum(w, 0.0))[..., None, :]) @ np.swapaxes(V, -1, -2)
-
-
-#: Load paths of the growth: ``"linear"`` ramps ``G_s = I + s (G - I)`` (the paper's);
-#: ``"stretch"`` ramps ``U_s = I + s (U - I)`` with ``U = sqrt(G^T G)``: the same end state
-#: for isotropic laws, without the spurious shrinking of ``I + s (G - I)`` when ``G`` holds
-#: a large rotation (the general case, ``Eq:GT2``: ``G = Q^T G1 F0``).
-LOADS = ("linear", "stretch")
 
 
 _REAL_COMPILE_FAILED = False

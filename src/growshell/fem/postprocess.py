@@ -155,18 +155,15 @@ def target_distortion(model, target) -> float:
     interpolated into the model's displacement space (NaN where it cannot be evaluated,
     e.g. at a pole of the target); the yardstick for the final state's distortion."""
     import ngsolve as ngs
-    import sympy
 
     from growshell.errors import GrowshellError
     from growshell.fem.coefficients import matrix_to_cf
-    from growshell.fem.reference import rename_symbols
-    from growshell.fem.symbols import THETA1, THETA2, Z
+    from growshell.fem.reference import reference_map
+    from growshell.fem.symbols import Z
 
-    x = sympy.Matrix([rename_symbols(c) for c in target])
-    nt = x.diff(THETA1).cross(x.diff(THETA2))
-    nt = nt / sympy.sqrt(nt.dot(nt))
-    try:
-        cf = matrix_to_cf(x + model.thickness_factor * Z * nt - model.refmap.X.subs(Z, model.thickness_factor * Z))
+    c = model.thickness_factor
+    try:  # the target shell x + Z n_t is the shell map of the target base surface
+        cf = matrix_to_cf((reference_map(target).X - model.refmap.X).subs(Z, c * Z))
     except GrowshellError:
         return math.nan
     gf = ngs.GridFunction(model.V)

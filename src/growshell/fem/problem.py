@@ -15,12 +15,18 @@ import sympy
 from growshell.errors import GrowshellError
 
 __all__ = ["GrowthProblem", "SimulationSettings", "SimulationResult", "settings_from_case",
-           "DEFAULTS", "PATHS"]
+           "DEFAULTS", "PATHS", "LOADS"]
 
 #: Load paths: ``"compressible-start"`` grows with a compressible law (Poisson ratio
 #: ``initial_poisson_ratio``) and then re-solves the fully grown state with the requested law;
 #: ``"direct"`` uses the requested law on every load step.
 PATHS = ("compressible-start", "direct")
+
+#: Load ramps of the growth: ``"linear"`` ramps ``G_s = I + s (G - I)`` (the paper's);
+#: ``"stretch"`` ramps ``U_s = I + s (U - I)`` with ``U = sqrt(G^T G)``: the same end state
+#: for isotropic laws, without the spurious shrinking of ``I + s (G - I)`` when ``G`` holds
+#: a large rotation (the general case, ``Eq:GT2``: ``G = Q^T G1 F0``).
+LOADS = ("linear", "stretch")
 
 
 @dataclass(frozen=True)
@@ -184,8 +190,8 @@ class SimulationSettings:
             raise GrowshellError(f"simulation.max_steps must be a positive integer, got {self.max_steps!r}")
         if self.compile not in ("real", "plain", "none"):
             raise GrowshellError(f"compile must be real, plain or none, got {self.compile!r}")
-        if self.load not in ("linear", "stretch"):
-            raise GrowshellError(f"load must be linear or stretch, got {self.load!r}")
+        if self.load not in LOADS:
+            raise GrowshellError(f"load must be one of {', '.join(LOADS)}, got {self.load!r}")
         if self.final_formulation not in (None, "mixed", "displacement"):
             raise GrowshellError(f"final_formulation must be mixed or displacement, got {self.final_formulation!r}")
         if self.incompressible and self.final_formulation == "displacement":
