@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from growshell.expressions import THETA1 as t1, THETA2 as t2
@@ -142,6 +142,9 @@ def test_gauss_theorema_egregium_for_surfaces_of_revolution(a, b, c, d, e):
     W = sympy.sqrt(E * G)
     K_metric = -(sympy.diff(sympy.diff(E, t2) / W, t2) + sympy.diff(sympy.diff(G, t1) / W, t1)) / (2 * W)
     T1, T2 = grid(0, 2 * np.pi, 0, 3, n=9)
+    # the profile (u, v) may stop (u' = v' = 0, e.g. b = 0 and d = -e at theta2 = 0): K is
+    # undefined there, so only regular parametrisations on the grid are compared
+    assume(np.min(sympy.lambdify((t1, t2), E * G, "numpy")(T1, T2)) > 1e-6)
     expected = sympy.lambdify((t1, t2), K_metric, "numpy")(T1, T2)
     assert np.allclose(surface.evaluate(T1, T2).gaussian_curvature, expected, rtol=1e-9, atol=1e-12)
 
