@@ -83,15 +83,16 @@ def main(argv=None) -> int:
         print(f"{case.name:26s} {el:>10s} {s['mesh']['order']:>2d} {s['mesh']['dofs']:>7d} {sim_time:7.1f} "
               f"{s['wall_time']['path']:7.1f} {s['steps']['accepted']:>5d} {s['steps']['cutbacks']:>4d} "
               f"{s['newton_iterations']['total']:>6d} {rms:9.2e} {mx:9.2e}  {path}"
-              + ("  [another equilibrium: distortion %.1e vs target %.1e]"
-                 % (s["energy"]["distortion"], s["energy"]["target_distortion"]) if s["warnings"] else ""), flush=True)
+              + ("  [another equilibrium: distortion %.1e vs target %.1e, RMS %.1e after a reflection]"
+                 % (s["energy"]["distortion"], s["energy"]["target_distortion"], s["shape_error"]["mirror_rms"])
+                 if s["warnings"] else ""), flush=True)
         good = rms < TARGET_RMS.get(case.name, 5e-4) and sim_time < TARGET_TIME.get(case.name, 300.0)
         ok &= good
         rows.append({"example": case.name, "elements": s["mesh"]["elements"], "order": s["mesh"]["order"],
                      "dofs": s["mesh"]["dofs"], "design_time": t_design, "simulation_time": sim_time,
                      "path_time": s["wall_time"]["path"], "total_time": total, "steps": s["steps"]["accepted"],
                      "cutbacks": s["steps"]["cutbacks"], "newton": s["newton_iterations"]["total"], "rms": rms,
-                     "max": mx, "path": path, "growth": s["growth"]["kind"],
+                     "max": mx, "mirror_rms": s["shape_error"]["mirror_rms"], "path": path, "growth": s["growth"]["kind"],
                      "energy_per_mu_volume": s["energy"]["elastic_energy_per_mu_volume"],
                      "distortion": s["energy"]["distortion"], "target_distortion": s["energy"]["target_distortion"],
                      "warnings": s["warnings"], "meets_targets": good})

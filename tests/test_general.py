@@ -213,3 +213,19 @@ def test_ellipsoid_umbilic_in_domain():
     case = _general_case(ellipsoid, theta1=(-0.9, 0.9), theta2=(0.2, 1.2))
     with pytest.raises(UmbilicPointError, match="umbilic point in the domain near theta"):
         design(case, grid=(41, 41))
+
+
+def test_tendril_is_designed_inside_out(tendril):
+    # Eq:ParaTendril's normal x,1 x x,2 points into the tube, the cylinder's out of it: the
+    # designed shell is the reference turned over, and the design says so
+    assert tendril.checks["validity"]["inside_out_fraction"] == 1.0
+    assert any("turned inside out" in w for w in tendril.checks["warnings"])
+
+
+def test_tendril_with_reversed_orientation_is_not_inside_out():
+    # the same tube with theta1 -> -theta1: the shell lies outside the tube, like the cylinder's
+    text = example("pumpkin-tendril").replace('"sin(theta1)+theta2"', '"-sin(theta1)+theta2"')
+    assert "-sin(theta1)+theta2" in text
+    d = design(parse_case(text, source="flipped.toml"), grid=(41, 41))
+    assert d.checks["validity"]["inside_out_fraction"] == 0.0
+    assert not any("inside out" in w for w in d.checks.get("warnings", []))

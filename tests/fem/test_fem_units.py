@@ -42,6 +42,52 @@ def test_kabsch_recovers_rigid_motion():
     assert err["rms"] > 0.1
 
 
+def _coil(pitch, n1=53, n2=101):
+    """The tendril's helical tube (tube radius 1, coil radius 2, 2 turns) with a chosen pitch."""
+    T1, T2 = np.meshgrid(np.linspace(0, 2 * np.pi, n1), np.linspace(0, 8, n2), indexing="ij")
+    T1, T2 = T1.ravel(), T2.ravel()
+    return np.stack([(np.cos(T1) + 2) * np.cos(np.pi * T2 / 2), (np.cos(T1) + 2) * np.sin(np.pi * T2 / 2),
+                     np.sin(T1) + pitch / 4 * T2], axis=1), (n1, n2)
+
+
+@pytest.mark.parametrize("pitch, overlaps", [(4.0, False), (2.4, False), (1.8, True), (1.2, True)])
+def test_self_contact_finds_overlapping_turns(pitch, overlaps):
+    from growshell.fem.shape_error import self_contact
+
+    target, shape = _coil(4.0)
+    grown, _ = _coil(pitch)
+    # a rigid motion of the grown state changes nothing
+    c, s = math.cos(0.7), math.sin(0.7)
+    grown = grown @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T + [3.0, -1.0, 2.0]
+    found = self_contact(grown, target, shape)
+    # turns of a tube of diameter 2 overlap exactly when the pitch is below 2
+    assert (found["pairs"] > 0) == overlaps
+    if overlaps:
+        assert found["target_distance"] > 1.5 and found["closest"] < 0.1 and 0 < found["fraction"] < 1
+
+
+def test_mirror_error_recognises_the_opposite_handedness():
+    from growshell.fem.shape_error import mirror_error
+
+    target, _ = _coil(4.0, 21, 41)
+    left = target * [1.0, -1.0, 1.0]  # the left-handed coil, same metric at every theta
+    assert shape_error(left, target)["rms"] > 0.05
+    assert mirror_error(left, target)["rms"] < 1e-12
+    assert mirror_error(target, target)["rms"] > 0.05
+
+
+def test_self_contact_ignores_seams_and_poles():
+    from growshell.fem.shape_error import self_contact
+
+    # a sphere from pole to pole, closed in theta1: the seam and the poles join target points
+    T1, T2 = np.meshgrid(np.linspace(0, 2 * np.pi, 41), np.linspace(0, np.pi, 31), indexing="ij")
+    S = np.stack([np.sin(T2) * np.cos(T1), np.sin(T2) * np.sin(T1), np.cos(T2)], axis=-1).reshape(-1, 3)
+    assert self_contact(S, S, T1.shape)["pairs"] == 0
+    assert self_contact(1.001 * S, S, T1.shape)["pairs"] == 0
+    with pytest.raises(ValueError):
+        self_contact(S[:-1], S[:-1], T1.shape)
+
+
 def test_settings_from_case_fills_defaults():
     class CaseSim:
         elements = None

@@ -27,7 +27,7 @@ import sympy
 from growshell.errors import ConvergenceError, GrowshellError
 from growshell.fem.problem import DEFAULTS, GrowthProblem, SimulationResult, SimulationSettings
 from growshell.fem.reference import rename_symbols
-from growshell.fem.shape_error import bounding_box_diagonal, shape_error
+from growshell.fem.shape_error import bounding_box_diagonal, mirror_error, self_contact, shape_error
 from growshell.fem.symbols import THETA1, THETA2
 
 __all__ = ["simulate_growth", "resolve", "problem_from_design", "choose_supports", "NEARLY_INCOMPRESSIBLE"]
@@ -366,12 +366,10 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     final_rho = rho if (final_form == "mixed" and (settings.incompressible or settings.final_augmented)) else None
     fmodel.set_material(None if settings.incompressible else lam, final_rho)
     fres = solve_state(fmodel, xf, settings.tolerance, 4 * settings.max_newton, shift_unit, length, final_rho)
+    fres_its = fres.iterations
+    final_info = {"newton_iterations": fres.iterations}
     if same_discretisation:
-        fres_its = 0
-        final_info = {"newton_iterations": 0, "note": "path discretisation is the final one"}
-    else:
-        fres_its = fres.iterations
-        final_info = {"newton_iterations": fres.iterations}
+        final_info["note"] = "path discretisation is the final one"
     if not fres.converged:
         raise ConvergenceError(f"final solve at s = 1 did not converge ({fres.reason}): Newton correction "
                                f"{fres.correction:.2e}, residual {fres.residual:.3e}")
@@ -402,7 +400,19 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
                         f"distortion {d_fin:.2e} exceeds that of the target shell ({d_tgt:.2e}) - the growth path "
                         f"({_ramp_text(load)}) led to another branch")
         log.warning("%s: %s", problem.name, warnings[-1])
+    contact = self_contact(base["simulated"], base["target"], base["shape"])
+    if contact["pairs"]:
+        warnings.append(f"the grown shell passes through itself: parts up to {contact['target_distance']:.3g} apart "
+                        f"in the target meet ({100 * contact['fraction']:.1f} % of the base samples; no contact is "
+                        f"modelled, so this state is not physical)")
+        log.warning("%s: %s", problem.name, warnings[-1])
     err = shape_error(base["simulated"], base["target"])
+    mirror = mirror_error(base["simulated"], base["target"])
+    if err["rms"] > 1e-3 and mirror["rms"] < 0.1 * err["rms"]:
+        warnings.append(f"the grown shell is the mirror image of the target (RMS error {mirror['rms']:.2e} after a "
+                        f"reflection, {err['rms']:.2e} without): it has the target's metric but the opposite "
+                        f"handedness, which only the through-thickness (bending) part of the growth tells apart")
+        log.warning("%s: %s", problem.name, warnings[-1])
     nodes = base["node_mask"]
     err_nodes = shape_error(base["simulated"][nodes], base["target"][nodes])
     sampled = [sample_stage(st.model, st.vec, st.s, st.phase, ref_fn, thickness_factor=st.thickness_factor,
@@ -466,8 +476,11 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
                         "max_abs": err["max_abs"], "bbox_diagonal": err["diagonal"],
                         "points": int(len(base["simulated"])), "rms_nodes": err_nodes["rms"],
                         "max_nodes": err_nodes["max"], "nodes": int(nodes.sum()),
+                        "mirror_rms": mirror["rms"], "mirror_max": mirror["max"],
                         "alignment": "best rigid motion (Kabsch) of the simulated base surface onto the target"},
         "energy": measures,
+        "self_contact": {**contact, "criterion": "grown distance below the local sample spacing, "
+                                                 "target distance above 4 target spacings"},
         "warnings": warnings,
         "wall_time": timings,
         "settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in settings.as_dict().items()},

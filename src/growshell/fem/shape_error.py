@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["kabsch", "shape_error", "bounding_box_diagonal"]
+__all__ = ["kabsch", "shape_error", "mirror_error", "bounding_box_diagonal", "self_contact"]
 
 
 def kabsch(points, targets, weights=None) -> tuple[np.ndarray, np.ndarray]:
@@ -64,3 +64,68 @@ def shape_error(simulated, target, weights=None) -> dict:
     return {"rms": rms / diag, "max": float(dist.max()) / diag, "rms_abs": rms,
             "max_abs": float(dist.max()), "diagonal": diag, "rotation": R, "translation": t,
             "aligned": aligned, "distance": dist}
+
+
+def mirror_error(simulated, target) -> dict:
+    """:func:`shape_error` after the best *improper* orthogonal motion (a reflection included).
+
+    A grown shell that has the target's metric but the opposite handedness (a right-handed
+    coil grown left-handed) is far from the target and close to its mirror image: this
+    error is then much smaller than the proper one.
+    """
+    P = np.asarray(simulated, float).reshape(-1, 3) * np.array([1.0, 1.0, -1.0])
+    return shape_error(P, target)
+
+
+def _local_spacing(points, shape) -> np.ndarray:
+    """Per sample of an (n1, n2) grid: the largest distance to its grid neighbours."""
+    P = np.asarray(points, float).reshape(tuple(shape) + (3,))
+    h = np.zeros(tuple(shape))
+    for axis in (0, 1):
+        d = np.linalg.norm(np.diff(P, axis=axis), axis=-1)
+        lo = [slice(None)] * 2
+        hi = [slice(None)] * 2
+        lo[axis] = slice(None, -1)
+        hi[axis] = slice(1, None)
+        h[tuple(lo)] = np.maximum(h[tuple(lo)], d)
+        h[tuple(hi)] = np.maximum(h[tuple(hi)], d)
+    return h.ravel()
+
+
+def self_contact(simulated, target, shape, far: float = 4.0) -> dict:
+    """Parts of the grown surface that meet although they lie apart in the target.
+
+    ``simulated`` and ``target`` are the same (n1, n2) grid of base-surface samples.  A pair
+    of samples counts when their grown distance is below their mean local grid spacing
+    (grown) while in the target they are more than ``far`` target spacings apart: the grown
+    sheet crosses or touches another part of itself.  The model has no contact, so such a
+    state passes through itself and is not physical.  A state close to the target finds
+    none (close pairs there are close in the target too, seams and poles included).
+
+    Returns
+    -------
+    dict with ``pairs`` (count), ``fraction`` (of the samples involved), ``closest``
+    (smallest grown distance among them, or None) and ``target_distance`` (largest target
+    distance among them, or None).
+    """
+    from scipy.spatial import cKDTree
+
+    P = np.asarray(simulated, float).reshape(-1, 3)
+    Q = np.asarray(target, float).reshape(-1, 3)
+    if P.shape != Q.shape or P.shape[0] != int(np.prod(shape)):
+        raise ValueError(f"samples {P.shape}, {Q.shape} do not match the grid {tuple(shape)}")
+    hp = _local_spacing(P, shape)
+    hq = _local_spacing(Q, shape)
+    pairs = cKDTree(P).query_pairs(r=float(hp.max()), output_type="ndarray")
+    if len(pairs):
+        i, j = pairs[:, 0], pairs[:, 1]
+        dp = np.linalg.norm(P[i] - P[j], axis=1)
+        dq = np.linalg.norm(Q[i] - Q[j], axis=1)
+        hit = (dp < 0.5 * (hp[i] + hp[j])) & (dq > far * np.maximum(hq[i], hq[j]))
+        i, j, dp, dq = i[hit], j[hit], dp[hit], dq[hit]
+    else:
+        i = j = dp = dq = np.zeros(0)
+    involved = np.unique(np.concatenate([i, j])).size
+    return {"pairs": int(len(dp)), "fraction": involved / P.shape[0],
+            "closest": float(dp.min()) if len(dp) else None,
+            "target_distance": float(dq.max()) if len(dq) else None}

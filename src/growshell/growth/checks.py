@@ -20,7 +20,7 @@ import numpy as np
 
 from growshell.geometry import SurfaceSample
 
-__all__ = ["metric_check", "stress_free_check", "growth_positivity"]
+__all__ = ["metric_check", "stress_free_check", "growth_positivity", "inside_out_fraction"]
 
 
 def _columns(*vectors: np.ndarray) -> np.ndarray:
@@ -151,3 +151,32 @@ def growth_positivity(
         stretch = np.where(np.isfinite(stretch), stretch, -np.inf)
         smallest = min(smallest, -_masked_max(-stretch, mask))
     return smallest
+
+
+def _loop_side(sample: SurfaceSample) -> np.ndarray:
+    """``sign(n . (r - c))`` with ``c`` the centroid of each closed theta1-loop, shape S."""
+    r = sample.r
+    c = r[:-1].mean(axis=0, keepdims=True)  # the last theta1 row repeats the first
+    return np.sign(np.einsum("...i,...i->...", sample.area_vector, r - c))
+
+
+def inside_out_fraction(ref: SurfaceSample, tgt: SurfaceSample, mask: np.ndarray | None = None) -> float | None:
+    """Share of the surface where the target's normal points to the other side of its
+    theta1-loops than the reference's, for shells closed in theta1 (else None).
+
+    The shell lies on the side of ``n = r,1 x r,2 / |r,1 x r,2|`` (``0 <= Z <= 2h``).  A
+    reference tube with ``n`` pointing away from its axis and a target tube with ``n_t``
+    pointing into it (or the other way round) ask for the shell to be turned inside out:
+    the target shell has the target's metric, and so has the mirror image of the target
+    with the shell on the reference's side, which is what a growth path from the reference
+    reaches.  Near 1 for such a design, 0 for a tube grown without turning over.
+    """
+    scale = float(np.ptp(ref.r.reshape(-1, 3), axis=0).max()) or 1.0
+    closed = all(np.allclose(s.r[0], s.r[-1], rtol=0, atol=1e-9 * scale) for s in (ref, tgt))
+    if not closed or ref.r.shape[0] < 3:
+        return None
+    flipped = _loop_side(ref) * _loop_side(tgt) < 0
+    keep = np.ones(flipped.shape, bool) if mask is None else np.asarray(mask, bool)
+    keep = keep.copy()
+    keep[-1] = False  # the repeated seam row
+    return float(flipped[keep].mean()) if keep.any() else None

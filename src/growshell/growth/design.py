@@ -40,6 +40,9 @@ from growshell.growth.special import (
 )
 from growshell.tolerances import TOL
 
+# share of a closed shell turned inside out above which the design warns (checks.inside_out_fraction)
+INSIDE_OUT_WARNING = 0.9
+
 __all__ = ["GrowthDesign", "design", "SelfCheckError"]
 
 log = logging.getLogger(__name__)
@@ -243,6 +246,7 @@ def _margins(ref: SurfaceSample, tgt: SurfaceSample, thickness: float, regular: 
         "min_thickness_factor_reference": float(
             np.min(np.minimum(1 - thickness * L_r / E_r, 1 - thickness * N_r / G_r))),
         "min_thickness_factor_target": float(target_factor.min()),
+        "inside_out_fraction": checks.inside_out_fraction(ref, tgt, regular),
     }
 
 
@@ -260,6 +264,13 @@ def _warnings(validity: dict, theta1, theta2, poles: np.ndarray) -> list[str]:
         out.append("the target shell x + Z n_t folds over itself within Z <= 2h "
                    f"(min 1 - kappa_t Z = {validity['min_thickness_factor_target']:.3g}): "
                    "the target is more curved than the shell is thin somewhere")
+    flipped = validity.get("inside_out_fraction")
+    if flipped is not None and flipped > INSIDE_OUT_WARNING:
+        out.append(f"target.position: the target's normal x,1 x x,2 points to the other side of its theta1-loops "
+                   f"than the reference's on {100 * flipped:.0f}% of the surface: the designed shell is the "
+                   "reference turned inside out; growth from the reference keeps the shell's side and reaches the "
+                   "mirror image of the target instead (same metric, opposite handedness). Reverse the target's "
+                   "orientation (e.g. theta1 -> -theta1) to grow it with the shell on the reference's side")
     return out
 
 
