@@ -90,9 +90,9 @@ def test_examples_list_and_write(tmp_path, capsys):
     status, out, _ = run_cli(capsys, "examples")
     assert status == 0
     assert {line.split()[0] for line in out.splitlines()} == set(bundled_examples())
-    assert len(bundled_examples()) == 6
+    assert len(bundled_examples()) == 7
     status, out, _ = run_cli(capsys, "examples", "--all", "--out", str(tmp_path))
-    assert status == 0 and len(list(tmp_path.glob("*.toml"))) == 6
+    assert status == 0 and len(list(tmp_path.glob("*.toml"))) == 7
     status, _, err = run_cli(capsys, "examples", "sweet-melon", "--out", str(tmp_path))
     assert status == 2 and "exists" in err
     status, _, err = run_cli(capsys, "examples", "banana")
