@@ -171,3 +171,32 @@ def test_rigid_motion_of_the_target_leaves_the_growth_tensor_unchanged(q, shift)
     d1 = design(parse_case(case_text(reference, moved, **kwargs)), grid=(9, 9))
     assert np.allclose(d0.G0, d1.G0, atol=1e-11) and np.allclose(d0.G1, d1.G1, atol=1e-10)
     assert d1.checks["metric"]["order1"] < 1e-9
+
+
+# where a surface of revolution about the cylinder's axis has n = e_phi x t pointing towards the
+# axis (its meridian runs against theta2's direction on the cylinder, z' < 0), the designed
+# shell is the cylinder's turned over: the apple's outer halves, theta2 in [0, 1) and (3, 4]
+EXPECTED_INSIDE_OUT = {"sweet-melon": None, "morning-glory": None, "trachea": 0.0, "apple": 0.5}
+
+
+def test_inside_out_fraction_of_the_paper_examples(paper_design):
+    name, result = paper_design
+    fraction = result.checks["validity"]["inside_out_fraction"]
+    expected = EXPECTED_INSIDE_OUT[name]
+    warned = any("turned inside out" in w for w in result.checks.get("warnings", []))
+    if expected is None:  # open in theta1 (Theta_0 = pi): no loops to compare
+        assert fraction is None and not warned
+    else:
+        assert fraction == pytest.approx(expected, abs=0.03)
+        assert warned == (expected > 0)
+
+
+def test_inside_out_fraction_of_an_everted_cylinder():
+    # the cylinder of radius 2 with theta1 reversed: the same surface, normal pointing inwards
+    text = case_text(["4*cos(theta1)", "4*sin(theta1)", "theta2"], ["2*cos(theta1)", "-2*sin(theta1)", "theta2"],
+                     theta1=(0.0, "2*pi"))
+    result = design(parse_case(text, source="everted.toml"), grid=(41, 11))
+    assert result.checks["validity"]["inside_out_fraction"] == 1.0
+    assert any("reversing the target's orientation" in w for w in result.checks["warnings"])
+    kept = design(parse_case(text.replace("-2*sin", "2*sin"), source="kept.toml"), grid=(41, 11))
+    assert kept.checks["validity"]["inside_out_fraction"] == 0.0

@@ -82,19 +82,32 @@ def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: in
     gX = model._gradX_numeric(T1.ravel(), T2.ravel(), Zc)
     gX[:, :, 2] *= c
     X = model._X_numeric(T1.ravel(), T2.ravel(), Zc)
-    G = model.path_growth(model.growth(T1.ravel(), T2.ravel(), Zc))
-    Gs = np.eye(3) + s * (G - np.eye(3))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        G = model.growth(T1.ravel(), T2.ravel(), Zc)
+    # where the growth degenerates (a pole of the target: lambda = 0, or 0/0 in its formula)
+    # the stage's growth and stress are undefined: NaN there (blank in ParaView)
+    undefined = ~np.all(np.isfinite(G), axis=(1, 2))
+    G[undefined] = np.eye(3)
+    Gs = np.eye(3) + s * (model.path_growth(G) - np.eye(3))
     Ms = Gs @ gX
+    det_m = np.linalg.det(Ms)
+    undefined |= ~(det_m > 1e-12 * np.median(np.abs(det_m)))
+    Ms[undefined] = np.eye(3)
     A = (gX + gu) @ np.linalg.inv(Ms)
+    A[undefined] = np.nan
+    Gs[undefined] = np.nan
     mu = model.p_mu.Get()
     if model.Q is not None:
         q = evaluate(model, model.gfu.components[1], T1, T2, ZZ).ravel()
     else:
-        q = (model.p_lam.Get() if lam is None else lam) * np.log(np.linalg.det(A))
-    S = _stress(A, q, mu)
+        with np.errstate(invalid="ignore"):
+            q = (model.p_lam.Get() if lam is None else lam) * np.log(np.linalg.det(A))
+    with np.errstate(invalid="ignore"):
+        S = _stress(A, q, mu)
+        vm, det_a = _von_mises(S), np.linalg.det(A)
     return {"s": float(s), "phase": phase, "shape": T1.shape, "theta1": T1.ravel(), "theta2": T2.ravel(),
             "Z": Zc, "thickness_factor": c, "reference": X, "displacement": u, "position": X + u, "growth": Gs,
-            "stress": S, "von_mises": _von_mises(S), "elastic_stretch_det": np.linalg.det(A)}
+            "stress": S, "von_mises": vm, "elastic_stretch_det": det_a}
 
 
 def final_measures(model, x) -> dict:

@@ -41,7 +41,7 @@ from growshell.growth.special import (
 from growshell.tolerances import TOL
 
 # share of a closed shell turned inside out above which the design warns (checks.inside_out_fraction)
-INSIDE_OUT_WARNING = 0.9
+INSIDE_OUT_WARNING = 0.05
 
 __all__ = ["GrowthDesign", "design", "SelfCheckError"]
 
@@ -266,11 +266,14 @@ def _warnings(validity: dict, theta1, theta2, poles: np.ndarray) -> list[str]:
                    "the target is more curved than the shell is thin somewhere")
     flipped = validity.get("inside_out_fraction")
     if flipped is not None and flipped > INSIDE_OUT_WARNING:
-        out.append(f"target.position: the target's normal x,1 x x,2 points to the other side of its theta1-loops "
-                   f"than the reference's on {100 * flipped:.0f}% of the surface: the designed shell is the "
-                   "reference turned inside out; growth from the reference keeps the shell's side and reaches the "
-                   "mirror image of the target instead (same metric, opposite handedness). Reverse the target's "
-                   "orientation (e.g. theta1 -> -theta1) to grow it with the shell on the reference's side")
+        text = (f"target.position: the target's normal x,1 x x,2 points to the other side of its theta1-loops "
+                f"than the reference's on {100 * flipped:.0f}% of the surface: there the designed shell is the "
+                "reference turned inside out. Growth from the reference keeps the shell's side and may reach "
+                "another surface with the same metric instead")
+        if flipped > 0.9:
+            text += (" (for a target turned over as a whole: its mirror image); reversing the target's orientation "
+                     "(e.g. theta1 -> -theta1) puts the shell on the reference's side")
+        out.append(text)
     return out
 
 
