@@ -216,3 +216,26 @@ def test_rotated_growth_reaches_the_same_shape(load):
     r = simulate_growth(p, SimulationSettings(**FAST, load=load, record_states=False))
     assert r.rms_error < 5e-5 and r.max_error < 1.5e-4
     assert r.summary["growth"]["load"] == load
+
+
+def test_stage_fields_are_undefined_where_the_growth_degenerates():
+    """A pole of the target (lambda = 0, 0/0 in the growth formula) on a sampled line gives NaN
+    growth and stress there, finite values elsewhere, and no failure of the post-processing."""
+    from growshell.fem.postprocess import sample_stage
+
+    p = GrowthProblem(REF, REF, DOMAIN, 0.02, growth_symbolic=sympy.eye(3), name="identity")
+    model, x = simulate_growth(p, SimulationSettings(**FAST)).state
+    exact = model.growth
+
+    def degenerate(t1, t2, z):
+        G = exact(t1, t2, z)
+        G[np.isclose(np.asarray(t2), 1.0)] = np.nan
+        return G
+
+    model.growth = degenerate
+    stage = sample_stage(model, x, 1.0, "final", None)
+    on_line = np.isclose(stage["theta2"], 1.0)
+    assert on_line.any() and not on_line.all()
+    assert np.all(np.isnan(stage["von_mises"][on_line])) and np.all(np.isnan(stage["growth"][on_line]))
+    assert np.all(np.isfinite(stage["von_mises"][~on_line])) and np.all(np.isfinite(stage["position"]))
+    assert np.max(stage["von_mises"][~on_line]) < 1e-8
