@@ -40,8 +40,10 @@ from growshell.growth.special import (
 )
 from growshell.tolerances import TOL
 
-# share of a closed shell turned inside out above which the design warns (checks.inside_out_fraction)
+# share of a closed shell turned inside out above which the design warns (checks.inside_out_fraction),
+# and above which it advises reversing the target's orientation (the shell turned over as a whole)
 INSIDE_OUT_WARNING = 0.05
+INSIDE_OUT_WHOLE = 0.9
 
 __all__ = ["GrowthDesign", "design", "SelfCheckError"]
 
@@ -235,7 +237,8 @@ def _verdict(residuals: dict[str, float]) -> dict:
             "passed": bool(all(v <= TOL.self_check for v in residuals.values()))}
 
 
-def _margins(ref: SurfaceSample, tgt: SurfaceSample, thickness: float, regular: np.ndarray) -> dict[str, float]:
+def _margins(ref: SurfaceSample, tgt: SurfaceSample, thickness: float,
+             regular: np.ndarray) -> dict[str, float | None]:
     E_r, _, G_r = ref.first_fundamental_form
     L_r, _, N_r = ref.second_fundamental_form
     k1, k2 = tgt.principal_curvatures
@@ -270,7 +273,7 @@ def _warnings(validity: dict, theta1, theta2, poles: np.ndarray) -> list[str]:
                 f"than the reference's on {100 * flipped:.0f}% of the surface: there the designed shell is the "
                 "reference turned inside out. Growth from the reference keeps the shell's side and may reach "
                 "another surface with the same metric instead")
-        if flipped > 0.9:
+        if flipped > INSIDE_OUT_WHOLE:
             text += (" (for a target turned over as a whole: its mirror image); reversing the target's orientation "
                      "(e.g. theta1 -> -theta1) puts the shell on the reference's side")
         out.append(text)
