@@ -394,25 +394,27 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     measures["distortion"] = distortion(fmodel)
     measures["target_distortion"] = target_distortion(fmodel, problem.target)
     warnings = []
+
+    def warn(text):
+        warnings.append(text)
+        log.warning("%s: %s", problem.name, text)
+
     d_fin, d_tgt = measures["distortion"], measures["target_distortion"]
     if math.isfinite(d_fin) and math.isfinite(d_tgt) and d_fin > 10 * d_tgt + 1e-9:
-        warnings.append(f"the grown shell settled on an equilibrium other than the designed target: its mean "
-                        f"distortion {d_fin:.2e} exceeds that of the target shell ({d_tgt:.2e}) - the growth path "
-                        f"({_ramp_text(load)}) led to another branch")
-        log.warning("%s: %s", problem.name, warnings[-1])
+        warn(f"the grown shell settled on an equilibrium other than the designed target: its mean "
+             f"distortion {d_fin:.2e} exceeds that of the target shell ({d_tgt:.2e}) - the growth path "
+             f"({_ramp_text(load)}) led to another branch")
     contact = self_contact(base["simulated"], base["target"], base["shape"])
     if contact["pairs"]:
-        warnings.append(f"the grown shell passes through itself: parts up to {contact['target_distance']:.3g} apart "
-                        f"in the target meet ({100 * contact['fraction']:.1f} % of the base samples; no contact is "
-                        f"modelled, so this state is not physical)")
-        log.warning("%s: %s", problem.name, warnings[-1])
+        warn(f"the grown shell passes through itself: parts up to {contact['target_distance']:.3g} apart "
+             f"in the target meet ({100 * contact['fraction']:.1f} % of the base samples; no contact is "
+             f"modelled, so this state is not physical)")
     err = shape_error(base["simulated"], base["target"])
     mirror = mirror_error(base["simulated"], base["target"])
     if err["rms"] > 1e-3 and mirror["rms"] < 0.1 * err["rms"]:
-        warnings.append(f"the grown shell is the mirror image of the target (RMS error {mirror['rms']:.2e} after a "
-                        f"reflection, {err['rms']:.2e} without): it has the target's metric but the opposite "
-                        f"handedness, which only the through-thickness (bending) part of the growth tells apart")
-        log.warning("%s: %s", problem.name, warnings[-1])
+        warn(f"the grown shell is the mirror image of the target (RMS error {mirror['rms']:.2e} after a "
+             f"reflection, {err['rms']:.2e} without): it has the target's metric but the opposite "
+             f"handedness, which only the through-thickness (bending) part of the growth tells apart")
     nodes = base["node_mask"]
     err_nodes = shape_error(base["simulated"][nodes], base["target"][nodes])
     sampled = [sample_stage(st.model, st.vec, st.s, st.phase, ref_fn, thickness_factor=st.thickness_factor,

@@ -97,12 +97,11 @@ def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: in
     A[undefined] = np.nan
     Gs[undefined] = np.nan
     mu = model.p_mu.Get()
-    if model.Q is not None:
-        q = evaluate(model, model.gfu.components[1], T1, T2, ZZ).ravel()
-    else:
-        with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore"):  # NaN where undefined
+        if model.Q is not None:
+            q = evaluate(model, model.gfu.components[1], T1, T2, ZZ).ravel()
+        else:
             q = (model.p_lam.Get() if lam is None else lam) * np.log(np.linalg.det(A))
-    with np.errstate(invalid="ignore"):
         S = _stress(A, q, mu)
         vm, det_a = _von_mises(S), np.linalg.det(A)
     return {"s": float(s), "phase": phase, "shape": T1.shape, "theta1": T1.ravel(), "theta2": T2.ravel(),

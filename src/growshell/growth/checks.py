@@ -171,9 +171,9 @@ def inside_out_fraction(ref: SurfaceSample, tgt: SurfaceSample, mask: np.ndarray
     with the shell on the reference's side, which is what a growth path from the reference
     reaches.  Near 1 for such a design, 0 for a tube grown without turning over.
     """
-    scale = float(np.ptp(ref.r.reshape(-1, 3), axis=0).max()) or 1.0
-    closed = all(np.allclose(s.r[0], s.r[-1], rtol=0, atol=1e-9 * scale) for s in (ref, tgt))
-    if not closed or ref.r.shape[0] < 3:
+    from growshell.growth.curvature_lines import detect_periodic
+
+    if ref.r.shape[0] < 3 or not detect_periodic(ref, tgt)[0]:
         return None
     flipped = _loop_side(ref) * _loop_side(tgt) < 0
     keep = np.ones(flipped.shape, bool) if mask is None else np.asarray(mask, bool)
