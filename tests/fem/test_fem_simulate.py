@@ -37,7 +37,8 @@ def test_identity_growth_keeps_the_shell():
     dict(),                                        # compressible path, nu = 0.4995 final solve
     dict(path="direct"),                           # nu = 0.4995 throughout (mixed, augmented Lagrangian)
     dict(incompressible=True),                     # exactly incompressible final state
-], ids=["compressible-start", "direct", "incompressible"])
+    dict(path="from-target"),                      # no growth path: Newton from the target shell
+], ids=["compressible-start", "direct", "incompressible", "from-target"])
 def test_uniform_growth_is_a_scaled_reference(settings):
     g = 1.15
     p = GrowthProblem(REF, _scaled(g), DOMAIN, 0.02, growth_symbolic=g * sympy.eye(3), name="uniform")
@@ -46,6 +47,28 @@ def test_uniform_growth_is_a_scaled_reference(settings):
     assert r.rms_error < 5e-5 and r.max_error < 1e-4
     assert r.summary["energy"]["elastic_energy_per_mu_volume"] < 1e-9
     assert r.summary["path_used"] == SimulationSettings(**settings).path
+
+
+def test_from_target_starts_at_the_target_shell():
+    """path = "from-target": the first recorded state is the target shell x + Z n_t at full
+    growth (its base at the target, its top surface 2h along n_t), no load steps are taken."""
+    p = _compatible_problem()
+    r = simulate_growth(p, SimulationSettings(**FAST, path="from-target"))
+    start = r.stages[0]
+    assert start["phase"] == "target" and start["s"] == 1.0
+    assert r.summary["steps"]["accepted"] == 0 and r.summary["newton_iterations"]["path"] == 0
+    assert r.summary["path"]["growth_path"]["material"] == "compressible, nu = 0.4995"
+    m1, m2, m3 = start["shape"]
+    pts = start["position"].reshape(m1, m2, m3, 3)
+    t1 = start["theta1"].reshape(m1, m2, m3)[:, :, 0]
+    t2 = start["theta2"].reshape(m1, m2, m3)[:, :, 0]
+    g = 1.2
+    base = np.stack([4 * g * np.cos(t1), 4 * g * np.sin(t1), t2 / g], axis=-1)
+    assert np.max(np.linalg.norm(pts[:, :, 0] - base, axis=-1)) < 1e-4
+    radius_top = np.hypot(pts[:, :, -1, 0], pts[:, :, -1, 1])
+    assert np.max(np.abs(radius_top - (4 * g + 0.02))) < 1e-4
+    its = r.summary["newton_iterations"]
+    assert r.rms_error < 5e-5 and its["total"] == its["final"] <= 12
 
 
 def _compatible_problem(g=1.2):

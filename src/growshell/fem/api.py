@@ -212,7 +212,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     # pure displacement form locks mildly at nu = 0.4995 with one element through the thickness
     nearly = settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE
     final_form = settings.final_formulation or ("mixed" if nearly else "displacement")
-    if settings.path == "direct":
+    if settings.path in ("direct", "from-target"):
         path_form = "mixed" if (settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE) \
             else "displacement"
         path_lam = None if settings.incompressible else lam
@@ -251,6 +251,33 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         same_discretisation = False
         growth_elements, growth_dofs = path_elements, int(pmodel.fes.ndof)
         timings["setup_path"] = timings["path"] = 0.0
+    elif settings.path == "from-target":
+        # no growth path: the final discretisation, started at full growth from the designed
+        # target shell x + Z n_t interpolated into its displacement space
+        from growshell.fem.postprocess import target_displacement
+
+        t0 = time.perf_counter()
+        path_elements, path_order, path_form = tuple(elements), order, final_form
+        growth_elements = path_elements
+        path_lam = None if settings.incompressible else lam
+        same_discretisation = True
+        box = box_mesh(problem.domain, problem.thickness, elements, periodic=periodic)
+        pmodel = ShellModel(box, refmap, growth, order, mu, formulation=final_form,
+                            pressure_order=settings.pressure_order, supports=choose_supports(box, ref_fn, tgt_fn),
+                            compile=settings.compile, length_scale=length, load=load)
+        start_u = target_displacement(pmodel, problem.target)
+        if start_u is None:
+            raise GrowshellError("simulation.path = \"from-target\": the target shell x + Z n_t cannot be "
+                                 "evaluated on the mesh (a pole or a singular point of the target)")
+        pmodel.u.vec.data = start_u.vec
+        x = pmodel.gfu.vec
+        growth_dofs = int(pmodel.fes.ndof)
+        if settings.record_states:
+            v = x.CreateVector()
+            v.data = x
+            stages.append(_Stage(1.0, pmodel, v, "target"))
+        timings["setup_path"] = time.perf_counter() - t0
+        timings["path"] = 0.0
     else:
         t0 = time.perf_counter()
         pbox = box_mesh(problem.domain, problem.thickness, path_elements, periodic=periodic)
@@ -425,12 +452,14 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     timings["postprocess"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_start
 
+    compressible_start = settings.path == "compressible-start"
+    path_nu = settings.initial_poisson_ratio if compressible_start else settings.poisson_ratio
     path_desc = {
         "path": settings.path,
         "growth_path": {
             "formulation": path_form,
             "material": ("incompressible" if path_lam is None else
-                         f"compressible, nu = {settings.initial_poisson_ratio if settings.path != 'direct' else settings.poisson_ratio}"),
+                         f"compressible, nu = {path_nu}"),
             "elements": list(growth_elements), "order": path_order, "dofs": growth_dofs,
             "continuations_on": list(path_elements),
         },
@@ -454,9 +483,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
                      "poisson_ratio": None if settings.incompressible else settings.poisson_ratio,
                      "incompressible": bool(settings.incompressible), "shear_modulus": mu,
                      "lame_lambda": None if settings.incompressible else lam,
-                     "path_poisson_ratio": (None if path_lam is None else
-                                            (settings.initial_poisson_ratio if settings.path != "direct"
-                                             else settings.poisson_ratio)),
+                     "path_poisson_ratio": None if path_lam is None else path_nu,
                      "augmented_lagrangian_penalty": rho if "mixed" in (path_form, final_form) else None},
         "growth": {"kind": growth.kind, "load": load, "ramp": _ramp_text(load)},
         "thickness": problem.thickness,
@@ -467,7 +494,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         "thickness_continuation": {"path_thickness_factor": thick, "steps": tlog.steps,
                                    "cutbacks": tlog.cutbacks, "newton": tlog.newton},
         "material_continuation": {"steps": mlog.steps, "cutbacks": mlog.cutbacks, "newton": mlog.newton,
-                                  "from_poisson_ratio": settings.initial_poisson_ratio if settings.path != "direct"
+                                  "from_poisson_ratio": settings.initial_poisson_ratio if compressible_start
                                   else None},
         "newton_iterations": {"path": glog.newton, "transfer": xlog.newton, "thickness": tlog.newton,
                               "material": mlog.newton, "final": fres_its,

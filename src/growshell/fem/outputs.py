@@ -212,7 +212,8 @@ def plot_growth_stages(path, stages, rotation=None, translation=None, count: int
         ax.plot_surface(pts[..., 0], pts[..., 1], pts[..., 2], facecolors=cmap(norm(cell)), linewidth=0,
                         shade=False)
         _equal_axes(ax, box)
-        ax.set_title(f"s = {st['s']:.3f}" + (" (final)" if st["phase"] == "final" else ""), fontsize=9)
+        ax.set_title(f"s = {st['s']:.3f}" + {"final": " (final)", "target": " (start: target)"}.get(st["phase"], ""),
+                     fontsize=9)
         ax.set_axis_off()
     fig.suptitle((title + ": " if title else "") + "growth stages, colour: von Mises stress "
                  f"(0 .. {mu_ref:.3g})", fontsize=9)

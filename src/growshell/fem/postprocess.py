@@ -162,10 +162,10 @@ def distortion(model, u=None) -> float:
     return value if math.isfinite(value) else math.nan
 
 
-def target_distortion(model, target) -> float:
-    """:func:`distortion` of the designed target shell ``x(theta) + Z n_t(theta)``
-    interpolated into the model's displacement space (NaN where it cannot be evaluated,
-    e.g. at a pole of the target); the yardstick for the final state's distortion."""
+def target_displacement(model, target):
+    """The designed target shell ``x(theta) + Z n_t(theta)`` (``Eq:posiV`` with the target's
+    base surface) as a displacement ``GridFunction`` of the model's space, or ``None`` where
+    it cannot be evaluated (e.g. at a pole of the target, where n_t is undefined)."""
     import ngsolve as ngs
 
     from growshell.errors import GrowshellError
@@ -177,10 +177,18 @@ def target_distortion(model, target) -> float:
     try:  # the target shell x + Z n_t is the shell map of the target base surface
         cf = matrix_to_cf((reference_map(target).X - model.refmap.X).subs(Z, c * Z))
     except GrowshellError:
-        return math.nan
+        return None
     gf = ngs.GridFunction(model.V)
     gf.Set(ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3))))
     if not np.all(np.isfinite(gf.vec.FV().NumPy())):
-        return math.nan
-    return distortion(model, gf)
+        return None
+    return gf
+
+
+def target_distortion(model, target) -> float:
+    """:func:`distortion` of the designed target shell ``x(theta) + Z n_t(theta)``
+    interpolated into the model's displacement space (NaN where it cannot be evaluated,
+    e.g. at a pole of the target); the yardstick for the final state's distortion."""
+    gf = target_displacement(model, target)
+    return math.nan if gf is None else distortion(model, gf)
 

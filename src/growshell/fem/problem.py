@@ -19,8 +19,11 @@ __all__ = ["GrowthProblem", "SimulationSettings", "SimulationResult", "settings_
 
 #: Load paths: ``"compressible-start"`` grows with a compressible law (Poisson ratio
 #: ``initial_poisson_ratio``) and then re-solves the fully grown state with the requested law;
-#: ``"direct"`` uses the requested law on every load step.
-PATHS = ("compressible-start", "direct")
+#: ``"direct"`` uses the requested law on every load step; ``"from-target"`` takes no growth
+#: path: it starts at full growth from the designed target shell ``x + Z n_t`` and solves for
+#: the equilibrium nearby (is the target a stress-free equilibrium of the design, and how far
+#: from it does the shell settle?), which says nothing about the state the growth reaches.
+PATHS = ("compressible-start", "direct", "from-target")
 
 #: Load ramps of the growth: ``"linear"`` ramps ``G_s = I + s (G - I)`` (the paper's);
 #: ``"stretch"`` ramps ``U_s = I + s (U - I)`` with ``U = sqrt(G^T G)``: the same end state
@@ -126,7 +129,7 @@ class SimulationSettings:
         Exactly incompressible neo-Hookean, ``W = mu/2 (I1 - 3 - 2 ln J)`` with ``ln J = 0``
         enforced by a discontinuous pressure (mixed formulation); ``poisson_ratio`` unused.
     path : str
-        ``"compressible-start"`` or ``"direct"``, see :data:`PATHS`.
+        ``"compressible-start"``, ``"direct"`` or ``"from-target"``, see :data:`PATHS`.
     initial_poisson_ratio : float
         Poisson ratio of the growth path for ``"compressible-start"``.
     max_steps : int
