@@ -1,6 +1,6 @@
 """Forward-simulate every bundled example to full growth and print a table.
 
-    python benchmarks/simulate_examples.py [NAME ...] [--out DIR] [--path direct] [--threads 2]
+    python benchmarks/simulate_examples.py [NAME ...] [--out DIR] [--path direct|from-target] [--threads 2]
 
 For each case in ``src/growshell/examples``: design the growth tensor
 (:func:`growshell.growth.design.design`), simulate it at the default resolution
@@ -37,7 +37,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("names", nargs="*", help="example names (default: all)")
     ap.add_argument("--out", type=Path, help="write the outputs of each example into OUT/NAME")
-    ap.add_argument("--path", choices=("compressible-start", "direct"), help="override the load path")
+    ap.add_argument("--path", choices=("compressible-start", "direct", "from-target"),
+                    help="override the load path (from-target: no growth, Newton from the target shell)")
     ap.add_argument("--incompressible", action="store_true", help="exactly incompressible material")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--grid", type=int, nargs=2, default=(101, 101), help="design grid")

@@ -42,6 +42,9 @@ path = "compressible-start"
 initial_poisson_ratio = 0.3
 max_steps = 50
 tolerance = 1e-8
+path_order = 4
+path_thickness_factor = 10
+load = "stretch"
 """
 
 
@@ -83,7 +86,7 @@ def test_optional_tables():
     assert case.simulation == SimulationSettings(
         elements=(40, 16, 1), order=3, youngs_modulus=906512.0, poisson_ratio=0.4995,
         incompressible=False, path="compressible-start", initial_poisson_ratio=0.3,
-        max_steps=50, tolerance=1e-8)
+        max_steps=50, tolerance=1e-8, path_order=4, path_thickness_factor=10.0, load="stretch")
     assert isinstance(case.simulation.youngs_modulus, float)
 
 
@@ -229,7 +232,12 @@ BAD = {
     "incompressible-string": (GOOD + '[simulation]\nincompressible = "yes"\n',
                               "simulation.incompressible: expected true or false, found 'yes'"),
     "path-unknown": (GOOD + '[simulation]\npath = "fast"\n', "simulation.path: expected one of "
-                     "'compressible-start', 'direct', found 'fast'"),
+                     "'compressible-start', 'direct', 'from-target', found 'fast'"),
+    "load-unknown": (GOOD + '[simulation]\nload = "quadratic"\n', "simulation.load: expected one of "
+                     "'linear', 'stretch', found 'quadratic'"),
+    "path-order-zero": (GOOD + "[simulation]\npath_order = 0\n", "simulation.path_order: expected an integer >= 1"),
+    "path-thickness-below-one": (GOOD + "[simulation]\npath_thickness_factor = 0.5\n",
+                                 "simulation.path_thickness_factor: expected a number >= 1, found 0.5"),
     "max-steps-zero": (GOOD + "[simulation]\nmax_steps = 0\n", "simulation.max_steps:"),
     "tolerance-zero": (GOOD + "[simulation]\ntolerance = 0.0\n", "simulation.tolerance:"),
     "simulation-date": (GOOD + "[simulation]\ntolerance = 1979-05-27\n", "found a date"),

@@ -25,7 +25,9 @@ only; the geometry and growth modules check regularity, curvature lines, thinnes
     youngs_modulus = 906512.0              # > 0; tolerance = 1e-8 also > 0
     poisson_ratio = 0.4995                 # in (-1, 0.5); so is initial_poisson_ratio
     incompressible = false
-    path = "compressible-start"            # or "direct"
+    path = "compressible-start"            # or "direct", "from-target"
+    path_order = 3                         # of the growth path; load = "linear" or "stretch"
+    path_thickness_factor = 5.0            # compressible-start: >= 1
 
 Errors are :class:`~growshell.errors.CaseFileError` (or :class:`ExpressionError`), one
 line starting with the source: ``case.toml: shell.thickness: expected a positive number,
@@ -49,7 +51,8 @@ from growshell.expressions import THETA, parse_constant, parse_formula
 __all__ = ["Domain", "ChangeOfVariables", "SimulationSettings", "Case", "load_case", "parse_case"]
 
 MAX_CASE_BYTES = 1_000_000   #: largest case file read
-PATHS = ("compressible-start", "direct")   #: values of ``simulation.path``
+PATHS = ("compressible-start", "direct", "from-target")   #: values of ``simulation.path``
+LOADS = ("linear", "stretch")   #: values of ``simulation.load``
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,100}")
 
 
@@ -101,6 +104,13 @@ class SimulationSettings:
         Positive.
     tolerance : float or None
         Positive.
+    path_order : int or None
+        Polynomial order of the growth path and its continuations, at least 1.
+    path_thickness_factor : float or None
+        ``compressible-start``: grow a shell this many times thicker first, at least 1.
+    load : str or None
+        One of :data:`LOADS`: the growth ramp (``"linear"``: G_s = I + s (G - I), the
+        paper's; ``"stretch"``: U_s = I + s (U - I), U = sqrt(G^T G)).
     """
 
     elements: tuple[int, int, int] | None = None
@@ -112,6 +122,9 @@ class SimulationSettings:
     initial_poisson_ratio: float | None = None
     max_steps: int | None = None
     tolerance: float | None = None
+    path_order: int | None = None
+    path_thickness_factor: float | None = None
+    load: str | None = None
 
 
 @dataclass(frozen=True)
@@ -150,6 +163,8 @@ _TABLES = {"domain": ("theta1", "theta2"), "reference": ("position",),
 _OPTIONAL = ("change_of_variables", "simulation")
 _POSITIVE, _RATIO = (lambda x: x > 0), (lambda x: -1 < x < 0.5)
 _NUMBERS = {"order": ("an integer >= 1", lambda n: n >= 1),
+            "path_order": ("an integer >= 1", lambda n: n >= 1),
+            "path_thickness_factor": ("a number >= 1", lambda x: x >= 1),
             "max_steps": ("a positive integer", _POSITIVE),
             "youngs_modulus": ("a positive number", _POSITIVE),
             "tolerance": ("a positive number", _POSITIVE),
@@ -253,7 +268,10 @@ class _Reader:
                 if not isinstance(value, bool):
                     self.fail(f"{field}: expected true or false, found {_show(value)}")
                 values[key] = value
-            elif value not in PATHS:   # key == "path"
+            elif key == "load" and value not in LOADS:
+                self.fail(f"{field}: expected one of {', '.join(map(repr, LOADS))}, "
+                          f"found {_show(value)}")
+            elif key == "path" and value not in PATHS:
                 self.fail(f"{field}: expected one of {', '.join(map(repr, PATHS))}, "
                           f"found {_show(value)}")
             else:

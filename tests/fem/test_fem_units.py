@@ -105,6 +105,8 @@ def test_settings_from_case_fills_defaults():
     assert s.youngs_modulus == 906512.0 and s.incompressible is False and s.elements is None
     assert settings_from_case(None) == SimulationSettings()
     assert settings_from_case({"elements": [4, 2, 1]}).elements == (4, 2, 1)
+    s = settings_from_case({"path_order": 4, "load": "stretch"})
+    assert s.path_order == 4 and s.load == "stretch" and s.order == 4
     with pytest.raises(GrowshellError):
         settings_from_case({"path": "sideways"})
     with pytest.raises(GrowshellError):

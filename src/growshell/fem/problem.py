@@ -201,6 +201,10 @@ class SimulationSettings:
             raise GrowshellError("an incompressible material needs the mixed formulation")
         if self.path_elements is not None:
             object.__setattr__(self, "path_elements", tuple(int(n) for n in self.path_elements))
+        if self.path_order is not None and (int(self.path_order) != self.path_order or not 1 <= self.path_order <= 8):
+            raise GrowshellError(f"simulation.path_order must be an integer in 1..8, got {self.path_order!r}")
+        if not self.path_thickness_factor >= 1.0:
+            raise GrowshellError(f"simulation.path_thickness_factor must be at least 1, got {self.path_thickness_factor!r}")
         if not 0 < self.tolerance < 1:
             raise GrowshellError(f"simulation.tolerance must lie in (0, 1), got {self.tolerance!r}")
 
@@ -221,14 +225,15 @@ class SimulationSettings:
 DEFAULTS = SimulationSettings()
 
 _CASE_KEYS = ("elements", "order", "youngs_modulus", "poisson_ratio", "incompressible", "path",
-              "initial_poisson_ratio", "max_steps", "tolerance")
+              "initial_poisson_ratio", "max_steps", "tolerance", "path_order", "path_thickness_factor", "load")
 
 
 def settings_from_case(case_settings=None, **overrides) -> SimulationSettings:
     """Fill the defaults into a ``[simulation]`` table (``growshell.case.SimulationSettings``).
 
     Any object with (some of) the attributes ``elements, order, youngs_modulus,
-    poisson_ratio, incompressible, path, initial_poisson_ratio, max_steps, tolerance`` works,
+    poisson_ratio, incompressible, path, initial_poisson_ratio, max_steps, tolerance,
+    path_order, path_thickness_factor, load`` works,
     as does a mapping or None; a value None means "use the default".  Keyword overrides
     (any :class:`SimulationSettings` field) win.
     """
