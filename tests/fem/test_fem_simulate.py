@@ -58,6 +58,7 @@ def test_from_target_starts_at_the_target_shell():
     assert start["phase"] == "target" and start["s"] == 1.0
     assert r.summary["steps"]["accepted"] == 0 and r.summary["newton_iterations"]["path"] == 0
     assert r.summary["path"]["growth_path"]["material"] == "compressible, nu = 0.4995"
+    assert r.summary["path"]["start"] == "the target shell x + Z n_t at s = 1"
     m1, m2, m3 = start["shape"]
     pts = start["position"].reshape(m1, m2, m3, 3)
     t1 = start["theta1"].reshape(m1, m2, m3)[:, :, 0]

@@ -456,6 +456,8 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     path_nu = settings.initial_poisson_ratio if compressible_start else settings.poisson_ratio
     path_desc = {
         "path": settings.path,
+        "start": ("the target shell x + Z n_t at s = 1" if settings.path == "from-target" and start is None
+                  else "an earlier grown state at s = 1" if start is not None else "the reference shell at s = 0"),
         "growth_path": {
             "formulation": path_form,
             "material": ("incompressible" if path_lam is None else
