@@ -47,6 +47,22 @@ def test_uniform_growth_is_a_scaled_reference(settings):
     assert r.rms_error < 5e-5 and r.max_error < 1e-4
     assert r.summary["energy"]["elastic_energy_per_mu_volume"] < 1e-9
     assert r.summary["path_used"] == SimulationSettings(**settings).path
+    end = r.summary["steps"]["end_shape_error"]
+    if settings.get("path") == "from-target":
+        assert end is None
+    else:
+        assert end["rms"] < 1e-3
+
+
+def test_a_growth_path_far_from_the_target_warns_at_once(caplog):
+    """The identity growth keeps the shell, which is far from a target 1.5 times larger: the run
+    says so when the growth path ends, before the final solve."""
+    p = GrowthProblem(REF, _scaled(1.5), DOMAIN, 0.02, growth_symbolic=sympy.eye(3), name="mismatch")
+    with caplog.at_level("WARNING", logger="growshell.fem.api"):
+        r = simulate_growth(p, SimulationSettings(**FAST))
+    end = r.summary["steps"]["end_shape_error"]
+    assert end["rms"] > 0.05 and abs(end["rms"] - r.rms_error) < 1e-3
+    assert any("growth path ended far from the target" in m for m in caplog.messages)
 
 
 def test_from_target_starts_at_the_target_shell():

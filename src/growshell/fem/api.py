@@ -37,6 +37,10 @@ log = logging.getLogger(__name__)
 #: Poisson ratios from which the direct path switches to the mixed formulation.
 NEARLY_INCOMPRESSIBLE = 0.45
 
+#: RMS shape error (relative to the target's bounding-box diagonal) at the end of the growth
+#: path above which the run warns at once that the shell went to another branch.
+PATH_FAR = 0.05
+
 
 def problem_from_design(case, design, prefer_symbolic: bool = True) -> GrowthProblem:
     """A :class:`GrowthProblem` from a ``growshell.case.Case`` and a ``GrowthDesign``
@@ -99,6 +103,16 @@ def choose_supports(box, reference_fn, target_fn, candidates: int = 7):
     mid = np.array([0.5 * (box.t1[0] + box.t1[-1]), 0.5 * (box.t2[0] + box.t2[-1])])
     order = sorted(best, key=lambda k: np.hypot(t1[k] - mid[0], t2[k] - mid[1]))
     return [(int(ii[k]), int(jj[k])) for k in order]
+
+
+def _shape_error_now(model, x, ref_fn, tgt_fn) -> dict:
+    """RMS / max shape error of the state ``x`` of ``model`` (relative to the target's
+    bounding-box diagonal, after the best rigid motion)."""
+    from growshell.fem.postprocess import base_sample
+
+    base = base_sample(model, x, ref_fn, tgt_fn)
+    err = shape_error(base["simulated"], base["target"])
+    return {"rms": float(err["rms"]), "max": float(err["max"])}
 
 
 def _ramp_text(load: str) -> str:
@@ -244,6 +258,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     tlog = GrowthLog()  # thickness continuation
     xlog = GrowthLog()  # transfer from the coarse growth-path mesh
     thick = 1.0
+    path_end = None  # shape error at the end of the growth path (None: no growth path)
     if start is not None:  # re-solve the fully grown state of an earlier run on a new discretisation
         pmodel, x = start.state
         path_elements, path_order, path_form = pmodel.box.elements, pmodel.order, pmodel.formulation
@@ -318,6 +333,12 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         log.info("growth path: s = 1 in %d load steps (%d cut-backs), %d Newton iterations, %.1f s", glog.steps,
                  glog.cutbacks, glog.newton, timings["path"])
         growth_dofs = int(pmodel.fes.ndof)
+        path_end = _shape_error_now(pmodel, x, ref_fn, tgt_fn)
+        log.info("growth path ends at RMS %.2e, max %.2e from the target", path_end["rms"], path_end["max"])
+        if path_end["rms"] > PATH_FAR:
+            log.warning("%s: the growth path ended far from the target (RMS %.2e on the path mesh at s = 1): "
+                        "the shell is on another branch, and the rest of the run refines that state",
+                        problem.name, path_end["rms"])
         if settings.path != "direct" and tuple(path_elements) != tuple(elements):
             # the growth path ran on a coarser mesh: carry its end state over to the final
             # mesh (same order, law and thickness factor) before the continuations
@@ -492,7 +513,8 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         "supports": fmodel.support_info,
         "steps": {"accepted": glog.steps, "tried": glog.tried, "cutbacks": glog.cutbacks,
                   "s": [round(v, 6) for v in glog.s_history], "newton_per_step": glog.its_history,
-                  "augmented_lagrangian_updates": glog.outer, "snap_throughs": glog.snaps},
+                  "augmented_lagrangian_updates": glog.outer, "snap_throughs": glog.snaps,
+                  "end_shape_error": path_end},
         "thickness_continuation": {"path_thickness_factor": thick, "steps": tlog.steps,
                                    "cutbacks": tlog.cutbacks, "newton": tlog.newton},
         "material_continuation": {"steps": mlog.steps, "cutbacks": mlog.cutbacks, "newton": mlog.newton,
