@@ -88,6 +88,13 @@ def test_self_contact_ignores_seams_and_poles():
         self_contact(S[:-1], S[:-1], T1.shape)
 
 
+def test_case_file_and_solver_know_the_same_paths_and_loads():
+    import growshell.case as case_module
+    from growshell.fem import problem
+
+    assert case_module.PATHS == problem.PATHS and case_module.LOADS == problem.LOADS
+
+
 def test_settings_from_case_fills_defaults():
     class CaseSim:
         elements = None

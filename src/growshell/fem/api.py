@@ -9,7 +9,10 @@ grown state re-solved to a tight tolerance with the requested law and order.  Th
 legitimate because the designed target is stress-free, so its shape depends neither on the
 isotropic law nor on the path.  With ``path = "direct"`` the requested law is used on every
 load step at the real thickness, nearly or exactly incompressible materials through the
-mixed displacement-pressure formulation solved by an augmented Lagrangian.
+mixed displacement-pressure formulation solved by an augmented Lagrangian.  With
+``path = "from-target"`` there is no growth path: Newton starts at full growth from the
+designed target shell ``x + Z n_t`` on the final discretisation (is the target a stress-free
+equilibrium of the design, and how far from it does the shell settle?).
 ``simulation.json`` records which path, meshes and formulations were used.
 """
 
