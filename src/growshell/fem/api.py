@@ -40,9 +40,10 @@ log = logging.getLogger(__name__)
 #: Poisson ratios from which the direct path switches to the mixed formulation.
 NEARLY_INCOMPRESSIBLE = 0.45
 
-#: RMS shape error (relative to the target's bounding-box diagonal) at the end of the growth
-#: path above which the run warns at once that the shell went to another branch.
-PATH_FAR = 0.05
+#: RMS shape error (relative to the target's bounding-box diagonal) above which a run warns
+#: that the shell went to another branch: at once when the growth path ends there, and again
+#: for the final state.
+FAR = 0.05
 
 
 def problem_from_design(case, design, prefer_symbolic: bool = True) -> GrowthProblem:
@@ -338,7 +339,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         growth_dofs = int(pmodel.fes.ndof)
         path_end = _shape_error_now(pmodel, x, ref_fn, tgt_fn)
         log.info("growth path ends at RMS %.2e, max %.2e from the target", path_end["rms"], path_end["max"])
-        if path_end["rms"] > PATH_FAR:
+        if path_end["rms"] > FAR:
             log.warning("%s: the growth path ended far from the target (RMS %.2e on the path mesh at s = 1): "
                         "the shell is on another branch, and the rest of the run refines that state",
                         problem.name, path_end["rms"])
@@ -462,10 +463,15 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
              f"modelled, so this state is not physical)")
     err = shape_error(base["simulated"], base["target"])
     mirror = mirror_error(base["simulated"], base["target"])
-    if err["rms"] > 1e-3 and mirror["rms"] < 0.1 * err["rms"]:
+    is_mirror = err["rms"] > 1e-3 and mirror["rms"] < 0.1 * err["rms"]
+    if is_mirror:
         warn(f"the grown shell is the mirror image of the target (RMS error {mirror['rms']:.2e} after a "
              f"reflection, {err['rms']:.2e} without): it has the target's metric but the opposite "
              f"handedness, which only the through-thickness (bending) part of the growth tells apart")
+    elif err["rms"] > FAR:
+        warn(f"the grown shell is far from the target (RMS error {err['rms']:.2e} of its bounding-box "
+             f"diagonal): it settled on another equilibrium; path = \"from-target\" checks whether the "
+             f"designed target is one")
     nodes = base["node_mask"]
     err_nodes = shape_error(base["simulated"][nodes], base["target"][nodes])
     sampled = [sample_stage(st.model, st.vec, st.s, st.phase, ref_fn, thickness_factor=st.thickness_factor,
