@@ -19,6 +19,7 @@ temporary directory, see :func:`growshell.io.atomic_output_dir`).
 from __future__ import annotations
 
 import logging
+import textwrap
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -185,8 +186,8 @@ def plot_growth_stages(path, stages, rotation=None, translation=None, count: int
     if not stages:
         raise ValueError("no growth stages recorded")
     svals = np.array([st["s"] for st in stages])
-    picks = []
-    for target in np.linspace(0.0, 1.0, count):
+    picks = list(range(len(stages))) if len(stages) <= count else []
+    for target in np.linspace(0.0, 1.0, count) if not picks else ():
         k = int(np.argmin(np.abs(svals - target) + 1e-9 * np.arange(len(svals))[::-1]))
         if target == 1.0:
             k = len(stages) - 1
@@ -215,8 +216,8 @@ def plot_growth_stages(path, stages, rotation=None, translation=None, count: int
         ax.set_title(f"s = {st['s']:.3f}" + {"final": " (final)", "target": " (start: target)"}.get(st["phase"], ""),
                      fontsize=9)
         ax.set_axis_off()
-    fig.suptitle((title + ": " if title else "") + "growth stages, colour: von Mises stress "
-                 f"(0 .. {mu_ref:.3g})", fontsize=9)
+    heading = (title + ": " if title else "") + f"growth stages, colour: von Mises stress (0 .. {mu_ref:.3g})"
+    fig.suptitle(textwrap.fill(heading, width=max(30, 24 * len(picks))), fontsize=9)
     fig.savefig(path)
     return Path(path)
 
