@@ -186,13 +186,16 @@ def plot_growth_stages(path, stages, rotation=None, translation=None, count: int
     if not stages:
         raise ValueError("no growth stages recorded")
     svals = np.array([st["s"] for st in stages])
-    picks = list(range(len(stages))) if len(stages) <= count else []
-    for target in np.linspace(0.0, 1.0, count) if not picks else ():
-        k = int(np.argmin(np.abs(svals - target) + 1e-9 * np.arange(len(svals))[::-1]))
-        if target == 1.0:
-            k = len(stages) - 1
-        if k not in picks:
-            picks.append(k)
+    if len(stages) <= count:  # all of them (from-target: the start and the final state, both at s = 1)
+        picks = list(range(len(stages)))
+    else:
+        picks = []
+        for target in np.linspace(0.0, 1.0, count):
+            k = int(np.argmin(np.abs(svals - target) + 1e-9 * np.arange(len(svals))[::-1]))
+            if target == 1.0:
+                k = len(stages) - 1
+            if k not in picks:
+                picks.append(k)
     fig = _figure(3.4 * len(picks), 3.8)
     cmap = colormaps["magma"]
     allpts = []
