@@ -242,7 +242,9 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     load = settings.load
     path_order = settings.path_order or max(3, min(order, 3))
     path_order = min(path_order, order)
-    if settings.path_elements:
+    if settings.path == "from-target":  # no growth path: the final discretisation from the start
+        path_order, path_elements = order, tuple(elements)
+    elif settings.path_elements:
         path_elements = tuple(settings.path_elements)
     elif settings.path != "direct" and settings.path_coarsening < 1.0:
         # coarsen a direction only where the coarse mesh keeps at least 4 elements
@@ -254,6 +256,13 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
     same_discretisation = (path_elements == tuple(elements) and path_order == order and path_form == final_form)
     log.info("simulate %s: elements %s order %d (path %s order %d, %s), periodic=%s", problem.name, elements,
              order, path_elements, path_order, settings.path, periodic)
+
+    def final_model():
+        """A model on the final discretisation; its supports only remove rigid motions."""
+        box = box_mesh(problem.domain, problem.thickness, elements, periodic=periodic)
+        return ShellModel(box, refmap, growth, order, mu, formulation=final_form,
+                          pressure_order=settings.pressure_order, supports=choose_supports(box, ref_fn, tgt_fn),
+                          compile=settings.compile, length_scale=length, load=load)
 
     # ---------------------------------------------------------------- path
     stages: list[_Stage] = []
@@ -276,14 +285,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         from growshell.fem.postprocess import target_displacement
 
         t0 = time.perf_counter()
-        path_elements, path_order, path_form = tuple(elements), order, final_form
-        growth_elements = path_elements
-        path_lam = None if settings.incompressible else lam
-        same_discretisation = True
-        box = box_mesh(problem.domain, problem.thickness, elements, periodic=periodic)
-        pmodel = ShellModel(box, refmap, growth, order, mu, formulation=final_form,
-                            pressure_order=settings.pressure_order, supports=choose_supports(box, ref_fn, tgt_fn),
-                            compile=settings.compile, length_scale=length, load=load)
+        pmodel = final_model()
         start_u = target_displacement(pmodel, problem.target)
         if start_u is None:
             raise GrowshellError("simulation.path = \"from-target\": the target shell x + Z n_t cannot be "
@@ -404,12 +406,7 @@ def _simulate(problem: GrowthProblem, settings: SimulationSettings, progress, st
         fmodel = pmodel
         xf = x
     else:
-        fbox = box_mesh(problem.domain, problem.thickness, elements, periodic=periodic)
-        # supports only remove rigid motions: the held dofs keep their transferred values
-        fsup = choose_supports(fbox, ref_fn, tgt_fn)
-        fmodel = ShellModel(fbox, refmap, growth, order, mu, formulation=final_form,
-                            pressure_order=settings.pressure_order, supports=fsup, compile=settings.compile,
-                            length_scale=length, load=load)
+        fmodel = final_model()  # the held dofs keep their transferred values
         timings["setup_final"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         fmodel.u.Set(pmodel.u)

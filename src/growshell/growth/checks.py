@@ -176,7 +176,6 @@ def inside_out_fraction(ref: SurfaceSample, tgt: SurfaceSample, mask: np.ndarray
     if ref.r.shape[0] < 3 or not detect_periodic(ref, tgt)[0]:
         return None
     flipped = _loop_side(ref) * _loop_side(tgt) < 0
-    keep = np.ones(flipped.shape, bool) if mask is None else np.asarray(mask, bool)
-    keep = keep.copy()
+    keep = np.ones(flipped.shape, bool) if mask is None else np.array(mask, bool)
     keep[-1] = False  # the repeated seam row
     return float(flipped[keep].mean()) if keep.any() else None
