@@ -27,6 +27,8 @@ from growshell.errors import ExpressionError
 THETA1 = sympy.Symbol("theta1", real=True)
 THETA2 = sympy.Symbol("theta2", real=True)
 THETA = (THETA1, THETA2)
+#: The thickness coordinate of the shell, ``X = s + Z n``, ``0 <= Z <= 2h`` (``Eq:2``).
+Z = sympy.Symbol("Z", real=True)
 
 MAX_LENGTH = 2000       #: characters of one formula
 MAX_NODES = 400         #: expression nodes of one formula
