@@ -93,7 +93,8 @@ def test_optional_tables():
 def test_simulation_keys_are_all_optional():
     case = parse_case(GOOD + "[simulation]\norder = 2\n")
     assert case.simulation == SimulationSettings(order=2)
-    assert case.simulation.elements is None and case.simulation.path is None
+    assert case.simulation.given == {"order"}
+    assert case.simulation.elements is None and case.simulation.path == "compressible-start"
     assert parse_case(GOOD + "[simulation]\n").simulation == SimulationSettings()
     assert parse_case(GOOD + "[simulation]\nyoungs_modulus = 3\n").simulation.youngs_modulus == 3.0
 
@@ -217,7 +218,7 @@ BAD = {
                       "simulation.elements[1]: expected a positive integer, found 0"),
     "elements-float": (GOOD + "[simulation]\nelements = [40.0, 16, 1]\n",
                        "simulation.elements[0]: expected a positive integer, found 40.0"),
-    "order-zero": (GOOD + "[simulation]\norder = 0\n", "simulation.order: expected an integer >= 1"),
+    "order-zero": (GOOD + "[simulation]\norder = 0\n", "simulation.order: expected an integer in 1..10, found 0"),
     "order-float": (GOOD + "[simulation]\norder = 2.5\n", "simulation.order:", "found 2.5"),
     "order-bool": (GOOD + "[simulation]\norder = true\n", "simulation.order:", "found true"),
     "young-negative": (GOOD + "[simulation]\nyoungs_modulus = -1.0\n",
@@ -235,11 +236,14 @@ BAD = {
                      "'compressible-start', 'direct', 'from-target', found 'fast'"),
     "load-unknown": (GOOD + '[simulation]\nload = "quadratic"\n', "simulation.load: expected one of "
                      "'linear', 'stretch', found 'quadratic'"),
-    "path-order-zero": (GOOD + "[simulation]\npath_order = 0\n", "simulation.path_order: expected an integer >= 1"),
+    "path-order-zero": (GOOD + "[simulation]\npath_order = 0\n", "simulation.path_order: expected an integer in 1..10, found 0"),
     "path-thickness-below-one": (GOOD + "[simulation]\npath_thickness_factor = 0.5\n",
                                  "simulation.path_thickness_factor: expected a number >= 1, found 0.5"),
     "max-steps-zero": (GOOD + "[simulation]\nmax_steps = 0\n", "simulation.max_steps:"),
-    "tolerance-zero": (GOOD + "[simulation]\ntolerance = 0.0\n", "simulation.tolerance:"),
+    "tolerance-zero": (GOOD + "[simulation]\ntolerance = 0.0\n",
+                       "simulation.tolerance: expected a number in (0, 1), found 0.0"),
+    "shape-tolerance-negative": (GOOD + "[simulation]\nshape_tolerance = -1e-3\n",
+                                 "simulation.shape_tolerance: expected a positive number, found -0.001"),
     "simulation-date": (GOOD + "[simulation]\ntolerance = 1979-05-27\n", "found a date"),
 }
 
@@ -280,3 +284,22 @@ def test_source_prefixes_every_message():
 def test_parse_case_wants_text():
     with pytest.raises(TypeError):
         parse_case(GOOD.encode())
+
+
+def test_simulation_table_and_keyword_settings_share_one_validation():
+    """The case file and the Python API reject the same values with the same field name."""
+    from growshell.errors import GrowshellError
+    from growshell.settings import DEFAULTS, settings_from_case
+
+    case = parse_case(GOOD + "[simulation]\norder = 3\nload = \"stretch\"\n")
+    s = settings_from_case(case.simulation, elements=(4, 2, 1))
+    assert (s.order, s.load, s.elements, s.path) == (3, "stretch", (4, 2, 1), DEFAULTS.path)
+    assert s.given == {"order", "load", "elements"}
+    assert settings_from_case(None) == DEFAULTS and settings_from_case({"order": 2}).order == 2
+    with pytest.raises(GrowshellError, match=r"^simulation\.order: expected an integer in 1\.\.10, found 0$"):
+        settings_from_case(None, order=0)
+    fails(GOOD + "[simulation]\norder = 0\n", "case.toml: simulation.order: expected an integer in 1..10, found 0")
+    with pytest.raises(GrowshellError, match=r"^simulation\.sideways: unknown setting"):
+        settings_from_case(None, sideways=1)
+    with pytest.raises(GrowshellError, match=r"^simulation\.final_formulation: expected \"mixed\""):
+        settings_from_case(None, incompressible=True, final_formulation="displacement")

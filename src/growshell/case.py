@@ -21,13 +21,17 @@ only; the geometry and growth modules check regularity, curvature lines, thinnes
     eta2 = "-asinh(2*theta1)/pi + theta2"
     [simulation]                           # optional, every key optional
     elements = [40, 16, 1]                 # along theta1, theta2, thickness
-    order = 3                              # >= 1; max_steps = 50 also a positive int
-    youngs_modulus = 906512.0              # > 0; tolerance = 1e-8 also > 0
+    order = 3                              # 1..10; max_steps = 50 a positive int
+    youngs_modulus = 906512.0              # > 0; tolerance = 1e-8 in (0, 1)
     poisson_ratio = 0.4995                 # in (-1, 0.5); so is initial_poisson_ratio
     incompressible = false
     path = "compressible-start"            # or "direct", "from-target"
     path_order = 3                         # of the growth path; load = "linear" or "stretch"
     path_thickness_factor = 5.0            # compressible-start: >= 1
+    shape_tolerance = 5e-4                 # verdict: largest RMS shape error / bbox diagonal
+
+The ``[simulation]`` table is read into :class:`growshell.settings.SimulationSettings`
+(defaults filled in, the keys written kept in ``given``).
 
 Errors are :class:`~growshell.errors.CaseFileError` (or :class:`ExpressionError`), one
 line starting with the source: ``case.toml: shell.thickness: expected a positive number,
@@ -36,23 +40,21 @@ found -0.1``.
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import tomllib
-from dataclasses import dataclass, fields
-from typing import Any, Callable, NoReturn
+from dataclasses import dataclass
+from typing import Any, NoReturn
 
 import sympy
 
-from growshell.errors import CaseFileError
+from growshell.errors import CaseFileError, GrowshellError
 from growshell.expressions import THETA, parse_constant, parse_formula
+from growshell.settings import CASE_KEYS, SettingError, SimulationSettings
 
 __all__ = ["Domain", "ChangeOfVariables", "SimulationSettings", "Case", "load_case", "parse_case"]
 
 MAX_CASE_BYTES = 1_000_000   #: largest case file read
-PATHS = ("compressible-start", "direct", "from-target")   #: values of ``simulation.path``
-LOADS = ("linear", "stretch")   #: values of ``simulation.load``
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,100}")
 
 
@@ -80,51 +82,6 @@ class ChangeOfVariables:
 
     eta1: sympy.Expr
     eta2: sympy.Expr
-
-
-@dataclass(frozen=True)
-class SimulationSettings:
-    """The ``[simulation]`` table exactly as written; ``None`` where a key is absent.
-
-    Attributes
-    ----------
-    elements : tuple of 3 int or None
-        Elements along theta1, theta2 and the thickness (positive).
-    order : int or None
-        Polynomial order, at least 1.
-    youngs_modulus : float or None
-        Positive.
-    poisson_ratio, initial_poisson_ratio : float or None
-        In the open interval (-1, 0.5).
-    incompressible : bool or None
-        Use the exactly incompressible (mixed) formulation.
-    path : str or None
-        One of :data:`PATHS`.
-    max_steps : int or None
-        Positive.
-    tolerance : float or None
-        Positive.
-    path_order : int or None
-        Polynomial order of the growth path and its continuations, at least 1.
-    path_thickness_factor : float or None
-        ``compressible-start``: grow a shell this many times thicker first, at least 1.
-    load : str or None
-        One of :data:`LOADS`: the growth ramp (``"linear"``: G_s = I + s (G - I), the
-        paper's; ``"stretch"``: U_s = I + s (U - I), U = sqrt(G^T G)).
-    """
-
-    elements: tuple[int, int, int] | None = None
-    order: int | None = None
-    youngs_modulus: float | None = None
-    poisson_ratio: float | None = None
-    incompressible: bool | None = None
-    path: str | None = None
-    initial_poisson_ratio: float | None = None
-    max_steps: int | None = None
-    tolerance: float | None = None
-    path_order: int | None = None
-    path_thickness_factor: float | None = None
-    load: str | None = None
 
 
 @dataclass(frozen=True)
@@ -159,19 +116,8 @@ class Case:
 _TABLES = {"domain": ("theta1", "theta2"), "reference": ("position",),
            "target": ("position",), "shell": ("thickness",),
            "change_of_variables": ("eta1", "eta2"),
-           "simulation": tuple(f.name for f in fields(SimulationSettings))}
+           "simulation": CASE_KEYS}
 _OPTIONAL = ("change_of_variables", "simulation")
-_POSITIVE, _RATIO = (lambda x: x > 0), (lambda x: -1 < x < 0.5)
-_NUMBERS = {"order": ("an integer >= 1", lambda n: n >= 1),
-            "path_order": ("an integer >= 1", lambda n: n >= 1),
-            "path_thickness_factor": ("a number >= 1", lambda x: x >= 1),
-            "max_steps": ("a positive integer", _POSITIVE),
-            "youngs_modulus": ("a positive number", _POSITIVE),
-            "tolerance": ("a positive number", _POSITIVE),
-            "poisson_ratio": ("a number in (-1, 0.5)", _RATIO),
-            "initial_poisson_ratio": ("a number in (-1, 0.5)", _RATIO)}
-
-
 def _show(value: Any) -> str:
     """A TOML value as a user wrote it, short and on one line."""
     if isinstance(value, bool):
@@ -244,39 +190,14 @@ class _Reader:
             self.fail(f"{field}: expected a positive number, found {shown}")
         return number
 
-    def number(self, value: Any, field: str, kind: str, ok: Callable[[Any], bool]) -> Any:
-        """A TOML number (an int if ``kind`` names an integer) for which ``ok`` holds."""
-        types = int if "integer" in kind else (int, float)
-        if isinstance(value, bool) or not isinstance(value, types) or not (
-                math.isfinite(value) and ok(value)):
-            self.fail(f"{field}: expected {kind}, found {_show(value)}")
-        return value if "integer" in kind else float(value)
-
     def simulation(self, table: dict) -> SimulationSettings:
-        values: dict[str, Any] = {}
-        for key, value in table.items():
-            field = f"simulation.{key}"
-            if key == "elements":
-                if not isinstance(value, list) or len(value) != 3:
-                    self.fail(f"{field}: expected a list of 3 positive integers (along "
-                              f"theta1, theta2, thickness), found {_show(value)}")
-                values[key] = tuple(self.number(v, f"{field}[{i}]", "a positive integer",
-                                                _POSITIVE) for i, v in enumerate(value))
-            elif key in _NUMBERS:
-                values[key] = self.number(value, field, *_NUMBERS[key])
-            elif key == "incompressible":
-                if not isinstance(value, bool):
-                    self.fail(f"{field}: expected true or false, found {_show(value)}")
-                values[key] = value
-            elif key == "load" and value not in LOADS:
-                self.fail(f"{field}: expected one of {', '.join(map(repr, LOADS))}, "
-                          f"found {_show(value)}")
-            elif key == "path" and value not in PATHS:
-                self.fail(f"{field}: expected one of {', '.join(map(repr, PATHS))}, "
-                          f"found {_show(value)}")
-            else:
-                values[key] = value
-        return SimulationSettings(**values)
+        """The ``[simulation]`` table: :meth:`SimulationSettings.from_table` validates it."""
+        try:
+            return SimulationSettings.from_table(table)
+        except SettingError as exc:
+            self.fail(f"simulation.{exc.key}: expected {exc.expected}, found {_show(exc.value)}")
+        except GrowshellError as exc:
+            self.fail(str(exc))
 
     def case(self, doc: dict) -> Case:
         for key in doc:

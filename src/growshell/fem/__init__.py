@@ -7,13 +7,18 @@ The shell ``X = s(theta) + Z n(theta)``, ``0 <= Z <= 2h``, is meshed as the para
 in load steps ``G_s = I + s (G - I)``, ``0 <= s <= 1``, solved with a trust-region Newton
 method, and the grown base surface is compared with the target by a best rigid motion.
 
+Modules: ``plan`` (what a run will do, no NGSolve), ``phases`` (one unit per phase),
+``solver`` (Newton, load stepping), ``report`` (post-processing, summary), ``outputs``
+(files), ``model``, ``mesh``, ``coefficients``, ``postprocess``, ``shape_error``.
+
 This package does not import NGSolve on import: :func:`simulate_growth` and the NGSolve
 helpers load it on first use, so the rest of growshell works without the ``fem`` extra.
 
 Public API
 ----------
-``GrowthProblem``, ``SimulationSettings``, ``SimulationResult``, ``settings_from_case``,
-``simulate_growth``, ``write_outputs``, ``Z`` (the thickness symbol), ``kabsch``,
+``GrowthProblem``, ``SimulationSettings``, ``Simulation`` (alias ``SimulationResult``),
+``ShapeError``, ``settings_from_case``, ``plan``, ``simulate_growth``, ``resolve_on_mesh``,
+``problem_from_design``, ``write_outputs``, ``Z`` (the thickness symbol), ``kabsch``,
 ``shape_error``.
 """
 
@@ -21,24 +26,22 @@ from __future__ import annotations
 
 import importlib
 
-from growshell.fem.symbols import THETA1, THETA2, Z
-from growshell.fem.problem import (
-    DEFAULTS,
-    GrowthProblem,
-    SimulationResult,
-    SimulationSettings,
-    settings_from_case,
-)
+from growshell.expressions import THETA1, THETA2, Z
+from growshell.fem.plan import SimulationPlan, StepControl, plan
+from growshell.fem.problem import GrowthProblem, ShapeError, Simulation, SimulationResult
 from growshell.fem.shape_error import kabsch, shape_error
+from growshell.settings import DEFAULTS, SimulationSettings, settings_from_case
 
 __all__ = [
     "THETA1", "THETA2", "Z",
-    "DEFAULTS", "GrowthProblem", "SimulationSettings", "SimulationResult", "settings_from_case",
-    "simulate_growth", "write_outputs", "problem_from_design", "kabsch", "shape_error",
+    "DEFAULTS", "GrowthProblem", "SimulationSettings", "Simulation", "SimulationResult", "ShapeError",
+    "SimulationPlan", "StepControl", "plan", "settings_from_case",
+    "simulate_growth", "resolve_on_mesh", "write_outputs", "problem_from_design", "kabsch", "shape_error",
 ]
 
 _LAZY = {
     "simulate_growth": "growshell.fem.api",
+    "resolve_on_mesh": "growshell.fem.api",
     "problem_from_design": "growshell.fem.api",
     "write_outputs": "growshell.fem.outputs",
 }

@@ -7,11 +7,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import sympy
 
-from growshell.fem.symbols import THETA1, THETA2
+from growshell.geometry.surface import ParametricSurface
 
-__all__ = ["BoxMesh", "box_mesh", "is_closed_in_theta1", "auto_elements", "BOUNDARIES"]
+__all__ = ["BoxMesh", "box_mesh", "auto_elements", "BOUNDARIES"]
 
 #: auto_elements: largest turning of the target normal (rad) and change of the log metric
 #: per element, for order 4 (proportional to the order).
@@ -102,40 +101,6 @@ def box_mesh(domain, thickness: float, elements, periodic: bool = False) -> BoxM
     return BoxMesh(mesh=ngs.Mesh(m), t1=t1, t2=t2, z=zz, vertex=vertex, periodic=periodic)
 
 
-def _numeric(exprs):
-    f = sympy.lambdify((THETA1, THETA2), list(exprs), modules="numpy")
-
-    def evaluate(a, b):
-        a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
-        vals = f(a, b)
-        return np.stack([np.broadcast_to(np.asarray(v, float), a.shape) for v in vals], axis=-1)
-
-    return evaluate
-
-
-def _by_name(exprs):
-    """Replace symbols named theta1/theta2 (any assumptions) by THETA1/THETA2."""
-    out = []
-    for e in exprs:
-        e = sympy.sympify(e)
-        sub = {s: {"theta1": THETA1, "theta2": THETA2}[s.name] for s in e.free_symbols
-               if s.name in ("theta1", "theta2")}
-        out.append(e.xreplace(sub))
-    return out
-
-
-def is_closed_in_theta1(reference, domain, samples: int = 41, rtol: float = 1e-9) -> bool:
-    """Whether ``s(a1, theta2) == s(b1, theta2)`` for all theta2 (a closed reference shell)."""
-    f = _numeric(_by_name(reference))
-    (a1, b1), (a2, b2) = domain
-    t2 = np.linspace(a2, b2, samples)
-    p = f(np.full_like(t2, a1), t2)
-    q = f(np.full_like(t2, b1), t2)
-    mid = f(np.full_like(t2, 0.5 * (a1 + b1)), t2)
-    size = max(np.ptp(np.concatenate([p, q, mid]), axis=0).max(), 1e-300)
-    return bool(np.max(np.abs(p - q)) <= rtol * size)
-
-
 def auto_elements(target, domain, order: int, periodic: bool, thickness: float,
                   samples: int = 161) -> tuple[int, int, int]:
     """Element counts from the target: the turning of its normal and the variation of its metric.
@@ -145,16 +110,13 @@ def auto_elements(target, domain, order: int, periodic: bool, thickness: float,
     change of ``log sqrt(E)`` and ``log sqrt(G)`` of ``BETA (order / 4)``, with at least 6
     elements (8 around a closed shell).  One element through the thickness.
     """
-    exprs = _by_name(target)
     (a1, b1), (a2, b2) = domain
-    f1 = _numeric([sympy.diff(e, THETA1) for e in exprs])
-    f2 = _numeric([sympy.diff(e, THETA2) for e in exprs])
     # staggered interior sample (avoids exactly singular parameter lines)
     u = a1 + (b1 - a1) * (np.arange(samples) + 0.5) / samples
     v = a2 + (b2 - a2) * (np.arange(samples) + 0.5) / samples
     U, V = np.meshgrid(u, v, indexing="ij")
-    x1 = f1(U, V)
-    x2 = f2(U, V)
+    sample = ParametricSurface(tuple(target)).evaluate(U, V)
+    x1, x2 = sample.g1, sample.g2
     nrm = np.cross(x1, x2)
     ln = np.linalg.norm(nrm, axis=-1, keepdims=True)
     n = nrm / np.where(ln > 0, ln, 1.0)

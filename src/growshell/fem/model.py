@@ -23,7 +23,7 @@ import numpy as np
 from growshell.errors import GrowshellError
 from growshell.fem.coefficients import matrix_to_cf
 from growshell.fem.material import compressible_density, mixed_density
-from growshell.fem.problem import LOADS
+from growshell.settings import LOADS
 
 __all__ = ["ShellModel"]
 

@@ -143,7 +143,7 @@ def plot_final_shape(path, result, title: str = "") -> Path:
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
-    shape = result.summary.get("_base_shape")
+    shape = result.base_shape
     P = result.base_positions
     Q = result.target_positions
     diag = result.summary["shape_error"]["bbox_diagonal"]
@@ -235,8 +235,7 @@ def write_outputs(result, directory, title: str | None = None) -> dict:
     mask = result.node_mask
     written["csv"] = write_base_csv(directory / "deformed_base.csv", result.theta1[mask], result.theta2[mask],
                                     result.base_positions[mask])
-    summary = {k: v for k, v in result.summary.items() if not k.startswith("_")}
-    written["json"] = write_json(directory / "simulation.json", summary)
+    written["json"] = write_json(directory / "simulation.json", result.summary)
     if result.stages:
         written["pvd"] = write_pvd(directory, result.stages, result.rotation, result.translation)
         written["stages_png"] = plot_growth_stages(directory / "growth_stages.png", result.stages,

@@ -1,4 +1,5 @@
-"""Data classes of a growth simulation: the problem, the settings and the result.
+"""Data classes of a growth simulation: the problem and the result (the settings:
+:mod:`growshell.settings`).
 
 Nothing here imports NGSolve.
 """
@@ -6,31 +7,17 @@ Nothing here imports NGSolve.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import sympy
 
 from growshell.errors import GrowshellError
+from growshell.fem.reference import rename_symbols
 
-__all__ = ["GrowthProblem", "SimulationSettings", "SimulationResult", "settings_from_case",
-           "DEFAULTS", "PATHS", "LOADS"]
-
-#: Load paths: ``"compressible-start"`` grows with a compressible law (Poisson ratio
-#: ``initial_poisson_ratio``) and then re-solves the fully grown state with the requested law;
-#: ``"direct"`` uses the requested law on every load step; ``"from-target"`` takes no growth
-#: path: it starts at full growth from the designed target shell ``x + Z n_t`` and solves for
-#: the equilibrium nearby (is the target a stress-free equilibrium of the design, and how far
-#: from it does the shell settle?), which says nothing about the state the growth reaches.
-PATHS = ("compressible-start", "direct", "from-target")
-
-#: Load ramps of the growth: ``"linear"`` ramps ``G_s = I + s (G - I)`` (the paper's);
-#: ``"stretch"`` ramps ``U_s = I + s (U - I)`` with ``U = sqrt(G^T G)``: the same end state
-#: for isotropic laws, without the spurious shrinking of ``I + s (G - I)`` when ``G`` holds
-#: a large rotation (the general case, ``Eq:GT2``: ``G = Q^T G1 F0``).
-LOADS = ("linear", "stretch")
-
+__all__ = ["GrowthProblem", "Simulation", "SimulationResult", "ShapeError"]
 
 @dataclass(frozen=True)
 class GrowthProblem:
@@ -67,8 +54,9 @@ class GrowthProblem:
     def __post_init__(self):
         if len(self.reference) != 3 or len(self.target) != 3:
             raise GrowshellError("reference and target need three components each")
-        object.__setattr__(self, "reference", tuple(sympy.sympify(c) for c in self.reference))
-        object.__setattr__(self, "target", tuple(sympy.sympify(c) for c in self.target))
+        # symbols named theta1, theta2, Z (any assumptions) become the growshell ones
+        object.__setattr__(self, "reference", tuple(rename_symbols(c) for c in self.reference))
+        object.__setattr__(self, "target", tuple(rename_symbols(c) for c in self.target))
         try:
             (a1, b1), (a2, b2) = self.domain
             dom = ((float(a1), float(b1)), (float(a2), float(b2)))
@@ -90,7 +78,7 @@ class GrowthProblem:
             names = {s.name for s in G.free_symbols}
             if not names <= {"theta1", "theta2", "Z"}:
                 raise GrowshellError(f"growth_symbolic has unknown symbols {sorted(names - {'theta1', 'theta2', 'Z'})}")
-            object.__setattr__(self, "growth_symbolic", sympy.ImmutableMatrix(G))
+            object.__setattr__(self, "growth_symbolic", sympy.ImmutableMatrix(G.applyfunc(rename_symbols)))
         if self.growth_table is not None:
             t1, t2, G0, G1 = self.growth_table
             t1 = np.asarray(t1, float)
@@ -112,156 +100,44 @@ class GrowthProblem:
 
 
 @dataclass(frozen=True)
-class SimulationSettings:
-    """Settings of a forward simulation; the first nine fields are the ``[simulation]`` keys.
+class ShapeError:
+    """The distance of the grown base surface from the target after the best rigid motion.
 
-    Attributes
-    ----------
-    elements : (n1, n2, n3) or None
-        Hexahedra along theta1, theta2 and through the thickness.  ``None`` chooses them
-        from the target (turning of its normal and variation of its metric), see
-        :func:`growshell.fem.mesh.auto_elements`.
-    order : int
-        Polynomial order of the displacement (>= 3 advised: order 2 locks in bending).
-    youngs_modulus, poisson_ratio : float
-        The compressible neo-Hookean law ``W = mu/2 (I1 - 3 - 2 ln J) + lam/2 (ln J)^2``.
-    incompressible : bool
-        Exactly incompressible neo-Hookean, ``W = mu/2 (I1 - 3 - 2 ln J)`` with ``ln J = 0``
-        enforced by a discontinuous pressure (mixed formulation); ``poisson_ratio`` unused.
-    path : str
-        ``"compressible-start"``, ``"direct"`` or ``"from-target"``, see :data:`PATHS`.
-    initial_poisson_ratio : float
-        Poisson ratio of the growth path for ``"compressible-start"``.
-    max_steps : int
-        Largest number of load steps (tried steps, cut-backs included).
-    tolerance : float
-        Final convergence: the Newton correction, RMS over the shell, relative to the
-        target's bounding-box diagonal.
+    ``rms``, ``max``: over all base-surface samples, relative to the target's bounding-box
+    diagonal ``bbox_diagonal``; ``rms_abs``, ``max_abs`` in length units; ``rms_nodes``,
+    ``max_nodes`` over the mesh vertices only; ``mirror_rms``, ``mirror_max`` after the best
+    improper motion (a reflection included); ``tolerance``: the largest admissible ``rms``.
     """
 
-    elements: tuple[int, int, int] | None = None
-    order: int = 4
-    youngs_modulus: float = 906512.0
-    poisson_ratio: float = 0.4995
-    incompressible: bool = False
-    path: str = "compressible-start"
-    initial_poisson_ratio: float = 0.0
-    max_steps: int = 400
-    tolerance: float = 1e-10
-    # --- not in the case file ---
-    path_order: int | None = None       # polynomial order of the growth path (None: order - 1, >= 3)
-    step_tolerance: float = 3e-4        # convergence of intermediate load steps (relative)
-    pressure_order: int | None = None   # mixed formulation: order of the pressure (None: order - 2)
-    penalty_factor: float = 10.0        # augmented Lagrangian: penalty / mu
-    threads: int = 2
-    max_newton: int = 25                # Newton iterations per load step (final solve: 4 x)
-    initial_step: float = 0.01
-    max_step: float = 0.25
-    min_step: float = 1e-5
-    record_states: bool = True          # keep the growth stages for the PVD/PNG outputs
-    compile: str = "real"               # coefficient functions: "real" (C++), "plain" or "none"
-    path_elements: tuple | None = None  # mesh of the growth path (None: the final elements)
-    predictor_order: int = 1            # load-step predictor: 0 none, 1 secant, 2 quadratic
-    path_thickness_factor: float = 5.0  # compressible-start: grow a c times thicker shell first (1: off)
-    final_formulation: str | None = None  # "mixed" / "displacement" (None: mixed from nu >= 0.45)
-    final_augmented: bool = True        # mixed final solve by augmented Lagrangian (else plain Newton)
-    material_continuation: bool = False  # compressible-start: raise nu to 0.45 on the path mesh first
-    path_coarsening: float = 0.5        # compressible-start: growth path on ceil(c n) elements (1: final mesh)
-    load: str = "linear"                # "linear" (G_s = I + s (G - I)) or "stretch" (U_s, U = sqrt(G^T G))
-
-    def __post_init__(self):
-        if self.elements is not None:
-            try:
-                el = tuple(int(n) for n in self.elements)
-            except (TypeError, ValueError) as exc:
-                raise GrowshellError(f"simulation.elements must be [n1, n2, n3], got {self.elements!r}") from exc
-            if len(el) != 3 or min(el) < 1:
-                raise GrowshellError(f"simulation.elements must be three positive integers, got {self.elements!r}")
-            object.__setattr__(self, "elements", el)
-        if int(self.order) != self.order or not 1 <= self.order <= 8:
-            raise GrowshellError(f"simulation.order must be an integer in 1..8, got {self.order!r}")
-        object.__setattr__(self, "order", int(self.order))
-        if not self.youngs_modulus > 0:
-            raise GrowshellError(f"simulation.youngs_modulus must be positive, got {self.youngs_modulus!r}")
-        for name in ("poisson_ratio", "initial_poisson_ratio"):
-            nu = getattr(self, name)
-            if not -1.0 < nu < 0.5:
-                raise GrowshellError(f"simulation.{name} must lie in (-1, 0.5), got {nu!r}")
-        if self.path not in PATHS:
-            raise GrowshellError(f"simulation.path must be one of {', '.join(PATHS)}, got {self.path!r}")
-        if int(self.max_steps) != self.max_steps or self.max_steps < 1:
-            raise GrowshellError(f"simulation.max_steps must be a positive integer, got {self.max_steps!r}")
-        if self.compile not in ("real", "plain", "none"):
-            raise GrowshellError(f"compile must be real, plain or none, got {self.compile!r}")
-        if self.load not in LOADS:
-            raise GrowshellError(f"load must be one of {', '.join(LOADS)}, got {self.load!r}")
-        if self.final_formulation not in (None, "mixed", "displacement"):
-            raise GrowshellError(f"final_formulation must be mixed or displacement, got {self.final_formulation!r}")
-        if self.incompressible and self.final_formulation == "displacement":
-            raise GrowshellError("an incompressible material needs the mixed formulation")
-        if self.path_elements is not None:
-            object.__setattr__(self, "path_elements", tuple(int(n) for n in self.path_elements))
-        if self.path_order is not None and (int(self.path_order) != self.path_order or not 1 <= self.path_order <= 8):
-            raise GrowshellError(f"simulation.path_order must be an integer in 1..8, got {self.path_order!r}")
-        if not self.path_thickness_factor >= 1.0:
-            raise GrowshellError(f"simulation.path_thickness_factor must be at least 1, got {self.path_thickness_factor!r}")
-        if not 0 < self.tolerance < 1:
-            raise GrowshellError(f"simulation.tolerance must lie in (0, 1), got {self.tolerance!r}")
+    rms: float
+    max: float
+    rms_abs: float
+    max_abs: float
+    bbox_diagonal: float
+    rms_nodes: float
+    max_nodes: float
+    mirror_rms: float
+    mirror_max: float
+    tolerance: float
 
     @property
-    def shear_modulus(self) -> float:
-        return self.youngs_modulus / (2 * (1 + self.poisson_ratio))
-
-    def lame(self, nu: float | None = None) -> tuple[float, float]:
-        """``(mu, lambda)`` for Poisson ratio ``nu`` (default: ``poisson_ratio``) at fixed mu."""
-        mu = self.shear_modulus
-        nu = self.poisson_ratio if nu is None else nu
-        return mu, 2 * mu * nu / (1 - 2 * nu)
-
-    def as_dict(self) -> dict:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
-
-DEFAULTS = SimulationSettings()
-
-_CASE_KEYS = ("elements", "order", "youngs_modulus", "poisson_ratio", "incompressible", "path",
-              "initial_poisson_ratio", "max_steps", "tolerance", "path_order", "path_thickness_factor", "load")
-
-
-def settings_from_case(case_settings=None, **overrides) -> SimulationSettings:
-    """Fill the defaults into a ``[simulation]`` table (``growshell.case.SimulationSettings``).
-
-    Any object with (some of) the attributes ``elements, order, youngs_modulus,
-    poisson_ratio, incompressible, path, initial_poisson_ratio, max_steps, tolerance,
-    path_order, path_thickness_factor, load`` works,
-    as does a mapping or None; a value None means "use the default".  Keyword overrides
-    (any :class:`SimulationSettings` field) win.
-    """
-    values = {}
-    for key in _CASE_KEYS:
-        if case_settings is None:
-            value = None
-        elif isinstance(case_settings, dict):
-            value = case_settings.get(key)
-        else:
-            value = getattr(case_settings, key, None)
-        if value is not None:
-            values[key] = value
-    values.update({k: v for k, v in overrides.items() if v is not None})
-    return replace(DEFAULTS, **values)
+    def passed(self) -> bool:
+        return bool(self.rms <= self.tolerance)
 
 
 @dataclass(frozen=True)
-class SimulationResult:
+class Simulation:
     """What a forward simulation produced.
 
     Attributes
     ----------
     summary : dict
-        Everything written to ``simulation.json`` (mesh, dofs, material, steps, Newton
-        iterations, cut-backs, timings, residual, shape error, energy, path).
+        Everything written to ``simulation.json``: the verdict (``passed``, ``tolerance``,
+        ``converged``), mesh, dofs, material, steps, Newton iterations, timings, final solve,
+        shape error, energy, path.
     theta1, theta2 : (N,) arrays
-        Parameters of the base-surface sample points (all base mesh nodes included).
+        Parameters of the base-surface sample points (all base mesh nodes included), an
+        ``base_shape = (n1, n2)`` grid in C order.
     base_positions : (N, 3) array
         The grown base surface (Z = 0) at those points, moved by the best rigid motion
         onto the target.
@@ -269,16 +145,22 @@ class SimulationResult:
         The target ``x(theta)`` at the same points.
     distance : (N,) array
         ``|base_positions - target_positions|``.
-    rms_error, max_error : float
-        RMS and max distance divided by the target's bounding-box diagonal.
+    shape_error : ShapeError
     elastic_energy : float
         Elastic energy of the final state.
     rotation, translation : arrays
         The best rigid motion applied to the simulated points, ``R x + t``.
     node_mask : (N,) bool array
         True for the points that are mesh vertices (the CSV rows).
+    base_shape : (n1, n2)
+        The grid of the base samples.
+    plan : SimulationPlan or None
+        What the run did (:func:`growshell.fem.plan.plan`).
     stages : list
         Recorded growth stages (dicts with ``s`` and sampled fields), for outputs.
+    state : (model, vector) or None
+        The final solver state, to re-solve it on another mesh
+        (:func:`growshell.fem.api.resolve_on_mesh`).
     """
 
     summary: dict
@@ -287,12 +169,41 @@ class SimulationResult:
     base_positions: np.ndarray
     target_positions: np.ndarray
     distance: np.ndarray
-    rms_error: float
-    max_error: float
+    shape_error: ShapeError
     elastic_energy: float
     rotation: np.ndarray
     translation: np.ndarray
     node_mask: np.ndarray
+    base_shape: tuple
+    plan: Any = field(default=None, repr=False, compare=False)
     stages: list = field(default_factory=list, repr=False)
-    volume_sample: dict = field(default_factory=dict, repr=False)
-    state: Any = field(default=None, repr=False, compare=False)  # (final model, vector): for resolve()
+    state: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def passed(self) -> bool:
+        """The verdict: the final solve converged and the RMS shape error is within its tolerance."""
+        return bool(self.summary["passed"])
+
+    @property
+    def rms_error(self) -> float:
+        return self.shape_error.rms
+
+    @property
+    def max_error(self) -> float:
+        return self.shape_error.max
+
+    def save(self, directory, *, force: bool = False) -> Path:
+        """Write every output (:func:`growshell.fem.outputs.write_outputs`) into ``directory``,
+        atomically; ``force``: replace a directory that is not an earlier simulate output."""
+        from growshell.fem.outputs import write_outputs
+        from growshell.io import atomic_output_dir
+
+        directory = Path(directory)
+        # TODO(merge): atomic_output_dir(directory, command="simulate", force=force) (contract 1)
+        with atomic_output_dir(directory) as tmp:
+            write_outputs(self, tmp)
+        return directory
+
+
+#: The earlier name of :class:`Simulation`.
+SimulationResult = Simulation

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 import sympy
 
-from growshell.fem.symbols import THETA1, THETA2, Z
+from growshell.expressions import THETA1, THETA2, Z
+from growshell.geometry.surface import ParametricSurface
 
 __all__ = ["ReferenceMap", "reference_map", "rename_symbols"]
 
@@ -31,26 +31,17 @@ class ReferenceMap:
 
     def numeric_position(self):
         """numpy ``X(t1, t2, Z) -> (..., 3)``."""
-        f = sympy.lambdify((THETA1, THETA2, Z), list(self.X), modules="numpy")
+        from growshell.fem.coefficients import lambdify_matrix
 
-        def evaluate(t1, t2, z):
-            t1, t2, z = np.broadcast_arrays(np.asarray(t1, float), np.asarray(t2, float), np.asarray(z, float))
-            return np.stack([np.broadcast_to(np.asarray(v, float), t1.shape) for v in f(t1, t2, z)], axis=-1)
-
-        return evaluate
+        f = lambdify_matrix(self.X)
+        return lambda t1, t2, z: f(t1, t2, z)[..., 0]
 
 
 def reference_map(reference) -> ReferenceMap:
-    """The shell map of the base surface ``s(theta1, theta2)``; ``n = s,1 x s,2 / |s,1 x s,2|``."""
-    s = sympy.Matrix([rename_symbols(c) for c in reference])
-    s1 = s.diff(THETA1)
-    s2 = s.diff(THETA2)
-    c = s1.cross(s2)
-    norm2 = sympy.expand(c.dot(c))
-    simpler = sympy.trigsimp(norm2)
-    if sympy.count_ops(simpler) < sympy.count_ops(norm2):
-        norm2 = simpler
-    n = c / sympy.sqrt(norm2)
+    """The shell map of the base surface ``s(theta1, theta2)`` with the unit normal
+    ``n = s,1 x s,2 / |s,1 x s,2|`` of :class:`growshell.geometry.ParametricSurface`."""
+    surface = ParametricSurface(tuple(rename_symbols(c) for c in reference))
+    s, n = surface.r, surface.normal
     X = s + Z * n
     gradX = sympy.Matrix.hstack(X.diff(THETA1), X.diff(THETA2), X.diff(Z))
     return ReferenceMap(s=s, n=n, X=X, gradX=gradX)

@@ -14,14 +14,13 @@ from __future__ import annotations
 
 import logging
 import math
-import time
 from dataclasses import dataclass, field
 
-import numpy as np
 
 from growshell.errors import ConvergenceError
 
-__all__ = ["NewtonResult", "trust_region_newton", "solve_state", "grow", "GrowthLog"]
+__all__ = ["NewtonResult", "trust_region_newton", "solve_state", "grow", "thickness_continuation", "GrowthLog",
+           "Scales"]
 
 log = logging.getLogger(__name__)
 
@@ -39,7 +38,7 @@ class NewtonResult:
 
 
 def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0.0,
-                        shift_unit: float = 1.0, length: float = 1.0) -> NewtonResult:
+                        shift_unit: float = 1.0, length: float = 1.0, on_iteration=None) -> NewtonResult:
     """Minimise the model's energy from ``x`` (updated in place).
 
     Parameters
@@ -49,6 +48,9 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
         that correction is applied.
     shift_unit : float
         Scale of the shift ``lambda`` (stiffness per mass, e.g. ``mu / L^2``).
+    on_iteration : callable, optional
+        ``on_iteration(k, correction, energy_change)`` after each accepted iteration (``k``
+        Hessian assemblies so far, ``correction`` the RMS step over ``length``).
 
     Notes
     -----
@@ -98,6 +100,8 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
                 x.data += d
                 Et = model.energy(x)
                 g = model.gradient(x)
+                if on_iteration is not None:
+                    on_iteration(its, step_rms, Et - E if math.isfinite(Et) else None)
                 return NewtonResult(True, its, facts, Et if math.isfinite(Et) else E, corr,
                                     model.free_norm(g), 0.0, "converged")
         elif step_rms < 10 * tol and shift < 1e-2 * shift_unit and not newton_failed_here:
@@ -133,6 +137,8 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
             alpha *= 0.5
         if accepted:
             x.data = trial
+            if on_iteration is not None:
+                on_iteration(its, alpha * step_rms, Et - E)
             E = Et
             g = gt if gt is not None else model.gradient(x)
             gnorm = model.free_norm(g)
@@ -175,14 +181,15 @@ class GrowthLog:
 
 
 def solve_state(model, x, tol: float, maxit: int, shift_unit: float, length: float,
-                rho: float | None = None, outer_max: int = 60, glog: GrowthLog | None = None) -> NewtonResult:
+                rho: float | None = None, outer_max: int = 60, glog: GrowthLog | None = None,
+                on_iteration=None) -> NewtonResult:
     """Solve the current load step: Newton for the displacement formulation; for the mixed
     one the augmented-Lagrangian loop (inner Newton, multiplier update) until the
     multipliers stop changing, then a last solve without the proximal term where possible."""
     if model.Q is None or (rho is None and model.lam_value is not None):
         if model.Q is not None:
             model.set_material(model.lam_value, None)  # p = lam * Pi ln J: a plain minimisation
-        res = trust_region_newton(model, x, tol, maxit, 0.0, shift_unit, length)
+        res = trust_region_newton(model, x, tol, maxit, 0.0, shift_unit, length, on_iteration)
         if glog is not None:
             glog.newton += res.iterations
             glog.factorizations += res.factorizations
@@ -195,7 +202,7 @@ def solve_state(model, x, tol: float, maxit: int, shift_unit: float, length: flo
     pscale = mu * math.sqrt(model.volume)
     inner_tol = max(tol, 1e-5)
     for k in range(outer_max):
-        res = trust_region_newton(model, x, inner_tol, maxit, 0.0, shift_unit, length)
+        res = trust_region_newton(model, x, inner_tol, maxit, 0.0, shift_unit, length, on_iteration)
         total_its += res.iterations
         total_f += res.factorizations
         if glog is not None:
@@ -223,174 +230,153 @@ def solve_state(model, x, tol: float, maxit: int, shift_unit: float, length: flo
     return res
 
 
-def grow(model, x, *, s_start: float = 0.0, s_end: float = 1.0, lam, rho=None,
-         step_tol: float, final_tol: float, max_steps: int, max_newton: int,
-         initial_step: float, max_step: float, min_step: float, shift_unit: float,
-         length: float, progress=None, record=None, glog: GrowthLog | None = None,
-         phase: str = "growth", use_tangent: bool = False, predictor_order: int = 2,
-         apply=None, label: str = "s") -> GrowthLog:
-    """Follow the growth path ``s_start -> s_end`` from the equilibrium ``x`` (in place).
+@dataclass(frozen=True)
+class Scales:
+    """Units of a Newton solve: ``shift_unit`` of the trust-region shift (stiffness per
+    mass, ``mu / L^2``) and ``length`` (the target's bounding-box diagonal) of the correction."""
 
-    ``apply(t)`` sets the continuation parameter (default: the growth, ``model.set_growth``,
-    with the material ``lam``, ``rho``); ``label`` names it in messages.
+    shift_unit: float
+    length: float
+
+
+def _predict(x, s_try, history, x_prev, step, ds_prev, order: int) -> None:
+    """Move ``x`` to the predicted state at ``s_try``: quadratic extrapolation through the last
+    three states (order 2), secant through the last two (order 1), or none (order 0)."""
+    if len(history) >= 3 and order >= 2:
+        (s0, v0), (s1, v1), (s2, v2) = history[-3:]
+        c0 = (s_try - s1) * (s_try - s2) / ((s0 - s1) * (s0 - s2))
+        c1 = (s_try - s0) * (s_try - s2) / ((s1 - s0) * (s1 - s2))
+        c2 = (s_try - s0) * (s_try - s1) / ((s2 - s0) * (s2 - s1))
+        x.data = c0 * v0 + c1 * v1
+        x.data += c2 * v2
+    elif x_prev is not None and order >= 1:
+        x.data += (step / ds_prev) * (x - x_prev)
+
+
+def _next_step(step: float, iterations: int, max_step: float) -> float:
+    """The next load step after a converged one: longer after few Newton iterations."""
+    if iterations <= 5:
+        return min(max_step, 1.6 * step)
+    if iterations <= 9:
+        return min(max_step, step)
+    return 0.6 * step
+
+
+def _snap_through(model, x, s, control, scales, rho, glog, x_save, phase):
+    """Jump over a likely limit point from ``s`` with two large steps; the reached ``s`` or None."""
+    snap = max(control.min_step, 1e-3)
+    res = None
+    for jump in (4 * snap, 16 * snap):
+        s_jump = min(1.0, s + jump)
+        model.set_growth(s_jump)
+        glog.tried += 1
+        res = solve_state(model, x, control.final_tolerance if s_jump >= 1.0 else control.step_tolerance,
+                          4 * control.max_newton, scales.shift_unit, scales.length, rho, glog=glog)
+        if res.converged:
+            log.info("%s: snapped through from s = %.4f to %.4f (%d its)", phase, s, s_jump, res.iterations)
+            glog.steps += 1
+            glog.snaps += 1
+            glog.s_history.append(s_jump)
+            glog.its_history.append(res.iterations)
+            return s_jump, res
+        glog.cutbacks += 1
+        x.data = x_save
+    return None, res
+
+
+def grow(model, x, control, scales: Scales, *, rho=None, glog: GrowthLog | None = None,
+         phase: str = "growth", on_step=None) -> GrowthLog:
+    """Follow the growth path ``s = 0 -> 1`` from the equilibrium ``x`` (in place) with the
+    model's material; ``rho``: augmented-Lagrangian penalty of the mixed formulation.
+
+    Load steps ``G_s = I + s (G - I)`` with a predictor (:func:`_predict`), adaptive step
+    sizes, cut-backs and jumps over limit points.  ``on_step(s, x, newton)`` after each
+    accepted step.
 
     Raises
     ------
     ConvergenceError
         When a load step cannot be solved even with the smallest step size, or
-        ``max_steps`` load steps have been tried.
+        ``control.max_steps`` load steps have been tried.
     """
     glog = glog or GrowthLog()
-    if apply is None:
-        model.set_material(lam, rho)
-        apply = model.set_growth
-    s = s_start
-    ds = initial_step
-    x_prev = None
-    ds_prev = None
+    s, ds = 0.0, control.initial_step
+    x_prev = ds_prev = last = snapped_at = None
     x_save = model.new_vector()
-    last = None
-    tangent = None
-    snapped_at = None
-    snap_below = max(min_step, 1e-3 * (s_end - s_start))
     v0 = model.new_vector()
     v0.data = x
     history = [(s, v0)]
-
-    def path_tangent(s_now):
-        """-H^-1 dg/ds at the converged state (None when unavailable)."""
-        dgds = model.load_derivative(x, s_now)  # (growth only)
-        t = model.solve_last(dgds)
-        if t is None or not np.all(np.isfinite(t.FV().NumPy())):
-            return None
-        return t
-
-    if use_tangent:
-        apply(s)
-        e0 = model.energy(x)
-        if math.isfinite(e0):
-            model.assemble_hessian(x)
-            d0, _ = model.solve(model.gradient(x), 0.0)
-            if d0 is not None:
-                tangent = path_tangent(s)
-    while s < s_end - 1e-14:
-        if glog.tried >= max_steps:
+    while s < 1.0 - 1e-14:
+        if glog.tried >= control.max_steps:
             raise ConvergenceError(
-                f"{phase} did not finish within max_steps = {max_steps} load steps: reached {label} = {s:.4g}"
+                f"{phase} did not finish within max_steps = {control.max_steps} load steps: reached s = {s:.4g}"
                 + (f", last residual {last.residual:.3e}" if last else ""))
-        s_try = min(s_end, s + ds)
-        if s_end - s_try < 0.2 * ds:
-            s_try = s_end
+        s_try = min(1.0, s + ds)
+        if 1.0 - s_try < 0.2 * ds:
+            s_try = 1.0
         step = s_try - s
         x_save.data = x
-        if tangent is not None:  # Euler predictor along the path tangent
-            x.data += step * tangent
-        elif len(history) >= 3 and predictor_order >= 2:  # quadratic extrapolation
-            (s0, v0), (s1, v1), (s2, v2) = history[-3:]
-            c0 = (s_try - s1) * (s_try - s2) / ((s0 - s1) * (s0 - s2))
-            c1 = (s_try - s0) * (s_try - s2) / ((s1 - s0) * (s1 - s2))
-            c2 = (s_try - s0) * (s_try - s1) / ((s2 - s0) * (s2 - s1))
-            x.data = c0 * v0 + c1 * v1
-            x.data += c2 * v2
-        elif x_prev is not None and predictor_order >= 1:  # secant predictor
-            x.data += (step / ds_prev) * (x - x_prev)
-        apply(s_try)
+        _predict(x, s_try, history, x_prev, step, ds_prev, control.predictor_order)
+        model.set_growth(s_try)
         glog.tried += 1
-        tol = final_tol if s_try >= s_end else step_tol
-        t0 = time.perf_counter()
-        res = solve_state(model, x, tol, max_newton, shift_unit, length, rho, glog=glog)
-        if not res.converged and (x_prev is not None or tangent is not None):
+        tol = control.final_tolerance if s_try >= 1.0 else control.step_tolerance
+        res = solve_state(model, x, tol, control.max_newton, scales.shift_unit, scales.length, rho, glog=glog)
+        if not res.converged and x_prev is not None:
             x.data = x_save  # retry without the predictor
-            res2 = solve_state(model, x, tol, max_newton, shift_unit, length, rho, glog=glog)
+            res2 = solve_state(model, x, tol, control.max_newton, scales.shift_unit, scales.length, rho, glog=glog)
             if res2.converged:
                 res = res2
         last = res
         if res.converged:
-            log.debug("%s: s = %.4f (ds %.4f) converged, %d its, correction %.1e, %.2fs", phase, s_try, step,
-                     res.iterations, res.correction, time.perf_counter() - t0)
+            log.debug("%s: s = %.4f (ds %.4f) converged, %d its, correction %.1e", phase, s_try, step,
+                      res.iterations, res.correction)
             glog.steps += 1
             glog.s_history.append(s_try)
             glog.its_history.append(res.iterations)
             x_prev = model.new_vector()
             x_prev.data = x_save
-            ds_prev = step
-            s = s_try
+            ds_prev, s = step, s_try
             v = model.new_vector()
             v.data = x
-            history.append((s, v))
-            del history[:-3]
-            if use_tangent and s < s_end:
-                tangent = path_tangent(s)
-            if record is not None:
-                record(s, x)
-            if progress is not None:
-                progress(s if label == "s" else 1.0,
-                         {"phase": phase, "step": glog.steps, "newton": res.iterations, "value": s})
-            if res.iterations <= 5:
-                ds = min(max_step, 1.6 * step)
-            elif res.iterations <= 9:
-                ds = min(max_step, step)
-            else:
-                ds = 0.6 * step
-        else:
-            log.debug("%s: s = %.4f (ds %.4f) failed (%s, %d its): cutting back", phase, s_try, step, res.reason,
-                     res.iterations)
-            glog.cutbacks += 1
-            x.data = x_save
-            if use_tangent:
-                apply(s)
-                model.assemble_hessian(x)
-                model.solve(model.gradient(x), 0.0)
-                tangent = path_tangent(s)
-            ds = 0.5 * step
-            if ds < snap_below and not snapped_at == s and label == "s":
-                # tiny steps keep failing: a limit point of the branch (snap-through) is
-                # likely; jump over it with a large step and more iterations
-                snapped_at = s
-                for jump in (4 * snap_below, 16 * snap_below):
-                    s_jump = min(s_end, s + jump)
-                    apply(s_jump)
-                    glog.tried += 1
-                    res = solve_state(model, x, final_tol if s_jump >= s_end else step_tol, 4 * max_newton,
-                                      shift_unit, length, rho, glog=glog)
-                    if res.converged:
-                        log.info("%s: snapped through from s = %.4f to %.4f (%d its)", phase, s, s_jump,
-                                 res.iterations)
-                        glog.steps += 1
-                        glog.snaps += 1
-                        glog.s_history.append(s_jump)
-                        glog.its_history.append(res.iterations)
-                        s = s_jump
-                        x_prev = None
-                        history = [(s, x.CreateVector())]
-                        history[0][1].data = x
-                        ds = initial_step
-                        if record is not None:
-                            record(s, x)
-                        if progress is not None:
-                            progress(s, {"phase": phase, "step": glog.steps, "newton": res.iterations})
-                        break
-                    glog.cutbacks += 1
-                    x.data = x_save
-                else:
-                    raise ConvergenceError(
-                        f"{phase} step failed at {label} = {s_try:.4g} (reached {label} = {s:.4g}; "
-                        f"no snap-through found): {res.reason}, residual {res.residual:.3e}")
-                continue
-            if ds < min_step:
-                raise ConvergenceError(
-                    f"{phase} step failed at {label} = {s_try:.4g} (reached {label} = {s:.4g}, step {step:.2e}): "
-                    f"{res.reason}, residual {res.residual:.3e}")
-    apply(s_end)
+            history = (history + [(s, v)])[-3:]
+            if on_step is not None:
+                on_step(s, x, res.iterations)
+            ds = _next_step(step, res.iterations, control.max_step)
+            continue
+        log.debug("%s: s = %.4f (ds %.4f) failed (%s, %d its): cutting back", phase, s_try, step, res.reason,
+                  res.iterations)
+        glog.cutbacks += 1
+        x.data = x_save
+        ds = 0.5 * step
+        if ds < max(control.min_step, 1e-3) and snapped_at != s:
+            # tiny steps keep failing: a limit point of the branch (snap-through) is likely
+            snapped_at = s
+            s_jump, res = _snap_through(model, x, s, control, scales, rho, glog, x_save, phase)
+            if s_jump is None:
+                raise ConvergenceError(f"{phase} step failed at s = {s_try:.4g} (reached s = {s:.4g}; "
+                                       f"no snap-through found): {res.reason}, residual {res.residual:.3e}")
+            s, x_prev, ds = s_jump, None, control.initial_step
+            v = model.new_vector()
+            v.data = x
+            history = [(s, v)]
+            if on_step is not None:
+                on_step(s, x, res.iterations)
+            continue
+        if ds < control.min_step:
+            raise ConvergenceError(
+                f"{phase} step failed at s = {s_try:.4g} (reached s = {s:.4g}, step {step:.2e}): "
+                f"{res.reason}, residual {res.residual:.3e}")
+    model.set_growth(1.0)
     return glog
 
 
-def thickness_continuation(model, x, *, tol: float, final_tol: float, max_newton: int, shift_unit: float,
-                           length: float, glog: GrowthLog | None = None, progress=None) -> GrowthLog:
+def thickness_continuation(model, x, control, scales: Scales, *, glog: GrowthLog | None = None,
+                           progress=None) -> GrowthLog:
     """Bring a state solved with thickness factor c > 1 down to c = 1 (the real shell).
 
     Steps ``c -> c / r`` (``r`` adaptive), each mapped by :meth:`ShellModel.rescale_state`
-    and re-solved at full growth.
+    and re-solved at full growth (``control.max_newton`` iterations, ``final_tolerance`` at
+    c = 1, ``step_tolerance`` before).
     """
     glog = glog or GrowthLog()
     c = model.thickness_factor
@@ -403,8 +389,8 @@ def thickness_continuation(model, x, *, tol: float, final_tol: float, max_newton
         saved.data = x
         model.rescale_state(c_next)
         glog.tried += 1
-        res = solve_state(model, x, final_tol if c_next == 1.0 else tol, max_newton, shift_unit, length,
-                          None, glog=glog)
+        tol = control.final_tolerance if c_next == 1.0 else control.step_tolerance
+        res = solve_state(model, x, tol, control.max_newton, scales.shift_unit, scales.length, None, glog=glog)
         if res.converged:
             log.debug("thickness: factor %.3g -> %.3g converged, %d its", c, c_next, res.iterations)
             glog.steps += 1

@@ -294,3 +294,26 @@ def _cheap_simplify(expr: sympy.Expr, max_ops: int = 400) -> sympy.Expr:
     if expr.count_ops() > max_ops:
         return sympy.cancel(expr) if expr.is_rational_function() else expr
     return sympy.simplify(expr)
+
+
+def position_function(position, symbols=THETA):
+    """The vectorised position ``r(theta1, theta2) -> (..., 3)`` of three SymPy expressions
+    in ``symbols`` (lambdified once)."""
+    return _lambdify_vector([sympy.sympify(c) for c in position], symbols)
+
+
+def closed_directions(*samples: SurfaceSample, rtol: float = 1e-9) -> tuple[bool, bool]:
+    """Whether each theta direction closes up on every sample grid (shape ``(n1, n2)``):
+    position and tangents equal at both ends, to ``rtol`` of the surface's extent (position)
+    or of the largest tangent (tangents)."""
+    out = []
+    for axis in (0, 1):
+        closed = True
+        for s in samples:
+            size = float(np.ptp(s.r.reshape(-1, 3), axis=0).max()) or 1.0
+            for name in ("r", "g1", "g2"):
+                a, b = np.take(getattr(s, name), 0, axis), np.take(getattr(s, name), -1, axis)
+                scale = size if name == "r" else max(float(np.abs(getattr(s, name)).max()), 1e-300)
+                closed &= bool(np.all(np.abs(a - b) <= rtol * scale))
+        out.append(closed)
+    return tuple(out)

@@ -1,0 +1,271 @@
+"""The phases of a simulation, one unit each, run in the order the plan gives (NGSolve).
+
+Every phase takes the shared :class:`Run` (problem, settings, plan, the current model and
+state vector, logs, timings, recorded stages) and moves it on:
+
+- ``"growth"``: the reference shell (s = 0) grown to s = 1 on the growth-path model
+  (:func:`grow_from_reference`);
+- ``"target"``: the target shell ``x + Z n_t`` at s = 1 as the start (:func:`start_at_target`);
+- ``"restart"``: an earlier grown state as the start (:func:`start_from_state`);
+- ``"transfer"``: the grown state carried over to the final mesh (:func:`transfer_to_final_mesh`);
+- ``"thickness"``: the thicker path shell brought back to 2h (:func:`thin_to_real_thickness`);
+- ``"final"``: the fully grown state solved to the final tolerance with the requested law
+  and order (:func:`final_solve`).
+
+This is legitimate because the designed target is stress-free: its shape depends neither on
+the isotropic law nor on the path.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable
+
+from growshell.errors import ConvergenceError, GrowshellError
+from growshell.fem.plan import Discretisation, SimulationPlan
+from growshell.fem.solver import GrowthLog, Scales, grow, solve_state, thickness_continuation
+
+__all__ = ["Run", "Stage", "PHASES", "run_phases", "build_model"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Stage:
+    """A recorded state: load parameter, model, a copy of its vector and the phase."""
+
+    s: float
+    model: Any
+    vec: Any
+    phase: str
+    thickness_factor: float = 1.0
+    lam: float | None = None
+
+    @classmethod
+    def copy_of(cls, s, model, x, phase) -> "Stage":
+        vec = x.CreateVector()
+        vec.data = x
+        return cls(float(s), model, vec, phase, model.thickness_factor, getattr(model, "lam_value", None))
+
+
+@dataclass
+class Run:
+    """The state the phases share: fixed inputs (problem ... scales) and what they produce."""
+
+    problem: Any
+    settings: Any
+    plan: SimulationPlan
+    refmap: Any
+    growth: Any                      # GrowthField
+    reference_fn: Callable           # s(theta1, theta2) -> (..., 3)
+    target_fn: Callable              # x(theta1, theta2) -> (..., 3)
+    length: float                    # bounding-box diagonal of the target
+    mu: float
+    rho: float                       # augmented-Lagrangian penalty
+    scales: Scales
+    progress: Callable | None = None
+    restart: tuple | None = None     # (model, vector) of an earlier grown state
+    model: Any = None                # the current model and its state vector
+    x: Any = None
+    start_model: Any = None          # the model of the start phase (growth path)
+    continuation_elements: tuple | None = None
+    thickness_factor: float = 1.0
+    path_end: dict | None = None     # shape error at the end of the growth path
+    final: Any = None                # NewtonResult of the final solve
+    stages: list = field(default_factory=list)
+    logs: dict = field(default_factory=lambda: {k: GrowthLog() for k in ("growth", "transfer", "thickness")})
+    timings: dict = field(default_factory=dict)
+
+    def lam(self, disc: Discretisation) -> float | None:
+        """Lame's lambda of a discretisation's law (None: incompressible)."""
+        return None if disc.poisson_ratio is None else self.settings.lame(disc.poisson_ratio)[1]
+
+    def record(self, s, phase) -> None:
+        if self.settings.record_states:
+            self.stages.append(Stage.copy_of(s, self.model, self.x, phase))
+
+    def report(self, s, info) -> None:
+        if self.progress is not None:
+            self.progress(s, info)
+
+    def newton_progress(self, phase):
+        """The per-iteration progress callback of a long Newton solve (contract 4)."""
+        if self.progress is None:
+            return None
+        return lambda k, c, dE: self.progress(1.0, {"phase": phase, "newton_iteration": k, "correction": c,
+                                                    "energy_change": dE})
+
+
+def build_model(run: Run, disc: Discretisation, formulation: str | None = None):
+    """A :class:`ShellModel` of ``disc``; its supports only remove the rigid motions."""
+    from growshell.fem.api import choose_supports
+    from growshell.fem.mesh import box_mesh
+    from growshell.fem.model import ShellModel
+
+    p = run.problem
+    box = box_mesh(p.domain, p.thickness, disc.elements, periodic=run.plan.periodic)
+    return ShellModel(box, run.refmap, run.growth, disc.order, run.mu, formulation=formulation or disc.formulation,
+                      pressure_order=run.settings.pressure_order,
+                      supports=choose_supports(box, run.reference_fn, run.target_fn), compile=run.settings.compile,
+                      length_scale=run.length, load=run.plan.load)
+
+
+def _admissible_thickness_factor(model, factor: float) -> float:
+    """The largest of ``factor, sqrt(factor), 1`` the model admits (1 - kappa c Z > 0)."""
+    for c in (factor, math.sqrt(factor), 1.0):
+        try:
+            model.set_thickness_factor(c)
+            return c
+        except GrowshellError:
+            log.debug("path thickness factor %g not admissible", c)
+    return 1.0
+
+
+def grow_from_reference(run: Run) -> None:
+    """The growth path s = 0 -> 1 from the reference shell on the growth-path model."""
+    from growshell.fem.report import FAR, shape_error_of
+
+    t0 = time.perf_counter()
+    disc = run.plan.growth
+    run.model = run.start_model = model = build_model(run, disc)
+    run.timings["setup_path"] = time.perf_counter() - t0
+    run.x = x = model.gfu.vec
+    model.set_growth(0.0)
+    rho = run.rho if disc.formulation == "mixed" else None
+    model.set_material(run.lam(disc), rho)
+    if run.plan.thickness_factor > 1.0:
+        run.thickness_factor = _admissible_thickness_factor(model, run.plan.thickness_factor)
+    run.record(0.0, "path")
+    glog = run.logs["growth"]
+
+    def on_step(s, _x, newton):
+        run.record(s, "path")
+        run.report(s, {"phase": "growth", "step": glog.steps, "newton": newton, "value": s})
+
+    t0 = time.perf_counter()
+    grow(model, x, run.plan.control, run.scales, rho=rho, glog=glog, phase="growth", on_step=on_step)
+    run.timings["path"] = time.perf_counter() - t0
+    log.info("growth path: s = 1 in %d load steps (%d cut-backs), %d Newton iterations, %.1f s", glog.steps,
+             glog.cutbacks, glog.newton, run.timings["path"])
+    run.path_end = shape_error_of(model, x, run.reference_fn, run.target_fn)
+    log.info("growth path ends at RMS %.2e, max %.2e from the target", run.path_end["rms"], run.path_end["max"])
+    if run.path_end["rms"] > FAR:
+        log.warning("%s: the growth path ended far from the target (RMS %.2e on the path mesh at s = 1): "
+                    "the shell is on another branch, and the rest of the run refines that state",
+                    run.problem.name, run.path_end["rms"])
+
+
+def start_at_target(run: Run) -> None:
+    """No growth path: the final discretisation started at full growth from the designed
+    target shell ``x + Z n_t`` interpolated into its displacement space."""
+    from growshell.fem.postprocess import target_displacement
+
+    t0 = time.perf_counter()
+    run.model = run.start_model = model = build_model(run, run.plan.growth)
+    start_u = target_displacement(model, run.problem.target)
+    if start_u is None:
+        raise GrowshellError("simulation.path = \"from-target\": the target shell x + Z n_t cannot be "
+                             "evaluated on the mesh (a pole or a singular point of the target)")
+    model.u.vec.data = start_u.vec
+    run.x = model.gfu.vec
+    run.record(1.0, "target")
+    run.timings["setup_path"] = time.perf_counter() - t0
+    run.timings["path"] = 0.0
+
+
+def start_from_state(run: Run) -> None:
+    """An earlier grown state (model, vector) as the start: re-solved on the final mesh."""
+    if run.restart is None:
+        raise GrowshellError("the earlier result carries no solver state")
+    run.model, run.x = run.restart
+    run.start_model = run.model
+    run.timings["setup_path"] = run.timings["path"] = 0.0
+
+
+def transfer_to_final_mesh(run: Run) -> None:
+    """The growth path ran on a coarser mesh: carry its end state over to the final mesh (same
+    order, law and thickness factor) and re-solve it there, before the continuations."""
+    t0 = time.perf_counter()
+    growth, control = run.plan.growth, run.plan.control
+    run.report(1.0, {"phase": "transfer", "step": run.logs["growth"].steps})
+    model = build_model(run, replace(growth, elements=run.plan.final.elements), formulation="displacement")
+    model.set_growth(1.0)
+    model.set_thickness_factor(run.thickness_factor)
+    model.set_material(run.lam(growth), None)
+    model.u.Set(run.model.u)
+    x = model.gfu.vec
+    res = solve_state(model, x, control.final_tolerance, 4 * control.max_newton, run.scales.shift_unit,
+                      run.scales.length, None, glog=run.logs["transfer"], on_iteration=run.newton_progress("transfer"))
+    if not res.converged:
+        raise ConvergenceError(f"transfer of the grown state (s = 1) from the {'x'.join(map(str, growth.elements))} "
+                               f"path mesh did not converge ({res.reason}): residual {res.residual:.3e}")
+    run.model, run.x = model, x
+    run.continuation_elements = tuple(run.plan.final.elements)
+    run.timings["transfer"] = time.perf_counter() - t0
+    log.info("transfer to the %s mesh: %d Newton iterations, %.1f s", "x".join(map(str, run.plan.final.elements)),
+             res.iterations, run.timings["transfer"])
+
+
+def thin_to_real_thickness(run: Run) -> None:
+    """Thickness continuation at s = 1: the path's factor c -> 1 (the real shell 2h)."""
+    if run.thickness_factor <= 1.0:
+        return
+    t0 = time.perf_counter()
+    control = replace(run.plan.control, max_newton=2 * run.plan.control.max_newton)
+    tlog = run.logs["thickness"]
+    thickness_continuation(run.model, run.x, control, run.scales, glog=tlog, progress=run.progress)
+    run.timings["thickness_continuation"] = time.perf_counter() - t0
+    log.info("thickness continuation: factor %g -> 1 in %d steps, %d Newton iterations, %.1f s",
+             run.thickness_factor, tlog.steps, tlog.newton, run.timings["thickness_continuation"])
+
+
+def final_solve(run: Run) -> None:
+    """The fully grown state with the requested law and order, to the final tolerance."""
+    t0 = time.perf_counter()
+    plan = run.plan
+    steps = run.logs["growth"].steps
+    run.report(1.0, {"phase": "final", "done": False, "step": steps})
+    if plan.same_discretisation:
+        model, x = run.model, run.x
+    else:
+        model = build_model(run, plan.final)  # the held dofs keep their transferred values
+        run.timings["setup_final"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        model.u.Set(run.model.u)
+        x = model.gfu.vec
+    model.set_growth(1.0)
+    rho = run.rho if plan.final_augmented else None
+    model.set_material(run.lam(plan.final), rho)
+    res = solve_state(model, x, plan.final_tolerance, 4 * run.settings.max_newton, run.scales.shift_unit,
+                      run.scales.length, rho, on_iteration=run.newton_progress("final"))
+    if not res.converged:
+        raise ConvergenceError(f"final solve at s = 1 did not converge ({res.reason}): Newton correction "
+                               f"{res.correction:.2e}, residual {res.residual:.3e}")
+    run.timings["final"] = time.perf_counter() - t0
+    log.info("final solve (%s, order %d, %d dofs): %d Newton iterations, correction %.1e, %.1f s",
+             plan.final.formulation, plan.final.order, model.fes.ndof, res.iterations, res.correction,
+             run.timings["final"])
+    run.model, run.x, run.final = model, x, res
+    run.report(1.0, {"phase": "final", "done": True, "step": steps, "newton": res.iterations})
+    run.record(1.0, "final")
+
+
+#: Phase name -> unit (see :data:`growshell.fem.plan.PHASE_SEQUENCES`).
+PHASES: dict[str, Callable[[Run], None]] = {
+    "growth": grow_from_reference,
+    "target": start_at_target,
+    "restart": start_from_state,
+    "transfer": transfer_to_final_mesh,
+    "thickness": thin_to_real_thickness,
+    "final": final_solve,
+}
+
+
+def run_phases(run: Run) -> Run:
+    """Run the plan's phases in order on ``run`` (in place)."""
+    for name in run.plan.phases:
+        PHASES[name](run)
+    return run

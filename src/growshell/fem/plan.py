@@ -1,0 +1,179 @@
+"""What a simulation will do, decided before any finite element exists (no NGSolve here).
+
+:func:`plan` turns a :class:`~growshell.fem.problem.GrowthProblem` and its
+:class:`~growshell.settings.SimulationSettings` into a frozen :class:`SimulationPlan`: the
+final discretisation (elements, order, formulation, material), the discretisation of the
+growth path, the step control, and the sequence of phases (:data:`PHASE_SEQUENCES`) that
+:func:`growshell.fem.phases.run_phases` executes one unit each.  A new load path is one
+entry in that table and one phase function.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from growshell.fem.mesh import auto_elements
+from growshell.geometry.surface import ParametricSurface, closed_directions
+from growshell.settings import SimulationSettings
+
+__all__ = ["StepControl", "Discretisation", "SimulationPlan", "PHASE_SEQUENCES", "NEARLY_INCOMPRESSIBLE",
+           "plan", "is_closed_in_theta1"]
+
+#: Poisson ratios from which the final state is solved in the mixed formulation: the pure
+#: displacement form locks mildly at nu = 0.4995 with one element through the thickness.
+NEARLY_INCOMPRESSIBLE = 0.45
+
+#: Phases of each path, in order.  The start phase makes the first equilibrium state
+#: (``"growth"``: the reference shell grown from s = 0 to 1; ``"target"``: the target shell at
+#: s = 1; ``"restart"``: an earlier grown state); ``"transfer"`` carries the grown state to the
+#: final mesh, ``"thickness"`` brings a thicker path shell back to 2h, ``"final"`` solves the
+#: fully grown state to the final tolerance.  ``"resolve"`` is internal (mesh studies).
+PHASE_SEQUENCES = {
+    "compressible-start": ("growth", "transfer", "thickness", "final"),
+    "direct": ("growth", "final"),
+    "from-target": ("target", "final"),
+    "resolve": ("restart", "final"),
+}
+
+
+@dataclass(frozen=True)
+class StepControl:
+    """Tolerances and step sizes of a continuation (growth path, thickness) and its Newton solves.
+
+    ``step_tolerance`` applies to intermediate steps, ``final_tolerance`` to the last one
+    (both: RMS Newton correction over the bounding-box diagonal); ``max_steps`` counts tried
+    steps; the step ``ds`` of the load parameter starts at ``initial_step`` and stays within
+    ``[min_step, max_step]``; ``predictor_order`` 0 (none), 1 (secant) or 2 (quadratic).
+    """
+
+    step_tolerance: float
+    final_tolerance: float
+    max_steps: int
+    max_newton: int
+    initial_step: float
+    max_step: float
+    min_step: float
+    predictor_order: int = 1
+
+    @classmethod
+    def from_settings(cls, settings: SimulationSettings, final_tolerance: float) -> "StepControl":
+        return cls(settings.step_tolerance, final_tolerance, settings.max_steps, settings.max_newton,
+                   settings.initial_step, settings.max_step, settings.min_step, settings.predictor_order)
+
+
+@dataclass(frozen=True)
+class Discretisation:
+    """One finite element model: mesh, displacement order, formulation and Poisson ratio
+    (``None``: exactly incompressible)."""
+
+    elements: tuple[int, int, int]
+    order: int
+    formulation: str
+    poisson_ratio: float | None
+
+    def describe(self) -> str:
+        return "incompressible" if self.poisson_ratio is None else f"compressible, nu = {self.poisson_ratio}"
+
+
+@dataclass(frozen=True)
+class SimulationPlan:
+    """Everything :func:`plan` decided.
+
+    Attributes
+    ----------
+    path : str
+        A key of :data:`PHASE_SEQUENCES`.
+    phases : tuple of str
+        The phases to run, in order (the path's sequence less the ones not needed).
+    periodic : bool
+        The reference closes in theta1 (periodic mesh).
+    growth, final : Discretisation
+        Of the start phase (growth path, target start, earlier state) and of the final solve.
+    same_discretisation : bool
+        The final solve continues on the start phase's model.
+    thickness_factor : float
+        The growth path runs on a shell this many times thicker (1: off).
+    control : StepControl
+        Of the growth path and the continuations (``final_tolerance``: their last step).
+    final_tolerance : float
+        Tolerance of the final solve.
+    final_augmented : bool
+        The mixed final solve iterates the augmented Lagrangian.
+    load : str
+        The growth ramp.
+    """
+
+    path: str
+    phases: tuple[str, ...]
+    periodic: bool
+    growth: Discretisation
+    final: Discretisation
+    same_discretisation: bool
+    thickness_factor: float
+    control: StepControl
+    final_tolerance: float
+    final_augmented: bool
+    load: str
+
+
+def is_closed_in_theta1(reference, domain, samples: int = 41) -> bool:
+    """Whether the reference surface closes up in theta1 (position and tangents equal at
+    theta1 = a1 and b1, :func:`growshell.geometry.surface.closed_directions`)."""
+    (a1, b1), (a2, b2) = domain
+    T1, T2 = np.meshgrid(np.linspace(a1, b1, samples), np.linspace(a2, b2, samples), indexing="ij")
+    return closed_directions(ParametricSurface(tuple(reference)).evaluate(T1, T2))[0]
+
+
+def _path_elements(settings: SimulationSettings, elements) -> tuple[int, int, int]:
+    if settings.path_elements:
+        return tuple(settings.path_elements)
+    if settings.path == "compressible-start" and settings.path_coarsening < 1.0:
+        # coarsen a direction only where the coarse mesh keeps at least 4 elements
+        return tuple(max(4, int(math.ceil(settings.path_coarsening * n))) if k < 2 and n >= 8 else n
+                     for k, n in enumerate(elements))
+    return tuple(elements)
+
+
+def plan(problem, settings: SimulationSettings, restart: Discretisation | None = None) -> SimulationPlan:
+    """The plan of :func:`growshell.fem.simulate_growth` for ``problem`` and ``settings``.
+
+    ``restart``: the discretisation of an earlier grown state to re-solve on the final
+    discretisation of ``settings`` (path ``"resolve"``).
+    """
+    periodic = is_closed_in_theta1(problem.reference, problem.domain)
+    order = settings.order
+    elements = settings.elements or auto_elements(problem.target, problem.domain, order, periodic,
+                                                  problem.thickness)
+    nearly = settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE
+    nu = None if settings.incompressible else settings.poisson_ratio
+    natural = "mixed" if nearly else "displacement"
+    final_form = natural if settings.path != "compressible-start" else (settings.final_formulation or natural)
+    final = Discretisation(tuple(elements), order, final_form, nu)
+    path_order = min(settings.path_order or 3, order)
+    if restart is not None:
+        path, growth = "resolve", restart
+    elif settings.path == "from-target":  # no growth path: the final discretisation from the start
+        path, growth = "from-target", final
+    elif settings.path == "direct":
+        path, growth = "direct", Discretisation(_path_elements(settings, elements), path_order, final_form, nu)
+    else:
+        path = "compressible-start"
+        growth = Discretisation(_path_elements(settings, elements), path_order, "displacement",
+                                settings.initial_poisson_ratio)
+    same = restart is None and (growth.elements, growth.order, growth.formulation) == (
+        final.elements, final.order, final.formulation)
+    thickness = settings.path_thickness_factor if path == "compressible-start" else 1.0
+    skip = {"transfer"} if growth.elements == final.elements else set()
+    if thickness <= 1.0:
+        skip.add("thickness")
+    end_tolerance = settings.tolerance if same else min(settings.step_tolerance, 1e-6)
+    return SimulationPlan(
+        path=path, phases=tuple(p for p in PHASE_SEQUENCES[path] if p not in skip), periodic=periodic,
+        growth=growth, final=final, same_discretisation=same, thickness_factor=float(thickness),
+        control=StepControl.from_settings(settings, end_tolerance), final_tolerance=settings.tolerance,
+        final_augmented=final_form == "mixed" and (settings.incompressible or settings.final_augmented),
+        load=settings.load)
+

@@ -1,0 +1,207 @@
+"""Post-processing: the shape error, the warnings and the summary of a finished :class:`Run`.
+
+:func:`postprocess` samples the final state, measures it and assembles the summary
+(``simulation.json``) from the records of the phases into a
+:class:`~growshell.fem.problem.Simulation`.  :func:`final_state_warnings` decides the
+warnings from plain numbers (no NGSolve), so it is tested on synthetic inputs.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+
+from growshell.fem.problem import ShapeError, Simulation
+from growshell.fem.shape_error import mirror_error, self_contact, shape_error
+
+__all__ = ["postprocess", "final_state_warnings", "shape_error_of", "ramp_text", "FAR"]
+
+log = logging.getLogger(__name__)
+
+#: RMS shape error (of the bounding-box diagonal) above which the final state counts as far
+#: from the target (another equilibrium); the growth path warns at the same level.
+FAR = 0.05
+
+
+def ramp_text(load: str) -> str:
+    return "G_s = I + s (G - I)" if load == "linear" else "U_s = I + s (U - I), U = sqrt(G^T G)"
+
+
+def shape_error_of(model, x, reference_fn, target_fn) -> dict:
+    """RMS / max shape error of the state ``x`` of ``model`` (relative to the target's
+    bounding-box diagonal, after the best rigid motion)."""
+    from growshell.fem.postprocess import base_sample
+
+    base = base_sample(model, x, reference_fn, target_fn)
+    err = shape_error(base["simulated"], base["target"])
+    return {"rms": float(err["rms"]), "max": float(err["max"])}
+
+
+def final_state_warnings(distortion: float, target_distortion: float, contact: dict, rms: float,
+                         mirror_rms: float, load: str = "linear") -> list[str]:
+    """What is wrong with a final state, in words (empty: nothing).
+
+    Parameters
+    ----------
+    distortion, target_distortion : float
+        Mean distortion of the final state and of the designed target shell
+        (:func:`growshell.fem.postprocess.distortion`); NaN where undefined.
+    contact : dict
+        :func:`growshell.fem.shape_error.self_contact` of the final base surface.
+    rms, mirror_rms : float
+        Shape error after the best proper and improper motion (of the bbox diagonal).
+    """
+    warnings = []
+    if math.isfinite(distortion) and math.isfinite(target_distortion) and distortion > 10 * target_distortion + 1e-9:
+        warnings.append(f"the grown shell settled on an equilibrium other than the designed target: its mean "
+                        f"distortion {distortion:.2e} exceeds that of the target shell ({target_distortion:.2e}) "
+                        f"- the growth path ({ramp_text(load)}) led to another branch")
+    if contact["pairs"]:
+        warnings.append(f"the grown shell passes through itself: parts up to {contact['target_distance']:.3g} "
+                        f"apart in the target meet ({100 * contact['fraction']:.1f} % of the base samples; no "
+                        f"contact is modelled, so this state is not physical)")
+    if rms > 1e-3 and mirror_rms < 0.1 * rms:
+        warnings.append(f"the grown shell is the mirror image of the target (RMS error {mirror_rms:.2e} after a "
+                        f"reflection, {rms:.2e} without): it has the target's metric but the opposite "
+                        f"handedness, which only the through-thickness (bending) part of the growth tells apart")
+    elif rms > FAR:
+        warnings.append(f"the grown shell is far from the target (RMS error {rms:.2e} of its bounding-box "
+                        f"diagonal): it settled on another equilibrium; path = \"from-target\" checks whether "
+                        f"the designed target is one")
+    return warnings
+
+
+def _path_description(run) -> dict:
+    plan, growth, final = run.plan, run.plan.growth, run.plan.final
+    start = {"from-target": "the target shell x + Z n_t at s = 1", "resolve": "an earlier grown state at s = 1"}
+    return {
+        "path": run.settings.path,
+        "phases": list(plan.phases),
+        "start": start.get(plan.path, "the reference shell at s = 0"),
+        "growth_path": {"formulation": growth.formulation, "material": growth.describe(),
+                        "elements": list(growth.elements), "order": growth.order,
+                        "dofs": int(run.start_model.fes.ndof),
+                        "continuations_on": list(run.continuation_elements or growth.elements)},
+        "final_solve": {"formulation": final.formulation, "material": final.describe(),
+                        "elements": list(final.elements), "order": final.order, "dofs": int(run.model.fes.ndof)},
+    }
+
+
+def _material(run) -> dict:
+    st, plan = run.settings, run.plan
+    mu, lam = st.lame()
+    mixed = "mixed" in (plan.growth.formulation, plan.final.formulation)
+    return {"law": "neo-Hookean", "youngs_modulus": st.youngs_modulus,
+            "poisson_ratio": None if st.incompressible else st.poisson_ratio,
+            "incompressible": bool(st.incompressible), "shear_modulus": mu,
+            "lame_lambda": None if st.incompressible else lam,
+            "path_poisson_ratio": plan.growth.poisson_ratio,
+            "augmented_lagrangian_penalty": run.rho if mixed else None}
+
+
+def _steps(run) -> dict:
+    glog, tlog = run.logs["growth"], run.logs["thickness"]
+    return {
+        "steps": {"accepted": glog.steps, "tried": glog.tried, "cutbacks": glog.cutbacks,
+                  "s": [round(v, 6) for v in glog.s_history], "newton_per_step": glog.its_history,
+                  "augmented_lagrangian_updates": glog.outer, "snap_throughs": glog.snaps,
+                  "end_shape_error": run.path_end},
+        "thickness_continuation": {"path_thickness_factor": run.thickness_factor, "steps": tlog.steps,
+                                   "cutbacks": tlog.cutbacks, "newton": tlog.newton},
+        "newton_iterations": {"path": glog.newton, "transfer": run.logs["transfer"].newton,
+                              "thickness": tlog.newton, "final": run.final.iterations,
+                              "total": glog.newton + run.logs["transfer"].newton + tlog.newton
+                              + run.final.iterations},
+    }
+
+
+def _final(run) -> dict:
+    res = run.final
+    out = {"newton_iterations": res.iterations, "converged": bool(res.converged),
+           "newton_correction": res.correction, "correction_tolerance": run.plan.final_tolerance,
+           "gradient_norm": res.residual, "energy": res.energy,
+           "definitions": {
+               "newton_correction": "RMS of the last pure Newton correction over the shell, relative to the "
+                                    "target's bounding-box diagonal; converged when below correction_tolerance",
+               "gradient_norm": "Euclidean norm of the energy gradient on the free dofs at the final state "
+                                "(reported, not tested)"}}
+    if run.plan.same_discretisation:
+        out["note"] = "path discretisation is the final one"
+    return out
+
+
+def _shape(err, err_nodes, mirror, tolerance) -> ShapeError:
+    return ShapeError(rms=err["rms"], max=err["max"], rms_abs=err["rms_abs"], max_abs=err["max_abs"],
+                      bbox_diagonal=err["diagonal"], rms_nodes=err_nodes["rms"], max_nodes=err_nodes["max"],
+                      mirror_rms=mirror["rms"], mirror_max=mirror["max"], tolerance=tolerance)
+
+
+def postprocess(run) -> Simulation:
+    """Sample and measure the final state of ``run`` and assemble the :class:`Simulation`."""
+    import ngsolve as ngs
+
+    from growshell.fem.postprocess import base_sample, distortion, final_measures, sample_stage, target_distortion
+
+    t0 = time.perf_counter()
+    model, xf = run.model, run.x
+    x_final = xf.CreateVector()
+    x_final.data = xf
+    base = base_sample(model, xf, run.reference_fn, run.target_fn)
+    measures = final_measures(model, xf)  # (leaves xf in model.gfu)
+    measures["distortion"] = distortion(model)
+    measures["target_distortion"] = target_distortion(model, run.problem.target)
+    contact = self_contact(base["simulated"], base["target"], base["shape"])
+    err = shape_error(base["simulated"], base["target"])
+    mirror = mirror_error(base["simulated"], base["target"])
+    warnings = final_state_warnings(measures["distortion"], measures["target_distortion"], contact, err["rms"],
+                                    mirror["rms"], run.plan.load)
+    for text in warnings:
+        log.warning("%s: %s", run.problem.name, text)
+    nodes = base["node_mask"]
+    shape = _shape(err, shape_error(base["simulated"][nodes], base["target"][nodes]), mirror,
+                   run.settings.shape_tolerance)
+    sampled = [sample_stage(st.model, st.vec, st.s, st.phase, run.reference_fn, thickness_factor=st.thickness_factor,
+                            lam=st.lam) for st in run.stages]
+    model.gfu.vec.data = x_final
+    run.timings["postprocess"] = time.perf_counter() - t0
+    converged = bool(run.final.converged)
+    shape_dict = {k: v for k, v in vars(shape).items() if k != "tolerance"}
+    summary = {
+        "name": run.problem.name,
+        "passed": bool(converged and shape.passed),
+        "tolerance": shape.tolerance,
+        "converged": converged,
+        "verdict": "passed when the final solve converged and shape_error.rms <= tolerance",
+        "path_used": run.plan.path if run.plan.path == "resolve" else run.settings.path,
+        "path": _path_description(run),
+        "mesh": {"elements": list(run.plan.final.elements), "order": run.plan.final.order,
+                 "periodic_theta1": bool(run.plan.periodic), "dofs": int(model.fes.ndof),
+                 "free_coupling_dofs": int(model.freedofs.NumSet()), "pressure_order": model.pressure_order,
+                 "integration_points": int(model.ip.shape[0]),
+                 "path_elements": list(run.continuation_elements or run.plan.growth.elements),
+                 "path_order": run.plan.growth.order, "growth_path_elements": list(run.plan.growth.elements),
+                 "path_dofs": int(run.start_model.fes.ndof)},
+        "material": _material(run),
+        "growth": {"kind": run.growth.kind, "load": run.plan.load, "ramp": ramp_text(run.plan.load)},
+        "thickness": run.problem.thickness,
+        "supports": model.support_info,
+        **_steps(run),
+        "final": _final(run),
+        "shape_error": {**shape_dict, "points": int(len(base["simulated"])), "nodes": int(nodes.sum()),
+                        "alignment": "best rigid motion (Kabsch) of the simulated base surface onto the target"},
+        "energy": measures,
+        "self_contact": {**contact, "criterion": "grown distance below the local sample spacing, "
+                                                 "target distance above 4 target spacings"},
+        "warnings": warnings,
+        "wall_time": run.timings,
+        "settings": run.settings.as_dict(),
+        "ngsolve": ngs.__version__,
+    }
+    return Simulation(summary=summary, theta1=base["theta1"], theta2=base["theta2"], base_positions=err["aligned"],
+                      target_positions=base["target"], distance=err["distance"], shape_error=shape,
+                      elastic_energy=measures["elastic_energy"], rotation=err["rotation"],
+                      translation=err["translation"], node_mask=nodes, base_shape=tuple(base["shape"]),
+                      plan=run.plan, stages=sampled, state=(model, model.gfu.vec))

@@ -1,0 +1,242 @@
+"""The settings of a forward simulation: one frozen dataclass, validated once (no NGSolve here).
+
+:class:`SimulationSettings` holds every knob of :func:`growshell.fem.simulate_growth`; the
+``[simulation]`` table of a case file sets the subset :data:`CASE_KEYS`
+(:meth:`SimulationSettings.from_table`), keyword overrides set any field
+(:func:`settings_from_case`).  A bad value raises :class:`SettingError`, one line
+``simulation.order: expected an integer in 1..10, found 0``; the case reader prefixes
+the file name.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Callable, Mapping
+
+from growshell.errors import GrowshellError
+
+__all__ = ["SimulationSettings", "SettingError", "settings_from_case", "DEFAULTS", "PATHS", "LOADS",
+           "CASE_KEYS"]
+
+#: Load paths: ``"compressible-start"`` grows with a compressible law (Poisson ratio
+#: ``initial_poisson_ratio``) and then re-solves the fully grown state with the requested law;
+#: ``"direct"`` uses the requested law on every load step; ``"from-target"`` takes no growth
+#: path: it starts at full growth from the designed target shell ``x + Z n_t`` and solves for
+#: the equilibrium nearby (is the target a stress-free equilibrium of the design, and how far
+#: from it does the shell settle?), which says nothing about the state the growth reaches.
+PATHS = ("compressible-start", "direct", "from-target")
+
+#: Load ramps of the growth: ``"linear"`` ramps ``G_s = I + s (G - I)`` (the paper's);
+#: ``"stretch"`` ramps ``U_s = I + s (U - I)`` with ``U = sqrt(G^T G)``: the same end state
+#: for isotropic laws, without the spurious shrinking of ``I + s (G - I)`` when ``G`` holds
+#: a large rotation (the general case, ``Eq:GT2``: ``G = Q^T G1 F0``).
+LOADS = ("linear", "stretch")
+
+#: The keys of the ``[simulation]`` table of a case file.
+CASE_KEYS = ("elements", "order", "youngs_modulus", "poisson_ratio", "incompressible", "path",
+             "initial_poisson_ratio", "max_steps", "tolerance", "path_order", "path_thickness_factor", "load",
+             "shape_tolerance")
+
+
+class SettingError(GrowshellError):
+    """A bad value of one setting: ``key`` (e.g. ``"elements[1]"``), what was ``expected``, the
+    ``value`` found.  The message has no file prefix (the case reader adds it)."""
+
+    def __init__(self, key: str, expected: str, value: Any):
+        self.key, self.expected, self.value = key, expected, value
+        super().__init__(f"simulation.{key}: expected {expected}, found {value!r}")
+
+
+def _integer(value) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def _real(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _int_in(lo, hi=None) -> tuple[str, Callable[[Any], bool]]:
+    text = f"an integer in {lo}..{hi}" if hi is not None else f"an integer >= {lo}"
+    return text, lambda v: _integer(v) and v >= lo and (hi is None or v <= hi)
+
+
+def _number(text: str, ok: Callable[[float], bool]) -> tuple[str, Callable[[Any], bool]]:
+    return text, lambda v: _real(v) and ok(v)
+
+
+def _one_of(*choices) -> tuple[str, Callable[[Any], bool]]:
+    return f"one of {', '.join(map(repr, choices))}", lambda v: v in choices
+
+
+_BOOL = ("true or false", lambda v: isinstance(v, bool))
+_POSITIVE = _number("a positive number", lambda x: x > 0)
+_RATIO = _number("a number in (-1, 0.5)", lambda x: -1 < x < 0.5)
+_FRACTION = _number("a number in (0, 1)", lambda x: 0 < x < 1)
+
+#: field -> (what is expected, predicate); ``None`` is admitted for the fields whose default is None.
+_CHECKS: dict[str, tuple[str, Callable[[Any], bool]]] = {
+    "order": _int_in(1, 10), "path_order": _int_in(1, 10), "youngs_modulus": _POSITIVE,
+    "poisson_ratio": _RATIO, "initial_poisson_ratio": _RATIO, "incompressible": _BOOL,
+    "path": _one_of(*PATHS), "load": _one_of(*LOADS), "max_steps": _int_in(1),
+    "tolerance": _FRACTION, "step_tolerance": _FRACTION, "shape_tolerance": _POSITIVE,
+    "path_thickness_factor": _number("a number >= 1", lambda x: x >= 1),
+    "pressure_order": _int_in(0, 10), "penalty_factor": _POSITIVE, "threads": _int_in(1),
+    "max_newton": _int_in(1), "initial_step": _FRACTION, "max_step": _number("a number in (0, 1]", lambda x: 0 < x <= 1),
+    "min_step": _FRACTION, "record_states": _BOOL, "compile": _one_of("real", "plain", "none"),
+    "predictor_order": _int_in(0, 2), "final_formulation": _one_of("mixed", "displacement"),
+    "final_augmented": _BOOL, "path_coarsening": _number("a number in (0, 1]", lambda x: 0 < x <= 1),
+}
+_ELEMENTS = "a list of 3 positive integers (along theta1, theta2, thickness)"
+
+
+def _check_elements(key: str, value):
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise SettingError(key, _ELEMENTS, value)
+    for i, n in enumerate(value):
+        if not (_integer(n) and n >= 1):
+            raise SettingError(f"{key}[{i}]", "a positive integer", n)
+    return tuple(int(n) for n in value)
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Settings of a forward simulation; :data:`CASE_KEYS` are the ``[simulation]`` keys.
+
+    Attributes
+    ----------
+    elements : (n1, n2, n3) or None
+        Hexahedra along theta1, theta2 and through the thickness.  ``None`` chooses them
+        from the target (turning of its normal and variation of its metric), see
+        :func:`growshell.fem.mesh.auto_elements`.
+    order : int
+        Polynomial order of the displacement (>= 3 advised: order 2 locks in bending).
+    youngs_modulus, poisson_ratio : float
+        The compressible neo-Hookean law ``W = mu/2 (I1 - 3 - 2 ln J) + lam/2 (ln J)^2``.
+    incompressible : bool
+        Exactly incompressible neo-Hookean, ``W = mu/2 (I1 - 3 - 2 ln J)`` with ``ln J = 0``
+        enforced by a discontinuous pressure (mixed formulation); ``poisson_ratio`` unused.
+    path : str
+        One of :data:`PATHS`.
+    initial_poisson_ratio : float
+        Poisson ratio of the growth path for ``"compressible-start"``.
+    max_steps : int
+        Largest number of load steps (tried steps, cut-backs included).
+    tolerance : float
+        Final convergence: the pure Newton correction, RMS over the shell, relative to the
+        target's bounding-box diagonal (``final.correction_tolerance`` in simulation.json).
+    shape_tolerance : float
+        The verdict: a simulation passes when its RMS shape error (relative to the
+        bounding-box diagonal) is at most this and its final solve converged.
+    given : frozenset of str
+        The keys a case file (or :func:`settings_from_case`) set explicitly; not compared.
+    """
+
+    elements: tuple[int, int, int] | None = None
+    order: int = 4
+    youngs_modulus: float = 906512.0
+    poisson_ratio: float = 0.4995
+    incompressible: bool = False
+    path: str = "compressible-start"
+    initial_poisson_ratio: float = 0.0
+    max_steps: int = 400
+    tolerance: float = 1e-10
+    path_order: int | None = None       # polynomial order of the growth path (None: min(3, order))
+    path_thickness_factor: float = 5.0  # compressible-start: grow a c times thicker shell first (1: off)
+    load: str = "linear"                # "linear" (G_s = I + s (G - I)) or "stretch" (U_s, U = sqrt(G^T G))
+    shape_tolerance: float = 5e-4       # verdict: largest RMS shape error (of the bbox diagonal)
+    # --- not in the case file ---
+    step_tolerance: float = 3e-4        # convergence of intermediate load steps (relative)
+    pressure_order: int | None = None   # mixed formulation: order of the pressure (None: order - 2)
+    penalty_factor: float = 10.0        # augmented Lagrangian: penalty / mu
+    threads: int = 2
+    max_newton: int = 25                # Newton iterations per load step (final solve: 4 x)
+    initial_step: float = 0.01
+    max_step: float = 0.25
+    min_step: float = 1e-5
+    record_states: bool = True          # keep the growth stages for the PVD/PNG outputs
+    compile: str = "real"               # coefficient functions: "real" (C++), "plain" or "none"
+    path_elements: tuple | None = None  # mesh of the growth path (None: from path_coarsening)
+    predictor_order: int = 1            # load-step predictor: 0 none, 1 secant, 2 quadratic
+    final_formulation: str | None = None  # "mixed" / "displacement" (None: mixed from nu >= 0.45)
+    final_augmented: bool = True        # mixed final solve by augmented Lagrangian (else plain Newton)
+    path_coarsening: float = 0.5        # compressible-start: growth path on ceil(c n) elements (1: final mesh)
+    given: frozenset = field(default=frozenset(), compare=False, repr=False)
+
+    def __post_init__(self):
+        for name in ("elements", "path_elements"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, _check_elements(name, value))
+        for name, (expected, ok) in _CHECKS.items():
+            value = getattr(self, name)
+            if value is None and _DEFAULT_NONE.get(name):
+                continue
+            if not ok(value):
+                raise SettingError(name, expected, value)
+            if expected.startswith("a number") or expected.startswith("a positive number"):
+                object.__setattr__(self, name, float(value))
+            elif expected.startswith("an integer"):
+                object.__setattr__(self, name, int(value))
+        if self.incompressible and self.final_formulation == "displacement":
+            raise SettingError("final_formulation", "\"mixed\" for an incompressible material",
+                               self.final_formulation)
+        object.__setattr__(self, "given", frozenset(self.given))
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any]) -> "SimulationSettings":
+        """The settings of a ``[simulation]`` table (keys :data:`CASE_KEYS`, defaults elsewhere)."""
+        unknown = [key for key in table if key not in CASE_KEYS]
+        if unknown:
+            raise GrowshellError(f"unknown key {unknown[0]!r} in [simulation] (allowed: {', '.join(CASE_KEYS)})")
+        return cls(**dict(table), given=frozenset(table))
+
+    @property
+    def shear_modulus(self) -> float:
+        return self.youngs_modulus / (2 * (1 + self.poisson_ratio))
+
+    def lame(self, nu: float | None = None) -> tuple[float, float]:
+        """``(mu, lambda)`` for Poisson ratio ``nu`` (default: ``poisson_ratio``) at fixed mu."""
+        mu = self.shear_modulus
+        nu = self.poisson_ratio if nu is None else nu
+        return mu, 2 * mu * nu / (1 - 2 * nu)
+
+    def as_dict(self) -> dict:
+        """The fields (``given`` excepted), tuples as lists: JSON-ready."""
+        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
+                for f in fields(self) if f.name != "given"}
+
+
+_DEFAULT_NONE = {f.name: f.default is None for f in fields(SimulationSettings)}
+_FIELDS = frozenset(f.name for f in fields(SimulationSettings)) - {"given"}
+
+DEFAULTS = SimulationSettings()
+
+
+def settings_from_case(case_settings=None, **overrides) -> SimulationSettings:
+    """The settings of a case's ``[simulation]`` table with keyword ``overrides``.
+
+    Parameters
+    ----------
+    case_settings : SimulationSettings, mapping of [simulation] keys, or None
+        ``Case.simulation`` (None: the defaults :data:`DEFAULTS`).
+    **overrides
+        Any :class:`SimulationSettings` field; ``None`` values are ignored.
+
+    Raises
+    ------
+    SettingError, GrowshellError
+        A bad value (``simulation.<key>: expected ..., found ...``) or an unknown name.
+    """
+    if case_settings is None:
+        base = DEFAULTS
+    elif isinstance(case_settings, SimulationSettings):
+        base = case_settings
+    else:
+        base = SimulationSettings.from_table({k: v for k, v in dict(case_settings).items() if v is not None})
+    for key in overrides:
+        if key not in _FIELDS:
+            raise GrowshellError(f"simulation.{key}: unknown setting (known: {', '.join(sorted(_FIELDS))})")
+    values = {k: v for k, v in overrides.items() if v is not None}
+    return replace(base, **values, given=base.given | frozenset(values)) if values else base
