@@ -3,7 +3,7 @@
     python benchmarks/fem_refinement.py [--mesh] [--thickness] [--example sweet-melon]
 
 ``--mesh``: the sweet melon grown once (default discretisation), then its fully grown
-state re-solved (:func:`growshell.fem.api.resolve`) on a sequence of meshes and orders;
+state re-solved (:func:`growshell.fem.resolve_on_mesh`) on a sequence of meshes and orders;
 prints dofs, shape error (RMS / max over the bbox diagonal) and observed orders of
 convergence in the element size.
 
@@ -25,10 +25,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(ROOT / "tests" / "fem"))  # the paper's printed growth (test data)
 
-from growshell.fem import SimulationSettings, simulate_growth  # noqa: E402
-from growshell.fem.api import resolve  # noqa: E402
-from growshell.fem.paper_examples import paper_problem  # noqa: E402
+from growshell.fem import SimulationSettings, resolve_on_mesh, simulate_growth  # noqa: E402
+from paper_examples import paper_problem  # noqa: E402
 
 
 def _rate(e0, e1, h0, h1):
@@ -52,7 +52,7 @@ def mesh_study(name: str, meshes, orders, threads: int, rows: list) -> None:
             st = SimulationSettings(elements=el, order=order, threads=threads, record_states=False)
             t1 = time.perf_counter()
             try:
-                r = resolve(problem, base, st)
+                r = resolve_on_mesh(problem, base, st)
             except Exception as exc:  # report and go on with the study
                 print(f"{order:>5d} {'x'.join(map(str, el)):>10s} failed: {exc}")
                 continue

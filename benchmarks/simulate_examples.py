@@ -96,7 +96,7 @@ def main(argv=None) -> int:
                      "max": mx, "mirror_rms": s["shape_error"]["mirror_rms"], "path": path, "growth": s["growth"]["kind"],
                      "energy_per_mu_volume": s["energy"]["elastic_energy_per_mu_volume"],
                      "distortion": s["energy"]["distortion"], "target_distortion": s["energy"]["target_distortion"],
-                     "warnings": s["warnings"], "meets_targets": good})
+                     "warnings": s["warnings"], "passed": s["passed"], "meets_targets": good})
         if args.out:
             out = args.out / case.name
             out.mkdir(parents=True, exist_ok=True)

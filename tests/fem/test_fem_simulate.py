@@ -58,7 +58,7 @@ def test_a_growth_path_far_from_the_target_warns_at_once(caplog):
     """The identity growth keeps the shell, which is far from a target 1.5 times larger: the run
     says so when the growth path ends, before the final solve."""
     p = GrowthProblem(REF, _scaled(1.5), DOMAIN, 0.02, growth_symbolic=sympy.eye(3), name="mismatch")
-    with caplog.at_level("WARNING", logger="growshell.fem.api"):
+    with caplog.at_level("WARNING", logger="growshell.fem"):
         r = simulate_growth(p, SimulationSettings(**FAST))
     end = r.summary["steps"]["end_shape_error"]
     assert end["rms"] > 0.05 and abs(end["rms"] - r.rms_error) < 1e-3
@@ -146,28 +146,60 @@ def test_tabulated_growth_matches_symbolic():
 
 
 def test_outputs(tmp_path):
+    import meshio
+
     g = 1.1
     p = GrowthProblem(REF, _scaled(g), DOMAIN, 0.02, growth_symbolic=g * sympy.eye(3), name="uniform")
     seen = []
-    r = simulate_growth(p, SimulationSettings(**FAST), progress=lambda s, info: seen.append((s, info["phase"])))
-    assert seen and seen[-1] == (1.0, "final")
+    r = simulate_growth(p, SimulationSettings(**FAST), progress=lambda s, info: seen.append((s, dict(info))))
+    steps = [(s, i) for s, i in seen if "newton_iteration" not in i]
+    assert steps and steps[-1][0] == 1.0 and steps[-1][1]["phase"] == "final" and steps[-1][1]["done"]
     assert all(0 < s <= 1 for s, _ in seen)
+    # contract 4: the final Newton solve reports each iteration, its correction shrinking
+    final_its = [i for _, i in seen if i.get("phase") == "final" and "newton_iteration" in i]
+    assert [i["newton_iteration"] for i in final_its] == list(range(1, len(final_its) + 1))
+    assert final_its[-1]["correction"] < 1e-9
     files = write_outputs(r, tmp_path)
     lines = (tmp_path / "deformed_base.csv").read_text().splitlines()
     assert lines[0] == "theta1,theta2,x,y,z"
     assert len(lines) - 1 == (4 + 1) * (2 + 1)  # all base-surface mesh nodes
-    row = np.array(lines[1].split(","), float)
-    assert row.shape == (5,)
+    rows = np.array([line.split(",") for line in lines[1:]], float)
+    # the cylinder of radius 4 g, within the max shape error (1e-4 of the bbox diagonal, Q3 over pi/8)
+    assert np.allclose(np.hypot(rows[:, 2], rows[:, 3]), 4 * g, atol=1e-4 * r.shape_error.bbox_diagonal)
     summary = json.loads((tmp_path / "simulation.json").read_text())
-    for key in ("mesh", "material", "steps", "newton_iterations", "final", "shape_error", "energy",
-                "wall_time", "path_used", "path"):
-        assert key in summary
-    assert summary["mesh"]["dofs"] > 0 and summary["steps"]["cutbacks"] >= 0
+    assert not [k for k in summary if k.startswith("_")]
+    # mixed Q3 on 4 x 2 x 1 hexahedra: (3 n + 1) nodes per direction, three components, and a
+    # discontinuous Q1 pressure (8 per hexahedron)
+    assert summary["mesh"]["dofs"] == 3 * 13 * 7 * 4 + 8 * 8 and summary["steps"]["cutbacks"] == 0
+    assert summary["passed"] is True and summary["converged"] is True and summary["tolerance"] == 5e-4
+    final = summary["final"]
+    assert final["correction_tolerance"] == 1e-9 and final["newton_correction"] < 1e-9
+    assert final["gradient_norm"] >= 0 and set(final["definitions"]) == {"newton_correction", "gradient_norm"}
+    assert r.passed and r.shape_error.rms == summary["shape_error"]["rms"] < r.shape_error.tolerance
     pvd = (tmp_path / "growth.pvd").read_text()
-    assert pvd.count("<DataSet") == len(r.stages) and (tmp_path / "growth_0000.vtu").is_file()
+    assert pvd.count("<DataSet") == len(r.stages)
+    first = meshio.read(tmp_path / "growth_0000.vtu")
+    m1, m2, m3 = r.stages[0]["shape"]
+    assert first.points.shape == (m1 * m2 * m3, 3) and first.cells[0].data.shape == ((m1 - 1) * (m2 - 1) * (m3 - 1), 8)
+    assert first.point_data["growth_tensor"].shape == (m1 * m2 * m3, 9)
+    assert np.allclose(first.point_data["displacement"], 0.0)  # s = 0: the reference shell
     for name in ("final_shape.png", "growth_stages.png"):
         assert (tmp_path / name).stat().st_size > 1000
     assert set(files) >= {"csv", "json", "pvd", "final_png", "stages_png"}
+
+
+def test_resolve_on_a_finer_mesh():
+    """The grown state of a 4 x 2 run re-solved on 8 x 2: the same scaled cylinder, no load steps."""
+    from growshell.fem import resolve_on_mesh
+
+    g = 1.1
+    p = GrowthProblem(REF, _scaled(g), DOMAIN, 0.02, growth_symbolic=g * sympy.eye(3), name="uniform")
+    base = simulate_growth(p, SimulationSettings(**FAST, record_states=False))
+    r = resolve_on_mesh(p, base, SimulationSettings(**{**FAST, "elements": (8, 2, 1)}, record_states=False))
+    assert r.summary["path_used"] == "resolve" and r.summary["path"]["phases"] == ["restart", "final"]
+    assert r.summary["mesh"]["elements"] == [8, 2, 1] and r.summary["steps"]["accepted"] == 0
+    assert r.rms_error < 5e-5 and r.rms_error < base.rms_error  # Q3 over pi/16: a smaller interpolation error
+    assert r.summary["path"]["growth_path"]["elements"] == [4, 2, 1]
 
 
 def test_out_dir_is_written_atomically(tmp_path):

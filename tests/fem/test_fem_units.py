@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import subprocess
 import sys
@@ -10,20 +11,23 @@ import numpy as np
 import pytest
 import sympy
 
-from growshell.fem import GrowthProblem, SimulationSettings, THETA1, THETA2, Z, kabsch, settings_from_case, shape_error
 from growshell.errors import GrowshellError
+from growshell.expressions import THETA1, THETA2, Z
+from growshell.fem import GrowthProblem, SimulationSettings, kabsch, shape_error
+from growshell.fem.mesh import auto_elements
+from growshell.fem.plan import Discretisation, is_closed_in_theta1, plan
+from growshell.fem.report import final_state_warnings
+from growshell.fem.shape_error import mirror_error, self_contact
+
+needs_ngsolve = pytest.mark.skipif(importlib.util.find_spec("ngsolve") is None, reason="needs NGSolve (fem extra)")
 
 
-def test_import_does_not_load_ngsolve():
-    code = "import sys, growshell.fem; assert 'ngsolve' not in sys.modules, 'ngsolve imported'"
+def test_import_and_plan_do_not_load_ngsolve():
+    code = ("import sys, sympy, growshell.fem as fem; from growshell.expressions import THETA1 as a, THETA2 as b; "
+            "p = fem.GrowthProblem((4*sympy.cos(a), 4*sympy.sin(a), b), (4*sympy.cos(a), 4*sympy.sin(a), b), "
+            "((0, 1), (0, 1)), 0.02, growth_symbolic=sympy.eye(3)); fem.plan(p, fem.SimulationSettings()); "
+            "assert 'ngsolve' not in sys.modules, 'ngsolve imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
-
-
-def test_symbols_match_expressions_module():
-    from growshell.expressions import THETA1 as T1, THETA2 as T2
-
-    assert T1 == THETA1 and T2 == THETA2
-    assert Z == sympy.Symbol("Z", real=True)
 
 
 def test_kabsch_recovers_rigid_motion():
@@ -88,46 +92,6 @@ def test_self_contact_ignores_seams_and_poles():
         self_contact(S[:-1], S[:-1], T1.shape)
 
 
-def test_case_file_and_solver_know_the_same_paths_and_loads():
-    import growshell.case as case_module
-    from growshell.fem import problem
-
-    assert case_module.PATHS == problem.PATHS and case_module.LOADS == problem.LOADS
-
-
-def test_settings_from_case_fills_defaults():
-    class CaseSim:
-        elements = None
-        order = 3
-        youngs_modulus = None
-        poisson_ratio = None
-        incompressible = None
-        path = "direct"
-        initial_poisson_ratio = None
-        max_steps = None
-        tolerance = None
-
-    s = settings_from_case(CaseSim())
-    assert s.order == 3 and s.path == "direct" and s.poisson_ratio == 0.4995
-    assert s.youngs_modulus == 906512.0 and s.incompressible is False and s.elements is None
-    assert settings_from_case(None) == SimulationSettings()
-    assert settings_from_case({"elements": [4, 2, 1]}).elements == (4, 2, 1)
-    s = settings_from_case({"path_order": 4, "load": "stretch"})
-    assert s.path_order == 4 and s.load == "stretch" and s.order == 4
-    with pytest.raises(GrowshellError):
-        settings_from_case({"path": "sideways"})
-    with pytest.raises(GrowshellError):
-        SimulationSettings(poisson_ratio=0.5)
-    with pytest.raises(GrowshellError):
-        SimulationSettings(elements=(4, 0, 1))
-    with pytest.raises(GrowshellError, match="load"):
-        SimulationSettings(load="quadratic")
-    with pytest.raises(GrowshellError, match="final_formulation"):
-        SimulationSettings(final_formulation="hybrid")
-    with pytest.raises(GrowshellError, match="mixed"):
-        SimulationSettings(incompressible=True, final_formulation="displacement")
-
-
 def test_problem_validation():
     ref = (4 * sympy.cos(THETA1), 4 * sympy.sin(THETA1), THETA2)
     with pytest.raises(GrowshellError):
@@ -140,9 +104,7 @@ def test_problem_validation():
     assert p.is_symbolic
 
 
-ngsolve = pytest.importorskip("ngsolve")
-
-
+@needs_ngsolve
 @pytest.mark.parametrize("expr", [
     sympy.sin(THETA1) * sympy.cos(2 * THETA2) + THETA1 ** 3 / 7,
     sympy.sqrt(1 + THETA1 ** 2) ** 3 + sympy.exp(-THETA2) * sympy.log(2 + THETA1),
@@ -163,6 +125,7 @@ def test_sympy_to_cf_matches_sympy(expr):
     assert np.allclose(got, want, rtol=1e-13, atol=1e-13)
 
 
+@needs_ngsolve
 def test_sympy_to_cf_rejects_unknown():
     from growshell.errors import ExpressionError
     from growshell.fem.coefficients import sympy_to_cf
@@ -192,14 +155,141 @@ def test_table_interpolant_reproduces_smooth_field():
     assert np.allclose(G[:, 1, 1], z * np.sin(b), atol=1e-7)
 
 
+@needs_ngsolve
 def test_periodic_box_mesh_identifies_seam():
-    from growshell.fem.mesh import box_mesh, is_closed_in_theta1
+    import ngsolve
 
-    ref = (4 * sympy.cos(THETA1), 4 * sympy.sin(THETA1), THETA2)
-    assert is_closed_in_theta1(ref, ((0, 2 * math.pi), (0, 4)))
-    assert not is_closed_in_theta1(ref, ((0, math.pi), (0, 4)))
+    from growshell.fem.mesh import box_mesh
+
     box = box_mesh(((0, 2 * math.pi), (0, 4)), 0.02, (6, 2, 1), periodic=True)
     V = ngsolve.Periodic(ngsolve.H1(box.mesh, order=2))
     seam = V.GetDofNrs(ngsolve.NodeId(ngsolve.VERTEX, int(box.vertex[6, 1, 0])))
     first = V.GetDofNrs(ngsolve.NodeId(ngsolve.VERTEX, int(box.vertex[0, 1, 0])))
     assert seam == first
+
+
+# --- the plan (no NGSolve) -----------------------------------------------------------------
+
+CYLINDER = (4 * sympy.cos(THETA1), 4 * sympy.sin(THETA1), THETA2)
+
+
+def _problem(domain=((0.0, math.pi / 2), (0.0, 2.0))):
+    return GrowthProblem(CYLINDER, CYLINDER, domain, 0.02, growth_symbolic=sympy.eye(3))
+
+
+def test_reference_closed_in_theta1():
+    assert is_closed_in_theta1(CYLINDER, ((0, 2 * math.pi), (0, 4)))
+    assert not is_closed_in_theta1(CYLINDER, ((0, math.pi), (0, 4)))
+    assert not is_closed_in_theta1((THETA1, THETA2, THETA1 * THETA2), ((0, 1), (0, 1)))
+
+
+def test_plan_compressible_start():
+    """Growth path at order 3 on ceil(n / 2) elements (>= 4), compressible (nu_0 = 0), 5 times
+    thicker; transfer, thickness continuation and a mixed final solve at nu = 0.4995."""
+    p = plan(_problem(), SimulationSettings(elements=(8, 10, 1), order=4))
+    assert p.path == "compressible-start" and p.phases == ("growth", "transfer", "thickness", "final")
+    assert p.growth == Discretisation((4, 5, 1), 3, "displacement", 0.0)
+    assert p.final == Discretisation((8, 10, 1), 4, "mixed", 0.4995)
+    assert not p.same_discretisation and not p.periodic and p.thickness_factor == 5.0
+    assert p.control.final_tolerance == 1e-6 and p.control.step_tolerance == 3e-4 and p.final_tolerance == 1e-10
+    assert p.final_augmented
+    # below 8 elements no direction is coarsened (no transfer); factor 1: no thickness continuation
+    p = plan(_problem(), SimulationSettings(elements=(6, 4, 1), order=3, path_thickness_factor=1.0,
+                                            poisson_ratio=0.3, tolerance=1e-9))
+    assert p.phases == ("growth", "final")
+    assert p.growth == Discretisation((6, 4, 1), 3, "displacement", 0.0)
+    assert p.final == Discretisation((6, 4, 1), 3, "displacement", 0.3)
+    # the same discretisation (the law differs only): the path's last step is the final solve's tolerance
+    assert p.same_discretisation and p.control.final_tolerance == 1e-9 and not p.final_augmented
+
+
+def test_plan_direct_and_incompressible():
+    p = plan(_problem(), SimulationSettings(elements=(8, 10, 1), order=4, path="direct"))
+    assert p.phases == ("growth", "final") and p.thickness_factor == 1.0
+    assert p.growth == Discretisation((8, 10, 1), 3, "mixed", 0.4995)
+    assert p.final == Discretisation((8, 10, 1), 4, "mixed", 0.4995) and not p.same_discretisation
+    p = plan(_problem(), SimulationSettings(elements=(8, 10, 1), order=3, path="direct", incompressible=True))
+    assert p.growth == p.final == Discretisation((8, 10, 1), 3, "mixed", None) and p.same_discretisation
+    assert p.final.describe() == "incompressible"
+
+
+def test_plan_from_target_and_resolve():
+    p = plan(_problem(), SimulationSettings(elements=(8, 10, 1), order=4, path="from-target"))
+    assert p.phases == ("target", "final") and p.growth == p.final and p.same_discretisation
+    assert p.control.final_tolerance == p.final_tolerance == 1e-10
+    earlier = Discretisation((4, 2, 1), 3, "displacement", 0.3)
+    p = plan(_problem(), SimulationSettings(elements=(8, 4, 1), order=3), restart=earlier)
+    assert p.path == "resolve" and p.phases == ("restart", "final") and p.growth == earlier
+    assert p.final.elements == (8, 4, 1) and not p.same_discretisation
+
+
+def test_plan_closed_reference_and_auto_elements():
+    p = plan(_problem(((0.0, 2 * math.pi), (0.0, 2.0))), SimulationSettings(order=4))
+    assert p.periodic and p.final.elements == auto_elements(CYLINDER, ((0.0, 2 * math.pi), (0.0, 2.0)), 4, True,
+                                                            0.02)
+
+
+@pytest.mark.parametrize("order, span, expected", [(4, math.pi, 7), (3, math.pi, 9), (4, math.pi / 2, 6)])
+def test_auto_elements_follow_the_turning_of_the_normal(order, span, expected):
+    """On a cylinder the normal turns by the angle spanned; one element per ALPHA (order / 4)
+    radians (on the staggered sample: 160/161 of the span), at least 6 elements."""
+    from growshell.fem.mesh import ALPHA
+
+    n1, n2, n3 = auto_elements(CYLINDER, ((0.0, span), (0.0, 2.0)), order, False, 0.02)
+    assert n1 == expected == max(6, math.ceil(span * 160 / 161 / (ALPHA * order / 4)))
+    assert (n2, n3) == (6, 1)
+    assert auto_elements(CYLINDER, ((0.0, 2 * math.pi), (0.0, 2.0)), 4, True, 0.02)[0] == 13
+
+
+def test_auto_elements_follow_the_variation_of_the_metric():
+    """x = (cos t1, sin t1, exp(t2)): log sqrt(G) = t2 changes by 6 (160/161) on [0, 6], one element
+    per BETA = 0.6 at order 4."""
+    target = (sympy.cos(THETA1), sympy.sin(THETA1), sympy.exp(THETA2))
+    assert auto_elements(target, ((0.0, 0.5), (0.0, 6.0)), 4, False, 0.02)[1] == math.ceil(6 * 160 / 161 / 0.6)
+
+
+def test_settings_validation_names_the_field():
+    with pytest.raises(GrowshellError, match=r"^simulation\.poisson_ratio: expected a number in \(-1, 0\.5\)"):
+        SimulationSettings(poisson_ratio=0.5)
+    with pytest.raises(GrowshellError, match=r"^simulation\.elements\[1\]: expected a positive integer, found 0"):
+        SimulationSettings(elements=(4, 0, 1))
+    with pytest.raises(GrowshellError, match=r"^simulation\.load: expected one of 'linear', 'stretch'"):
+        SimulationSettings(load="quadratic")
+    with pytest.raises(GrowshellError, match="final_formulation"):
+        SimulationSettings(final_formulation="hybrid")
+    assert SimulationSettings(youngs_modulus=3).youngs_modulus == 3.0
+    assert SimulationSettings(elements=[4, 2, 1]).elements == (4, 2, 1)
+
+
+# --- the warnings of simulate, decided on synthetic states ----------------------------------
+
+def _judge(grown, target, shape, distortion=0.0, target_distortion=0.0):
+    err, mirror = shape_error(grown, target), mirror_error(grown, target)
+    return final_state_warnings(distortion, target_distortion, self_contact(grown, target, shape), err["rms"],
+                                mirror["rms"])
+
+
+def test_no_warning_for_the_target_itself():
+    target, shape = _coil(4.0, 21, 41)
+    assert _judge(target + [1.0, 2.0, 3.0], target, shape) == []
+
+
+def test_warning_mirror_image():
+    target, shape = _coil(4.0, 21, 41)
+    (text,) = _judge(target * [1.0, -1.0, 1.0], target, shape)
+    assert text.startswith("the grown shell is the mirror image of the target")
+
+
+def test_warning_self_contact():
+    target, shape = _coil(4.0)
+    grown, _ = _coil(1.2)  # turns of a tube of diameter 2 at pitch 1.2 pass through each other
+    texts = _judge(grown, target, shape)
+    assert any(t.startswith("the grown shell passes through itself") for t in texts)
+
+
+def test_warning_far_from_target_and_other_branch():
+    target, shape = _coil(4.0, 21, 41)
+    texts = _judge(1.5 * target, target, shape, distortion=1e-3, target_distortion=1e-5)
+    assert len(texts) == 2 and texts[0].startswith("the grown shell settled on an equilibrium other than")
+    assert texts[1].startswith("the grown shell is far from the target") and "from-target" in texts[1]
+    assert _judge(target, target, shape, distortion=1e-5, target_distortion=1e-5) == []

@@ -4,15 +4,17 @@
 
 - ``deformed_base.csv``: columns ``theta1,theta2,x,y,z``, one row per base-surface mesh node
   (Z = 0), the grown positions moved by the best rigid motion onto the target;
-- ``simulation.json``: the summary (mesh, dofs, material, steps, Newton iterations,
-  cut-backs, timings, residual, shape error, energy, path);
-- ``growth.pvd`` and ``growth_NNNN.vtu``: the growth stages (volume of the shell, the
+- ``simulation.json``: the summary: the verdict (``passed``: the final solve converged
+  and the RMS shape error is within ``tolerance``), mesh, dofs, material, steps, Newton
+  iterations, cut-backs, timings, final solve (``newton_correction`` against
+  ``correction_tolerance``, ``gradient_norm``), shape error, energy, path;
+- ``growth.pvd`` and ``growth_NNNN.vtu`` (meshio): the growth stages (volume of the shell, the
   positions moved by the same rigid motion) with the displacement, the growth tensor
   ``G_s``, the Cauchy stress, its von Mises value and ``det A``;
 - ``final_shape.png`` (grown base surface coloured by the distance to the target, over the
   semi-transparent target) and ``growth_stages.png``.
 
-The caller provides the directory (``simulate_growth(out_dir=...)`` writes into an atomic
+The caller provides the directory (:meth:`Simulation.save` writes into an atomic
 temporary directory, see :func:`growshell.io.atomic_output_dir`).
 """
 
@@ -57,37 +59,10 @@ def _hex_cells(shape) -> np.ndarray:
     return np.stack([a, b, c, d, e, f, g, h], axis=-1).reshape(-1, 8)
 
 
-def _vtu_text(points, cells, point_data) -> str:
-    def arr(values, ncomp, name, dtype="Float64"):
-        flat = np.asarray(values, float).reshape(-1)
-        body = " ".join(f"{v:.10g}" for v in flat)
-        return (f'        <DataArray type="{dtype}" Name={quoteattr(name)} NumberOfComponents="{ncomp}" '
-                f'format="ascii">{body}</DataArray>\n')
-
-    npts = len(points)
-    ncells = len(cells)
-    out = ['<?xml version="1.0"?>\n',
-           '<VTKFile type="UnstructuredGrid" version="0.1" byte_order="LittleEndian">\n',
-           '  <UnstructuredGrid>\n',
-           f'    <Piece NumberOfPoints="{npts}" NumberOfCells="{ncells}">\n',
-           '      <Points>\n', arr(points, 3, "Points"), '      </Points>\n',
-           '      <Cells>\n',
-           '        <DataArray type="Int64" Name="connectivity" format="ascii">'
-           + " ".join(str(int(v)) for v in cells.reshape(-1)) + '</DataArray>\n',
-           '        <DataArray type="Int64" Name="offsets" format="ascii">'
-           + " ".join(str(8 * (k + 1)) for k in range(ncells)) + '</DataArray>\n',
-           '        <DataArray type="UInt8" Name="types" format="ascii">'
-           + " ".join("12" for _ in range(ncells)) + '</DataArray>\n',
-           '      </Cells>\n', '      <PointData>\n']
-    for name, values in point_data.items():
-        values = np.asarray(values, float).reshape(npts, -1)
-        out.append(arr(values, values.shape[1], name))
-    out += ['      </PointData>\n', '    </Piece>\n', '  </UnstructuredGrid>\n', '</VTKFile>\n']
-    return "".join(out)
-
-
 def write_pvd(directory, stages, rotation=None, translation=None, basename: str = "growth") -> Path:
-    """One ``.vtu`` per stage and a ``.pvd`` collection (time = growth parameter s)."""
+    """One ``.vtu`` per stage (written by meshio) and a ``.pvd`` collection (time = growth parameter s)."""
+    import meshio
+
     directory = Path(directory)
     R = np.eye(3) if rotation is None else np.asarray(rotation)
     t = np.zeros(3) if translation is None else np.asarray(translation)
@@ -100,7 +75,8 @@ def write_pvd(directory, stages, rotation=None, translation=None, basename: str 
                 "theta1_theta2_Z": np.column_stack([st["theta1"], st["theta2"], st["Z"]]),
                 "growth_tensor": st["growth"].reshape(-1, 9), "cauchy_stress": st["stress"].reshape(-1, 9),
                 "von_mises_stress": st["von_mises"], "elastic_volume_ratio": st["elastic_stretch_det"]}
-        (directory / name).write_text(_vtu_text(pts, cells, data), encoding="utf-8")
+        meshio.write_points_cells(directory / name, pts, [("hexahedron", cells)],
+                                  point_data={k: np.asarray(v, float) for k, v in data.items()}, file_format="vtu")
         entries.append((st["s"], name, st["phase"]))
     lines = ['<?xml version="1.0"?>\n', '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n',
              '  <Collection>\n']
@@ -176,51 +152,90 @@ def plot_final_shape(path, result, title: str = "") -> Path:
     return Path(path)
 
 
-def plot_growth_stages(path, stages, rotation=None, translation=None, count: int = 4, title: str = "") -> Path:
-    """A few growth stages (base surfaces) coloured by von Mises stress / mu."""
+def _pick_stages(stages, count: int) -> list[int]:
+    """Indices of about ``count`` stages spread over s in [0, 1], the last one included
+    (every stage when there are no more: from-target has the start and the final state)."""
+    if len(stages) <= count:
+        return list(range(len(stages)))
+    svals = np.array([st["s"] for st in stages])
+    picks = []
+    for target in np.linspace(0.0, 1.0, count):
+        k = len(stages) - 1 if target == 1.0 else \
+            int(np.argmin(np.abs(svals - target) + 1e-9 * np.arange(len(svals))[::-1]))
+        if k not in picks:
+            picks.append(k)
+    return picks
+
+
+def _grid_triangles(m1: int, m2: int) -> np.ndarray:
+    """Two triangles per cell of an (m1, m2) grid of points (C order), shape (2 (m1-1)(m2-1), 3)."""
+    idx = np.arange(m1 * m2).reshape(m1, m2)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
+    return np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+
+
+def _shaded_surface(ax, points, values, norm, cmap, light=(0.3, -0.5, 0.8)) -> None:
+    """A smooth surface of triangles coloured by ``values`` (per point) and shaded by the angle
+    between the face normal and the direction ``light`` (both sides lit alike)."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    m1, m2 = values.shape
+    tri = _grid_triangles(m1, m2)
+    P = points.reshape(-1, 3)
+    corners = P[tri]
+    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    length = np.linalg.norm(normal, axis=1)
+    keep = length > 0
+    lit = np.asarray(light, float) / np.linalg.norm(light)
+    shade = 0.45 + 0.55 * np.abs(normal[keep] @ lit) / length[keep]
+    face_value = np.nanmean(values.reshape(-1)[tri[keep]], axis=1)
+    colour = np.asarray(cmap(norm(np.nan_to_num(face_value, nan=0.0))))
+    colour[:, :3] *= shade[:, None]
+    ax.add_collection3d(Poly3DCollection(corners[keep], facecolors=colour, edgecolors="none"))
+
+
+def plot_growth_stages(path, stages, rotation=None, translation=None, count: int = 4, title: str = "",
+                       youngs_modulus: float = 1.0) -> Path:
+    """Growth stages (base surfaces, positions moved by the rigid motion ``R x + t``) from one
+    fixed camera, coloured by the von Mises stress in units of the Young's modulus ``E``,
+    one colour scale and colour bar for all (cf. the paper's Fig. 4)."""
     from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
-    R = np.eye(3) if rotation is None else np.asarray(rotation)
-    t = np.zeros(3) if translation is None else np.asarray(translation)
     if not stages:
         raise ValueError("no growth stages recorded")
-    svals = np.array([st["s"] for st in stages])
-    if len(stages) <= count:  # all of them (from-target: the start and the final state, both at s = 1)
-        picks = list(range(len(stages)))
-    else:
-        picks = []
-        for target in np.linspace(0.0, 1.0, count):
-            k = int(np.argmin(np.abs(svals - target) + 1e-9 * np.arange(len(svals))[::-1]))
-            if target == 1.0:
-                k = len(stages) - 1
-            if k not in picks:
-                picks.append(k)
-    fig = _figure(3.4 * len(picks), 3.8)
-    cmap = colormaps["magma"]
-    allpts = []
+    R = np.eye(3) if rotation is None else np.asarray(rotation)
+    t = np.zeros(3) if translation is None else np.asarray(translation)
+    picks = _pick_stages(stages, count)
+    surfaces = []
     for k in picks:
         st = stages[k]
         m1, m2, _ = st["shape"]
-        allpts.append((st["position"] @ R.T + t).reshape(m1, m2, -1, 3)[:, :, 0])
-    box = np.vstack([p.reshape(-1, 3) for p in allpts])
-    vm_all = np.concatenate([stages[k]["von_mises"] for k in picks])
-    mu_ref = max(float(np.percentile(vm_all, 99)), 1e-30)
-    norm = Normalize(vmin=0.0, vmax=mu_ref)
-    for col, (k, pts) in enumerate(zip(picks, allpts)):
+        pts = (st["position"] @ R.T + t).reshape(m1, m2, -1, 3)[:, :, 0]
+        surfaces.append((pts, st["von_mises"].reshape(m1, m2, -1)[:, :, 0] / youngs_modulus))
+    box = np.vstack([p.reshape(-1, 3) for p, _ in surfaces])
+    values = np.concatenate([v.ravel() for _, v in surfaces])
+    top = float(np.nanpercentile(values, 99)) if np.any(np.isfinite(values)) else 0.0
+    norm = Normalize(vmin=0.0, vmax=max(top, 1e-12))
+    cmap = colormaps["YlOrRd"]
+    cols = min(len(picks), 2)
+    rows = -(-len(picks) // cols)
+    fig = _figure(4.6 * cols + 1.2, 4.4 * rows + 0.6)
+    for n, (k, (pts, vm)) in enumerate(zip(picks, surfaces)):
         st = stages[k]
-        m1, m2, _ = st["shape"]
-        vm = st["von_mises"].reshape(m1, m2, -1)[:, :, 0]
-        cell = 0.25 * (vm[:-1, :-1] + vm[1:, :-1] + vm[:-1, 1:] + vm[1:, 1:])
-        ax = fig.add_subplot(1, len(picks), col + 1, projection="3d")
-        ax.plot_surface(pts[..., 0], pts[..., 1], pts[..., 2], facecolors=cmap(norm(cell)), linewidth=0,
-                        shade=False)
+        ax = fig.add_subplot(rows, cols, n + 1, projection="3d")
+        _shaded_surface(ax, pts, vm, norm, cmap)
         _equal_axes(ax, box)
-        ax.set_title(f"s = {st['s']:.3f}" + {"final": " (final)", "target": " (start: target)"}.get(st["phase"], ""),
-                     fontsize=9)
+        ax.view_init(elev=22, azim=-58)
         ax.set_axis_off()
-    heading = (title + ": " if title else "") + f"growth stages, colour: von Mises stress (0 .. {mu_ref:.3g})"
-    fig.suptitle(textwrap.fill(heading, width=max(30, 24 * len(picks))), fontsize=9)
+        label = {"final": " (final)", "target": " (start: target)"}.get(st["phase"], "")
+        ax.set_title(f"s = {st['s']:.3f}{label}", fontsize=10)
+    fig.subplots_adjust(left=0.0, right=0.86, bottom=0.02, top=0.9, wspace=0.0, hspace=0.05)
+    cax = fig.add_axes([0.89, 0.15, 0.025, 0.65])
+    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), cax=cax, label="von Mises stress / E")
+    heading = (title + ": " if title else "") + "growth stages (base surface Z = 0)"
+    fig.suptitle(textwrap.fill(heading, width=70), fontsize=11)
     fig.savefig(path)
     return Path(path)
 
@@ -239,6 +254,7 @@ def write_outputs(result, directory, title: str | None = None) -> dict:
     if result.stages:
         written["pvd"] = write_pvd(directory, result.stages, result.rotation, result.translation)
         written["stages_png"] = plot_growth_stages(directory / "growth_stages.png", result.stages,
-                                                   result.rotation, result.translation, title=title)
+                                                   result.rotation, result.translation, title=title,
+                                                   youngs_modulus=result.summary["material"]["youngs_modulus"])
     written["final_png"] = plot_final_shape(directory / "final_shape.png", result, title=title)
     return written

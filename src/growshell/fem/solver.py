@@ -16,7 +16,6 @@ import logging
 import math
 from dataclasses import dataclass, field
 
-
 from growshell.errors import ConvergenceError
 
 __all__ = ["NewtonResult", "trust_region_newton", "solve_state", "grow", "thickness_continuation", "GrowthLog",
@@ -201,8 +200,10 @@ def solve_state(model, x, tol: float, maxit: int, shift_unit: float, length: flo
     mu = model.p_mu.Get()
     pscale = mu * math.sqrt(model.volume)
     inner_tol = max(tol, 1e-5)
+    # the iterations of the inner solves, counted over all of them
+    counted = None if on_iteration is None else (lambda k, c, dE: on_iteration(total_its + k, c, dE))
     for k in range(outer_max):
-        res = trust_region_newton(model, x, inner_tol, maxit, 0.0, shift_unit, length, on_iteration)
+        res = trust_region_newton(model, x, inner_tol, maxit, 0.0, shift_unit, length, counted)
         total_its += res.iterations
         total_f += res.factorizations
         if glog is not None:

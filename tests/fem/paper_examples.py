@@ -12,8 +12,8 @@ from __future__ import annotations
 import sympy
 from sympy import cos, pi, sin, sqrt
 
-from growshell.fem.problem import GrowthProblem
-from growshell.fem.symbols import THETA1 as t1, THETA2 as t2, Z
+from growshell.fem import GrowthProblem
+from growshell.expressions import THETA1 as t1, THETA2 as t2, Z
 
 __all__ = ["EXAMPLES", "cylinder_growth", "paper_problem"]
 
