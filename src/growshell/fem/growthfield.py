@@ -6,7 +6,6 @@ import numpy as np
 import sympy
 
 from growshell.fem.coefficients import TableInterpolant, lambdify_matrix, matrix_to_cf
-from growshell.fem.reference import rename_symbols
 
 __all__ = ["GrowthField"]
 
@@ -17,7 +16,7 @@ class GrowthField:
     def __init__(self, symbolic=None, table=None):
         if symbolic is None and table is None:
             raise ValueError("a growth field needs a symbolic tensor or a table")
-        self.symbolic = None if symbolic is None else sympy.Matrix(symbolic).applyfunc(rename_symbols)
+        self.symbolic = None if symbolic is None else sympy.Matrix(symbolic)  # symbols: GrowthProblem
         self.table = table
         if self.symbolic is not None:
             self._numeric = lambdify_matrix(self.symbolic)

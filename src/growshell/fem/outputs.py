@@ -174,6 +174,15 @@ def _grid_triangles(m1: int, m2: int) -> np.ndarray:
     return np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
 
 
+def _refined(grid: np.ndarray, points: int = 64) -> np.ndarray:
+    """An (m1, m2, ...) grid interpolated by cubic splines to about ``points`` per direction
+    (NaN entries taken as 0), for smooth figures."""
+    from scipy.ndimage import zoom
+
+    factors = [max(1.0, points / n) for n in grid.shape[:2]] + [1.0] * (grid.ndim - 2)
+    return zoom(np.nan_to_num(grid, nan=0.0), factors, order=3, mode="nearest", grid_mode=False)
+
+
 def _shaded_surface(ax, points, values, norm, cmap, light=(0.3, -0.5, 0.8)) -> None:
     """A smooth surface of triangles coloured by ``values`` (per point) and shaded by the angle
     between the face normal and the direction ``light`` (both sides lit alike)."""
@@ -191,7 +200,7 @@ def _shaded_surface(ax, points, values, norm, cmap, light=(0.3, -0.5, 0.8)) -> N
     face_value = np.nanmean(values.reshape(-1)[tri[keep]], axis=1)
     colour = np.asarray(cmap(norm(np.nan_to_num(face_value, nan=0.0))))
     colour[:, :3] *= shade[:, None]
-    ax.add_collection3d(Poly3DCollection(corners[keep], facecolors=colour, edgecolors="none"))
+    ax.add_collection3d(Poly3DCollection(corners[keep], facecolors=colour, edgecolors=colour, linewidths=0.3))
 
 
 def plot_growth_stages(path, stages, rotation=None, translation=None, count: int = 4, title: str = "",
@@ -225,8 +234,9 @@ def plot_growth_stages(path, stages, rotation=None, translation=None, count: int
     for n, (k, (pts, vm)) in enumerate(zip(picks, surfaces)):
         st = stages[k]
         ax = fig.add_subplot(rows, cols, n + 1, projection="3d")
-        _shaded_surface(ax, pts, vm, norm, cmap)
+        _shaded_surface(ax, _refined(pts), _refined(vm), norm, cmap)
         _equal_axes(ax, box)
+        ax.set_box_aspect((1, 1, 1), zoom=1.35)
         ax.view_init(elev=22, azim=-58)
         ax.set_axis_off()
         label = {"final": " (final)", "target": " (start: target)"}.get(st["phase"], "")
