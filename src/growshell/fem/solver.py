@@ -36,6 +36,36 @@ class NewtonResult:
     reason: str = ""
 
 
+def _backtrack(model, x, d, trial, E, gd, dKd, gnorm, eps_floor):
+    """Backtracking along the Newton direction ``d`` from ``x``: up to four trials
+    ``trial = x + alpha d``, accepted on the ratio of the actual to the predicted energy
+    decrease (> 0.1), or, where the decrease is at the level of the energy's rounding errors,
+    on a smaller residual.  Returns ``(accepted, alpha, ratio, energy, gradient or None)``."""
+    alpha, ratio, Et, gt = 1.0, -math.inf, math.nan, None
+    for _ in range(4):
+        trial.data = x + alpha * d
+        Et = model.energy(trial)
+        if not math.isfinite(Et):
+            alpha *= 0.3
+            continue
+        pred = -(alpha * gd + 0.5 * alpha * alpha * dKd)
+        ared = E - Et
+        eps = 1e-13 * max(abs(E), abs(Et)) + eps_floor
+        if pred <= 100 * eps:
+            gt = model.gradient(trial)
+            ratio = 1.0 if (model.free_norm(gt) < gnorm or ared >= -eps) else -1.0
+        else:
+            gt = None
+            ratio = ared / pred
+        log.debug("  alpha %.2f pred %.3e ared %.3e ratio %.3f", alpha, pred, ared, ratio)
+        if ratio > 0.1:
+            return True, alpha, ratio, Et, gt
+        if ratio < -50 or alpha < 0.2:
+            break
+        alpha *= 0.5
+    return False, alpha, ratio, Et, gt
+
+
 def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0.0,
                         shift_unit: float = 1.0, length: float = 1.0, on_iteration=None) -> NewtonResult:
     """Minimise the model's energy from ``x`` (updated in place).
@@ -107,33 +137,7 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
             shift = 0.0  # close to the solution: the next steps are pure Newton steps
             continue
         dKd = -gd - shift * dDd  # d^T H d
-        accepted = False
-        alpha = 1.0
-        ratio = -math.inf
-        for _ in range(4):
-            trial.data = x + alpha * d
-            Et = model.energy(trial)
-            if not math.isfinite(Et):
-                alpha *= 0.3
-                continue
-            pred = -(alpha * gd + 0.5 * alpha * alpha * dKd)
-            ared = E - Et
-            eps = 1e-13 * max(abs(E), abs(Et)) + eps_floor
-            if pred <= 100 * eps:
-                gt = model.gradient(trial)
-                gtn = model.free_norm(gt)
-                ratio = 1.0 if (gtn < gnorm or ared >= -eps) else -1.0
-            else:
-                gt = None
-                ratio = ared / pred
-            log.debug("  it %d shift %.2e alpha %.2f pred %.3e ared %.3e ratio %.3f step %.2e", its,
-                      shift / shift_unit, alpha, pred, ared, ratio, step_rms)
-            if ratio > 0.1:
-                accepted = True
-                break
-            if ratio < -50 or alpha < 0.2:
-                break
-            alpha *= 0.5
+        accepted, alpha, ratio, Et, gt = _backtrack(model, x, d, trial, E, gd, dKd, gnorm, eps_floor)
         if accepted:
             x.data = trial
             if on_iteration is not None:
