@@ -293,3 +293,25 @@ def test_warning_far_from_target_and_other_branch():
     assert len(texts) == 2 and texts[0].startswith("the grown shell settled on an equilibrium other than")
     assert texts[1].startswith("the grown shell is far from the target") and "from-target" in texts[1]
     assert _judge(target, target, shape, distortion=1e-5, target_distortion=1e-5) == []
+
+
+# --- figures (no NGSolve) -------------------------------------------------------------------
+
+def test_growth_stage_panels_spread_over_the_path():
+    from growshell.fem.outputs import _pick_stages
+
+    stages = [{"s": s} for s in np.linspace(0, 1, 11)] + [{"s": 1.0}]  # the final re-solve last
+    assert _pick_stages(stages, 4) == [0, 3, 7, 11]
+    assert _pick_stages(stages[:3], 4) == [0, 1, 2]
+
+
+def test_grid_triangles_cover_every_cell_once():
+    from growshell.fem.outputs import _grid_triangles
+
+    tri = _grid_triangles(4, 3)
+    assert tri.shape == (2 * 3 * 2, 3) and tri.min() == 0 and tri.max() == 11
+    # the triangles of a flat unit grid have total area (m1 - 1)(m2 - 1)
+    X, Y = np.meshgrid(np.arange(4.0), np.arange(3.0), indexing="ij")
+    P = np.stack([X.ravel(), Y.ravel(), 0 * X.ravel()], -1)
+    area = 0.5 * np.linalg.norm(np.cross(P[tri[:, 1]] - P[tri[:, 0]], P[tri[:, 2]] - P[tri[:, 0]]), axis=1)
+    assert np.allclose(area, 0.5) and area.sum() == pytest.approx(6.0)
