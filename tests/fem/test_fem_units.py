@@ -15,7 +15,7 @@ from growshell.errors import GrowshellError
 from growshell.expressions import THETA1, THETA2, Z
 from growshell.fem import GrowthProblem, SimulationSettings, kabsch, shape_error
 from growshell.fem.mesh import auto_elements
-from growshell.fem.plan import Discretisation, is_closed_in_theta1, plan
+from growshell.fem.simulation_plan import Discretisation, is_closed_in_theta1, plan
 from growshell.fem.report import final_state_warnings
 from growshell.fem.shape_error import mirror_error, self_contact
 

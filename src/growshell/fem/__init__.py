@@ -7,7 +7,7 @@ The shell ``X = s(theta) + Z n(theta)``, ``0 <= Z <= 2h``, is meshed as the para
 in load steps ``G_s = I + s (G - I)``, ``0 <= s <= 1``, solved with a trust-region Newton
 method, and the grown base surface is compared with the target by a best rigid motion.
 
-Modules: ``plan`` (what a run will do, no NGSolve), ``phases`` (one unit per phase),
+Modules: ``simulation_plan`` (what a run will do, no NGSolve), ``phases`` (one unit per phase),
 ``solver`` (Newton, load stepping), ``report`` (post-processing, summary), ``outputs``
 (files), ``model``, ``mesh``, ``coefficients``, ``postprocess``, ``shape_error``.
 
@@ -27,7 +27,7 @@ from __future__ import annotations
 import importlib
 
 from growshell.expressions import THETA1, THETA2, Z
-from growshell.fem.plan import SimulationPlan, StepControl, plan
+from growshell.fem.simulation_plan import SimulationPlan, StepControl, plan
 from growshell.fem.problem import GrowthProblem, ShapeError, Simulation, SimulationResult
 from growshell.fem.shape_error import kabsch, shape_error
 from growshell.settings import DEFAULTS, SimulationSettings, settings_from_case

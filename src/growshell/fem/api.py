@@ -1,6 +1,6 @@
 """Forward simulation of a growth design: :func:`simulate_growth`.
 
-:func:`growshell.fem.plan.plan` decides the discretisations and the phases of the path
+:func:`growshell.fem.simulation_plan.plan` decides the discretisations and the phases of the path
 (``settings.path``, :data:`growshell.settings.PATHS`); :func:`growshell.fem.phases.run_phases`
 runs them one unit each on a shared :class:`~growshell.fem.phases.Run`;
 :func:`growshell.fem.report.postprocess` measures the final state and assembles the
@@ -32,7 +32,7 @@ import sympy
 
 from growshell.errors import GrowshellError
 from growshell.expressions import Z
-from growshell.fem.plan import Discretisation, plan
+from growshell.fem.simulation_plan import Discretisation, plan
 from growshell.fem.problem import GrowthProblem, Simulation
 from growshell.fem.shape_error import bounding_box_diagonal
 from growshell.settings import DEFAULTS, SimulationSettings

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
 from growshell.errors import ConvergenceError, GrowshellError
-from growshell.fem.plan import Discretisation, SimulationPlan
+from growshell.fem.simulation_plan import Discretisation, SimulationPlan
 from growshell.fem.solver import GrowthLog, Scales, grow, solve_state, thickness_continuation
 
 __all__ = ["Run", "Stage", "PHASES", "run_phases", "build_model"]
@@ -253,7 +253,7 @@ def final_solve(run: Run) -> None:
     run.record(1.0, "final")
 
 
-#: Phase name -> unit (see :data:`growshell.fem.plan.PHASE_SEQUENCES`).
+#: Phase name -> unit (see :data:`growshell.fem.simulation_plan.PHASE_SEQUENCES`).
 PHASES: dict[str, Callable[[Run], None]] = {
     "growth": grow_from_reference,
     "target": start_at_target,

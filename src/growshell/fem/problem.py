@@ -155,7 +155,7 @@ class Simulation:
     base_shape : (n1, n2)
         The grid of the base samples.
     plan : SimulationPlan or None
-        What the run did (:func:`growshell.fem.plan.plan`).
+        What the run did (:func:`growshell.fem.simulation_plan.plan`).
     stages : list
         Recorded growth stages (dicts with ``s`` and sampled fields), for outputs.
     state : (model, vector) or None
