@@ -315,3 +315,19 @@ def test_grid_triangles_cover_every_cell_once():
     P = np.stack([X.ravel(), Y.ravel(), 0 * X.ravel()], -1)
     area = 0.5 * np.linalg.norm(np.cross(P[tri[:, 1]] - P[tri[:, 0]], P[tri[:, 2]] - P[tri[:, 0]]), axis=1)
     assert np.allclose(area, 0.5) and area.sum() == pytest.approx(6.0)
+
+
+def test_supports_span_a_large_triangle_with_the_fixed_vertex_nearest_the_middle():
+    from growshell.fem.mesh import BoxMesh, choose_supports
+    from growshell.geometry.surface import position_function
+
+    t1, t2 = np.linspace(0, math.pi / 2, 9), np.linspace(0, 2, 5)
+    box = BoxMesh(mesh=None, t1=t1, t2=t2, z=np.array([0.0, 0.02]), vertex=None, periodic=False)
+    f = position_function(CYLINDER)
+    supports = choose_supports(box, f, f)
+    assert len(set(supports)) == 3
+    middle = [math.hypot(t1[i] - math.pi / 4, t2[j] - 1) for i, j in supports]
+    assert middle[0] == min(middle)  # the fully fixed vertex
+    P = f(t1[[i for i, _ in supports]], t2[[j for _, j in supports]])
+    area = 0.5 * np.linalg.norm(np.cross(P[1] - P[0], P[2] - P[0]))
+    assert area > 0.1 * 4 * math.pi / 2 * 2  # a tenth of the quarter cylinder's area at least

@@ -21,7 +21,6 @@ were used.
 
 from __future__ import annotations
 
-import itertools
 import logging
 import math
 import time
@@ -33,6 +32,7 @@ import sympy
 from growshell.errors import GrowshellError
 from growshell.expressions import Z
 from growshell.fem.simulation_plan import Discretisation, plan
+from growshell.fem.mesh import choose_supports  # noqa: F401  (re-exported)
 from growshell.fem.problem import GrowthProblem, Simulation
 from growshell.fem.shape_error import bounding_box_diagonal
 from growshell.settings import DEFAULTS, SimulationSettings
@@ -58,37 +58,6 @@ def problem_from_design(case, design, prefer_symbolic: bool = True) -> GrowthPro
     return GrowthProblem(reference=case.reference, target=case.target,
                          domain=(tuple(dom.theta1), tuple(dom.theta2)), thickness=case.thickness,
                          growth_symbolic=sym, growth_table=table, name=getattr(case, "name", "shell"))
-
-
-def choose_supports(box, reference_fn, target_fn, candidates: int = 7):
-    """Three base vertices (i, j) spanning a large triangle in the reference and the target.
-
-    The supports (one vertex fixed, one held in two components, one in one component)
-    remove the rigid motions only, so they carry no load at an equilibrium.
-    """
-    n1, n2, _ = box.elements
-    imax = n1 - 1 if box.periodic else n1
-    I = np.unique(np.round(np.linspace(0, imax, min(candidates, imax + 1))).astype(int))
-    J = np.unique(np.round(np.linspace(0, n2, min(candidates, n2 + 1))).astype(int))
-    ii, jj = (a.ravel() for a in np.meshgrid(I, J, indexing="ij"))
-    t1 = box.t1[ii]
-    t2 = box.t2[jj]
-    P = reference_fn(t1, t2)
-    Q = target_fn(t1, t2)
-    dP = bounding_box_diagonal(P) or 1.0
-    dQ = bounding_box_diagonal(Q) or 1.0
-    combos = np.array(list(itertools.combinations(range(len(ii)), 3)))
-
-    def area(X):
-        a, b, c = X[combos[:, 0]], X[combos[:, 1]], X[combos[:, 2]]
-        return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
-
-    score = np.minimum(area(P) / dP ** 2, area(Q) / dQ ** 2)
-    best = combos[int(np.argmax(score))]
-    # the fully fixed vertex: the one closest to the middle of the parameter domain
-    mid = np.array([0.5 * (box.t1[0] + box.t1[-1]), 0.5 * (box.t2[0] + box.t2[-1])])
-    order = sorted(best, key=lambda k: np.hypot(t1[k] - mid[0], t2[k] - mid[1]))
-    return [(int(ii[k]), int(jj[k])) for k in order]
 
 
 def _new_run(problem: GrowthProblem, settings: SimulationSettings, the_plan, progress, restart=None):

@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from growshell.fem.shape_error import bounding_box_diagonal
 from growshell.geometry.surface import ParametricSurface
 
-__all__ = ["BoxMesh", "box_mesh", "auto_elements", "BOUNDARIES"]
+__all__ = ["BoxMesh", "box_mesh", "auto_elements", "choose_supports", "BOUNDARIES"]
 
 #: auto_elements: largest turning of the target normal (rad) and change of the log metric
 #: per element, for order 4 (proportional to the order).
@@ -137,3 +139,34 @@ def auto_elements(target, domain, order: int, periodic: bool, thickness: float,
     log.debug("auto elements: turning %.3g %.3g rad, metric %.3g %.3g -> %d x %d", turning(0), turning(1),
               metric(0), metric(1), n1, n2)
     return (int(n1), int(n2), 1)
+
+
+def choose_supports(box, reference_fn, target_fn, candidates: int = 7):
+    """Three base vertices (i, j) spanning a large triangle in the reference and the target.
+
+    The supports (one vertex fixed, one held in two components, one in one component)
+    remove the rigid motions only, so they carry no load at an equilibrium.
+    """
+    n1, n2, _ = box.elements
+    imax = n1 - 1 if box.periodic else n1
+    I = np.unique(np.round(np.linspace(0, imax, min(candidates, imax + 1))).astype(int))
+    J = np.unique(np.round(np.linspace(0, n2, min(candidates, n2 + 1))).astype(int))
+    ii, jj = (a.ravel() for a in np.meshgrid(I, J, indexing="ij"))
+    t1 = box.t1[ii]
+    t2 = box.t2[jj]
+    P = reference_fn(t1, t2)
+    Q = target_fn(t1, t2)
+    dP = bounding_box_diagonal(P) or 1.0
+    dQ = bounding_box_diagonal(Q) or 1.0
+    combos = np.array(list(itertools.combinations(range(len(ii)), 3)))
+
+    def area(X):
+        a, b, c = X[combos[:, 0]], X[combos[:, 1]], X[combos[:, 2]]
+        return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+    score = np.minimum(area(P) / dP ** 2, area(Q) / dQ ** 2)
+    best = combos[int(np.argmax(score))]
+    # the fully fixed vertex: the one closest to the middle of the parameter domain
+    mid = np.array([0.5 * (box.t1[0] + box.t1[-1]), 0.5 * (box.t2[0] + box.t2[-1])])
+    order = sorted(best, key=lambda k: np.hypot(t1[k] - mid[0], t2[k] - mid[1]))
+    return [(int(ii[k]), int(jj[k])) for k in order]

@@ -101,8 +101,7 @@ class Run:
 
 def build_model(run: Run, disc: Discretisation, formulation: str | None = None):
     """A :class:`ShellModel` of ``disc``; its supports only remove the rigid motions."""
-    from growshell.fem.api import choose_supports
-    from growshell.fem.mesh import box_mesh
+    from growshell.fem.mesh import box_mesh, choose_supports
     from growshell.fem.model import ShellModel
 
     p = run.problem
