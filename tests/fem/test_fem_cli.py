@@ -37,7 +37,6 @@ def case_file(tmp_path_factory):
     return path
 
 
-@pytest.mark.slow  # the default compile = "real" builds C++ coefficient functions (a minute on 2 cores)
 def test_simulate_reuses_a_design_and_writes_every_output(case_file, tmp_path, capsys):
     design_dir = tmp_path / "design"
     assert main(["-q", "design", str(case_file), "--out", str(design_dir), "--grid", "21", "11",
