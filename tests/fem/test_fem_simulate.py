@@ -263,22 +263,6 @@ def test_uniform_growth_distortion():
     assert r.summary["warnings"] == []
 
 
-def test_right_stretch_is_the_polar_factor():
-    from growshell.fem.model import right_stretch
-
-    rng = np.random.default_rng(3)
-    G = np.eye(3) + 0.4 * rng.standard_normal((20, 3, 3))
-    G[np.linalg.det(G) < 0] *= -1
-    U = right_stretch(G)
-    assert np.allclose(U, np.swapaxes(U, -1, -2), atol=1e-12)
-    assert np.all(np.linalg.eigvalsh(U) > 0)
-    assert np.allclose(U @ U, np.swapaxes(G, -1, -2) @ G, atol=1e-12)
-    R = G @ np.linalg.inv(U)
-    assert np.allclose(np.swapaxes(R, -1, -2) @ R, np.eye(3), atol=1e-10)
-    S = U  # a symmetric positive tensor is its own stretch
-    assert np.allclose(right_stretch(S), S, atol=1e-12)
-
-
 @pytest.mark.parametrize("load", ["linear", "stretch"])
 def test_rotated_growth_reaches_the_same_shape(load):
     """G = g R with a constant rotation R: an isotropic energy sees only G^T G = g^2 I, so

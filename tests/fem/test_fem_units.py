@@ -331,3 +331,19 @@ def test_supports_span_a_large_triangle_with_the_fixed_vertex_nearest_the_middle
     P = f(t1[[i for i, _ in supports]], t2[[j for _, j in supports]])
     area = 0.5 * np.linalg.norm(np.cross(P[1] - P[0], P[2] - P[0]))
     assert area > 0.1 * 4 * math.pi / 2 * 2  # a tenth of the quarter cylinder's area at least
+
+
+def test_right_stretch_is_the_polar_factor():
+    from growshell.fem.model import right_stretch
+
+    rng = np.random.default_rng(3)
+    G = np.eye(3) + 0.4 * rng.standard_normal((20, 3, 3))
+    G[np.linalg.det(G) < 0] *= -1
+    U = right_stretch(G)
+    assert np.allclose(U, np.swapaxes(U, -1, -2), atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(U) > 0)
+    assert np.allclose(U @ U, np.swapaxes(G, -1, -2) @ G, atol=1e-12)
+    R = G @ np.linalg.inv(U)
+    assert np.allclose(np.swapaxes(R, -1, -2) @ R, np.eye(3), atol=1e-10)
+    S = U  # a symmetric positive tensor is its own stretch
+    assert np.allclose(right_stretch(S), S, atol=1e-12)
