@@ -64,6 +64,8 @@ def test_a_growth_path_far_from_the_target_warns_at_once(caplog):
     assert end["rms"] > 0.05 and abs(end["rms"] - r.rms_error) < 1e-3
     assert any("growth path ended far from the target" in m for m in caplog.messages)
     assert any("far from the target" in w and "from-target" in w for w in r.summary["warnings"])
+    # the verdict: converged, but the shape error is far above its tolerance
+    assert r.summary["converged"] and not r.passed and r.summary["passed"] is False
 
 
 def test_from_target_starts_at_the_target_shell():
