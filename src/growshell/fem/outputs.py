@@ -119,28 +119,21 @@ def plot_final_shape(path, result, title: str = "") -> Path:
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
-    shape = result.base_shape
+    n1, n2 = result.base_shape
     P = result.base_positions
     Q = result.target_positions
-    diag = result.summary["shape_error"]["bbox_diagonal"]
-    err = result.distance / diag
+    err = result.distance / result.shape_error.bbox_diagonal
     fig = _figure(7.5, 6.2)
     ax = fig.add_subplot(111, projection="3d")
-    if shape is not None:
-        n1, n2 = shape
-        Pg, Qg, Eg = P.reshape(n1, n2, 3), Q.reshape(n1, n2, 3), err.reshape(n1, n2)
-        norm = Normalize(vmin=0.0, vmax=max(float(err.max()), 1e-16))
-        cmap = colormaps["viridis"]
-        cell = 0.25 * (Eg[:-1, :-1] + Eg[1:, :-1] + Eg[:-1, 1:] + Eg[1:, 1:])
-        ax.plot_surface(Qg[..., 0], Qg[..., 1], Qg[..., 2], color="0.6", alpha=0.25, linewidth=0,
-                        shade=False, zorder=1)
-        ax.plot_surface(Pg[..., 0], Pg[..., 1], Pg[..., 2], facecolors=cmap(norm(cell)), linewidth=0,
-                        shade=False, rstride=1, cstride=1, zorder=2)
-        sm = ScalarMappable(norm=norm, cmap=cmap)
-        fig.colorbar(sm, ax=ax, shrink=0.7, label="distance to target / bbox diagonal")
-    else:
-        sc = ax.scatter(P[:, 0], P[:, 1], P[:, 2], c=err, s=4)
-        fig.colorbar(sc, ax=ax, shrink=0.7, label="distance to target / bbox diagonal")
+    Pg, Qg, Eg = P.reshape(n1, n2, 3), Q.reshape(n1, n2, 3), err.reshape(n1, n2)
+    norm = Normalize(vmin=0.0, vmax=max(float(err.max()), 1e-16))
+    cmap = colormaps["viridis"]
+    cell = 0.25 * (Eg[:-1, :-1] + Eg[1:, :-1] + Eg[:-1, 1:] + Eg[1:, 1:])
+    ax.plot_surface(Qg[..., 0], Qg[..., 1], Qg[..., 2], color="0.6", alpha=0.25, linewidth=0,
+                    shade=False, zorder=1)
+    ax.plot_surface(Pg[..., 0], Pg[..., 1], Pg[..., 2], facecolors=cmap(norm(cell)), linewidth=0,
+                    shade=False, rstride=1, cstride=1, zorder=2)
+    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.7, label="distance to target / bbox diagonal")
     _equal_axes(ax, np.vstack([P, Q]))
     se = result.summary["shape_error"]
     ax.set_title((title + "\n" if title else "") +
