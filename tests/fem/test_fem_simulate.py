@@ -12,8 +12,8 @@ import sympy
 ngsolve = pytest.importorskip("ngsolve")
 
 from growshell.errors import ConvergenceError, GrowshellError  # noqa: E402
-from growshell.fem import (GrowthProblem, SimulationSettings, THETA1, THETA2, Z, simulate_growth,  # noqa: E402
-                           write_outputs)
+from growshell.fem import (GrowthProblem, SimulationSettings, THETA1, THETA2, Z, settings_from_case,  # noqa: E402
+                           simulate_growth, write_outputs)
 
 REF = (4 * sympy.cos(THETA1), 4 * sympy.sin(THETA1), THETA2)
 DOMAIN = ((0.0, math.pi / 2), (0.0, 2.0))
@@ -153,7 +153,8 @@ def test_outputs(tmp_path):
     g = 1.1
     p = GrowthProblem(REF, _scaled(g), DOMAIN, 0.02, growth_symbolic=g * sympy.eye(3), name="uniform")
     seen = []
-    r = simulate_growth(p, SimulationSettings(**FAST), progress=lambda s, info: seen.append((s, dict(info))))
+    settings = settings_from_case({"order": 3}, **FAST)  # as the CLI builds them: the case's keys, then overrides
+    r = simulate_growth(p, settings, progress=lambda s, info: seen.append((s, dict(info))))
     steps = [(s, i) for s, i in seen if "newton_iteration" not in i]
     assert steps and steps[-1][0] == 1.0 and steps[-1][1]["phase"] == "final" and steps[-1][1]["done"]
     assert all(0 < s <= 1 for s, _ in seen)
@@ -170,6 +171,7 @@ def test_outputs(tmp_path):
     assert np.allclose(np.hypot(rows[:, 2], rows[:, 3]), 4 * g, atol=1e-4 * r.shape_error.bbox_diagonal)
     summary = json.loads((tmp_path / "simulation.json").read_text())
     assert not [k for k in summary if k.startswith("_")]
+    assert summary["settings_given"] == sorted(FAST) and summary["settings"]["order"] == 3
     # mixed Q3 on 4 x 2 x 1 hexahedra: (3 n + 1) nodes per direction, three components, and a
     # discontinuous Q1 pressure (8 per hexahedron)
     assert summary["mesh"]["dofs"] == 3 * 13 * 7 * 4 + 8 * 8 and summary["steps"]["cutbacks"] == 0

@@ -198,6 +198,7 @@ def postprocess(run) -> Simulation:
         "warnings": warnings,
         "wall_time": run.timings,
         "settings": run.settings.as_dict(),
+        "settings_given": sorted(run.settings.given),
         "ngsolve": ngs.__version__,
     }
     return Simulation(summary=summary, theta1=base["theta1"], theta2=base["theta2"], base_positions=err["aligned"],
