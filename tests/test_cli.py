@@ -93,8 +93,9 @@ def test_examples_list_and_write(tmp_path, capsys):
     assert len(bundled_examples()) == 7
     status, out, _ = run_cli(capsys, "examples", "--all", "--out", str(tmp_path))
     assert status == 0 and len(list(tmp_path.glob("*.toml"))) == 7
+    (tmp_path / "sweet-melon.toml").write_text("# edited\n")
     status, _, err = run_cli(capsys, "examples", "sweet-melon", "--out", str(tmp_path))
-    assert status == 2 and "exists" in err
+    assert status == 2 and "sweet-melon.toml exists and differs from the bundled example" in err
     status, _, err = run_cli(capsys, "examples", "banana")
     assert status == 2 and "unknown example 'banana'" in err
 

@@ -1,4 +1,4 @@
-"""Tests of growshell.io: atomic output directory, growth tables, JSON, VTU."""
+"""Tests of growshell.io: growth tables, JSON, VTU (output directories: test_atomic.py)."""
 
 from __future__ import annotations
 
@@ -12,9 +12,7 @@ import pytest
 from growshell.errors import GrowshellError
 from growshell.io import (
     GROWTH_COLUMNS,
-    OutputExistsError,
     TableFormatError,
-    atomic_output_dir,
     read_growth_table,
     write_grid_tables,
     write_growth_table,
@@ -45,70 +43,6 @@ def design():
     return theta1, theta2, G0, G1, fields
 
 
-# --------------------------------------------------------------------------- atomic dir
-def test_atomic_dir_creates_final_and_parents(tmp_path):
-    final = tmp_path / "a" / "b" / "out"
-    with atomic_output_dir(final) as tmp:
-        assert tmp.parent == final.parent and tmp.name.startswith(".out.tmp-")
-        assert not final.exists()
-        (tmp / "x.txt").write_text("new")
-    assert (final / "x.txt").read_text() == "new"
-    assert sorted(p.name for p in final.parent.iterdir()) == ["out"]
-
-
-def test_atomic_dir_replaces_existing(tmp_path):
-    final = tmp_path / "out"
-    final.mkdir()
-    (final / "old.txt").write_text("old")
-    with atomic_output_dir(final) as tmp:
-        (tmp / "new.txt").write_text("new")
-    assert sorted(p.name for p in final.iterdir()) == ["new.txt"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
-
-
-@pytest.mark.parametrize("exc", [RuntimeError, KeyboardInterrupt])
-def test_atomic_dir_exception_leaves_nothing(tmp_path, exc):
-    final = tmp_path / "out"
-    with pytest.raises(exc):
-        with atomic_output_dir(final) as tmp:
-            (tmp / "partial.txt").write_text("partial")
-            raise exc()
-    assert list(tmp_path.iterdir()) == []
-
-
-@pytest.mark.parametrize("exc", [ValueError, KeyboardInterrupt])
-def test_atomic_dir_exception_keeps_old_dir(tmp_path, exc):
-    final = tmp_path / "out"
-    final.mkdir()
-    (final / "old.txt").write_text("old")
-    with pytest.raises(exc):
-        with atomic_output_dir(final) as tmp:
-            (tmp / "old.txt").write_text("half-new")
-            raise exc()
-    assert (final / "old.txt").read_text() == "old"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
-
-
-def test_atomic_dir_no_overwrite(tmp_path):
-    final = tmp_path / "out"
-    final.mkdir()
-    with pytest.raises(OutputExistsError) as info:
-        with atomic_output_dir(final, overwrite=False):
-            pytest.fail("body must not run")
-    assert isinstance(info.value, GrowshellError) and "out" in str(info.value)
-    assert list(tmp_path.iterdir()) == [final]
-
-
-def test_atomic_dir_refuses_to_replace_a_file(tmp_path):
-    final = tmp_path / "out"
-    final.write_text("a file")
-    with pytest.raises(OutputExistsError):
-        with atomic_output_dir(final):
-            pass
-    assert final.read_text() == "a file"
-
-
-# --------------------------------------------------------------------------- growth table
 def test_growth_table_header_and_rows(tmp_path, design):
     theta1, theta2, G0, G1, fields = design
     csv, npz = write_growth_table(tmp_path / "g.csv", tmp_path / "g.npz", theta1, theta2, G0, G1, fields)

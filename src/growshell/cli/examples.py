@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from importlib import resources
 from pathlib import Path
 
 from growshell.errors import GrowshellError
+from growshell.io.atomic import OutputExistsError, write_new_file
 
 
 def bundled_examples() -> dict[str, str]:
@@ -23,12 +25,20 @@ def _title(text: str) -> str:
     return first.lstrip("# ").split(" (")[0]
 
 
+def _holds(path: Path, text: str) -> bool:
+    """Whether ``path`` is a file holding exactly ``text`` (a case file growshell wrote)."""
+    try:
+        return path.is_file() and path.read_text(encoding="utf-8") == text
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("names", nargs="*", metavar="NAME", help="examples to write out")
     parser.add_argument("--all", action="store_true", help="write out every example")
     parser.add_argument("--out", type=Path, default=Path("."), metavar="DIR",
                         help="directory for the written case files (default: current)")
-    parser.add_argument("--force", action="store_true", help="overwrite existing files")
+    parser.add_argument("--force", action="store_true", help="overwrite existing case files of the same names")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,11 +53,11 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise GrowshellError(f"examples: unknown example {unknown[0]!r} (available: {', '.join(examples)})")
     targets = {name: args.out / f"{name}.toml" for name in names}
-    existing = [str(p) for p in targets.values() if p.exists()]
-    if existing and not args.force:
-        raise GrowshellError(f"examples: {existing[0]} exists (use --force to overwrite)")
-    args.out.mkdir(parents=True, exist_ok=True)
+    for name, path in targets.items():  # refuse before writing anything
+        if os.path.lexists(path) and not (args.force and path.is_file()) and not _holds(path, examples[name]):
+            raise OutputExistsError(f"examples: {path} exists and differs from the bundled example "
+                                    f"(use --force to overwrite)")
     for name, path in targets.items():
-        path.write_text(examples[name], encoding="utf-8")
+        write_new_file(path, examples[name], force=args.force)
         print(path, file=sys.stdout)
     return 0

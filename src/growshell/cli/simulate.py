@@ -24,7 +24,11 @@ log = logging.getLogger("growshell.cli.simulate")
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("case", metavar="CASE", help="case file (TOML)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR",
-                        help="output directory (replaced atomically when the run succeeds)")
+                        help="output directory, written when the run succeeds; an existing one only if it "
+                             "is an earlier 'growshell simulate' output (or with --force)")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an existing output directory that growshell did not write "
+                             "(never one holding the case file, the design or the current directory)")
     parser.add_argument("--design", type=Path, metavar="DIR", default=None,
                         help="reuse a design directory (its growth.npz: theta1, theta2, G0, G1) "
                              "instead of designing again")
@@ -106,7 +110,7 @@ class _Bar:
 
 def run(args: argparse.Namespace) -> int:
     from growshell.case import load_case
-    from growshell.io import atomic_output_dir
+    from growshell.io import atomic_output_dir, check_output_dir
 
     try:
         from growshell.fem import GrowthProblem, settings_from_case, simulate_growth, write_outputs
@@ -116,6 +120,8 @@ def run(args: argparse.Namespace) -> int:
         raise GrowshellError(f"simulate needs NGSolve (pip install growshell[fem]): {exc}") from None
 
     start = time.perf_counter()
+    protect = [args.case] + ([args.design] if args.design is not None else [])
+    check_output_dir(args.out, command="simulate", force=args.force, protect=protect)
     case = load_case(args.case)
     settings = settings_from_case(case.simulation)
     if args.design is not None:
@@ -134,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
                  "symbolic" if problem.is_symbolic else "tabulated")
     bar = _Bar(not args.no_progress and not getattr(args, "quiet", False), case.name)
     try:
-        with atomic_output_dir(args.out) as tmp:
+        with atomic_output_dir(args.out, command="simulate", force=args.force, protect=protect) as tmp:
             sim = simulate_growth(problem, settings, progress=bar)
             write_outputs(sim, tmp)
     finally:

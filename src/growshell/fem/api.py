@@ -172,7 +172,7 @@ def simulate_growth(problem: GrowthProblem, settings: SimulationSettings | None 
         from growshell.fem.outputs import write_outputs
         from growshell.io import atomic_output_dir
 
-        with atomic_output_dir(out_dir) as tmp:
+        with atomic_output_dir(out_dir, command="simulate") as tmp:
             write_outputs(result, tmp)
     return result
 
