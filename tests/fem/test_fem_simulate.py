@@ -12,6 +12,7 @@ import sympy
 ngsolve = pytest.importorskip("ngsolve")
 
 from growshell.errors import ConvergenceError, GrowshellError  # noqa: E402
+from growshell.io import OutputExistsError  # noqa: E402
 from growshell.fem import (GrowthProblem, SimulationSettings, THETA1, THETA2, Z, settings_from_case,  # noqa: E402
                            simulate_growth, write_outputs)
 
@@ -210,9 +211,18 @@ def test_out_dir_is_written_atomically(tmp_path):
     g = 1.1
     p = GrowthProblem(REF, _scaled(g), DOMAIN, 0.02, growth_symbolic=g * sympy.eye(3), name="uniform")
     out = tmp_path / "run"
-    simulate_growth(p, SimulationSettings(**FAST, record_states=False), out_dir=out)
+    sim = simulate_growth(p, SimulationSettings(**FAST, record_states=False), out_dir=out)
     assert (out / "simulation.json").is_file() and (out / "deformed_base.csv").is_file()
     assert not [q for q in tmp_path.iterdir() if q.name.startswith(".")]
+    assert sim.save(out) == out  # an earlier simulate output is replaced
+    foreign = tmp_path / "thesis"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("mine")
+    with pytest.raises(OutputExistsError):
+        sim.save(foreign)
+    assert (foreign / "thesis.tex").read_text() == "mine"
+    sim.save(foreign, force=True)
+    assert (foreign / "simulation.json").is_file() and not (foreign / "thesis.tex").exists()
 
 
 def test_failure_max_steps(tmp_path):

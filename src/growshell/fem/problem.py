@@ -194,13 +194,14 @@ class Simulation:
 
     def save(self, directory, *, force: bool = False) -> Path:
         """Write every output (:func:`growshell.fem.outputs.write_outputs`) into ``directory``,
-        atomically; ``force``: replace a directory that is not an earlier simulate output."""
+        atomically (:func:`growshell.io.atomic_output_dir`, command ``"simulate"``): an existing
+        non-empty directory is replaced only when it is an earlier ``simulate`` output, or with
+        ``force`` (never the cwd, a parent of it, ...).  Returns ``directory``."""
         from growshell.fem.outputs import write_outputs
         from growshell.io import atomic_output_dir
 
         directory = Path(directory)
-        # TODO(merge): atomic_output_dir(directory, command="simulate", force=force) (contract 1)
-        with atomic_output_dir(directory) as tmp:
+        with atomic_output_dir(directory, command="simulate", force=force) as tmp:
             write_outputs(self, tmp)
         return directory
 
