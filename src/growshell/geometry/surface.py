@@ -288,14 +288,6 @@ class ParametricSurface:
         return SurfaceSample(theta1, theta2, *values)
 
 
-def _cheap_simplify(expr: sympy.Expr, max_ops: int = 400) -> sympy.Expr:
-    """Simplify ``expr`` where that is cheap: full ``simplify`` for small expressions only."""
-    expr = sympy.sympify(expr)
-    if expr.count_ops() > max_ops:
-        return sympy.cancel(expr) if expr.is_rational_function() else expr
-    return sympy.simplify(expr)
-
-
 def position_function(position, symbols=THETA):
     """The vectorised position ``r(theta1, theta2) -> (..., 3)`` of three SymPy expressions
     in ``symbols`` (lambdified once)."""
@@ -317,3 +309,12 @@ def closed_directions(*samples: SurfaceSample, rtol: float = 1e-9) -> tuple[bool
                 closed &= bool(np.all(np.abs(a - b) <= rtol * scale))
         out.append(closed)
     return tuple(out)
+
+
+def _cheap_simplify(expr: sympy.Expr, max_ops: int = 400) -> sympy.Expr:
+    """Simplify ``expr`` where that is cheap: full ``simplify`` for small expressions only."""
+    expr = sympy.sympify(expr)
+    if expr.count_ops() > max_ops:
+        return sympy.cancel(expr) if expr.is_rational_function() else expr
+    return sympy.simplify(expr)
+
