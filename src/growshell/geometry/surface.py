@@ -317,4 +317,3 @@ def _cheap_simplify(expr: sympy.Expr, max_ops: int = 400) -> sympy.Expr:
     if expr.count_ops() > max_ops:
         return sympy.cancel(expr) if expr.is_rational_function() else expr
     return sympy.simplify(expr)
-
