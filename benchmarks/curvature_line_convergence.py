@@ -57,7 +57,7 @@ def main() -> None:
             d = design(case_of(name), grid)
             wall = time.perf_counter() - start
             best = wall if best is None else min(best, wall)
-        report = d.extra["coordinates_report"]["fans"]
+        report = d.change_of_variables.report["fans"]
         auto = ", ".join(f"{k}: {v['nodes']} x {v['leaves']} ({v['basis']})" for k, v in report.items())
         print(f"{'automatic':>12} {residuals(d)}   [{auto}]")
         print(f"design({name}) numeric: best of {args.repeat}: {best:.3f} s; phases of the last: "

@@ -106,7 +106,7 @@ def test_case_is_frozen_and_hashable():
     assert {case: 1}[case] == 1
     assert [f.name for f in dataclasses.fields(Case)] == [
         "name", "source", "domain", "reference", "target", "thickness",
-        "change_of_variables", "simulation"]
+        "change_of_variables", "simulation", "text"]
 
 
 def test_constant_formulas_and_numbers():

@@ -12,9 +12,9 @@ from growshell.errors import UmbilicPointError
 from growshell.expressions import THETA1 as t1
 from growshell.expressions import THETA2 as t2
 from growshell.geometry import ParametricSurface
-from growshell.geometry.curvature_lines import Chebyshev, Fourier, fundamentals, principal_frame
+from growshell.geometry.curvature_line_integration import Chebyshev, Fourier, fundamentals, principal_frame
 from growshell.growth.checks import metric_check
-from growshell.growth.curvature_lines import check_coordinates, detect_periodic, numeric_coordinates
+from growshell.growth.change_of_variables import check_coordinates, detect_periodic, numeric_coordinates
 from growshell.growth.general import _parts, first_order
 
 pi, cos, sin = sympy.pi, sympy.cos, sympy.sin

@@ -54,7 +54,7 @@ def worst(d) -> float:
 
 def test_cereus_analytic_map_at_round_off(cereus):
     d = cereus
-    assert d.scheme == "general" and d.passed and d.extra["change_of_variables"] == "analytic"
+    assert d.scheme == "general" and d.passed and d.change_of_variables.kind == "analytic"
     assert d.G0.shape == d.G1.shape == (41, 41, 3, 3)
     assert set(d.fields) == {"eta1", "eta2"} and set(d.surfaces) == {"reference", "target", "intermediate"}
     assert all(d.checks[k]["passed"] for k in CHECKS)
@@ -87,12 +87,12 @@ def test_cereus_G1_matches_paper_Eq_G1e1(cereus):
         "g1(eta) (x) g^1(eta)": sqrt(c + 1) / 8 - Z * (16 * pi * quartic + c**2 + 2 * c + 1) / (32 * (c + 1) ** R32),
         "g2(eta) (x) g^2(eta)": sqrt(c + 1) / 2 + 2 * pi * Z * quartic / (c + 1) ** R32,
     }
-    ours = cereus.extra["G1_functions"]
-    assert cereus.extra["G1_variables"] == "eta" and set(ours) == set(paper)
+    ours = cereus.symbolic_general.G1_functions
+    assert cereus.symbolic_general.G1_variables == "eta" and set(ours) == set(paper)
     for key, expr in paper.items():
         assert ours[key].free_symbols <= {eta1, eta2, Z}
         assert sympy.simplify((ours[key] - expr).rewrite(sympy.exp)) == 0
-    assert cereus.extra["G1_text"].startswith("G_1 = [")
+    assert cereus.symbolic_general.G1_text.startswith("G_1 = [")
 
 
 
@@ -101,7 +101,7 @@ def test_cereus_F0_matches_paper_Eq_F0e1(cereus):
     T1, T2 = cereus.grid
     ref = cereus.reference.evaluate(T1, T2)
     tgt = cereus.target.evaluate(T1, T2)
-    eta, J, si, parts = _parts(cereus.reference, cereus.extra["coordinates"], ref, tgt, T1, T2)
+    eta, J, si, parts = _parts(cereus.reference, cereus.change_of_variables.coordinates, ref, tgt, T1, T2)
     R0 = 4.0
     root = np.sqrt(1 + 4 * T1**2)[..., None, None]
     outer = lambda a, b: a[..., :, None] * b[..., None, :]  # noqa: E731
@@ -120,7 +120,7 @@ def test_G_exact_expands_to_G0_G1(cereus, tendril):
     for d in (cereus, tendril):
         T1, T2 = d.grid
         i, j = slice(3, None, 9), slice(5, None, 11)
-        G_exact = d.extra["G_exact"]
+        G_exact = d.G_exact
         np.testing.assert_allclose(G_exact(T1[i, j], T2[i, j], 0.0), d.G0[i, j], atol=1e-9)
         h = 1e-5
         slope = (G_exact(T1[i, j], T2[i, j], h) - G_exact(T1[i, j], T2[i, j], -h)) / (2 * h)
@@ -129,12 +129,12 @@ def test_G_exact_expands_to_G0_G1(cereus, tendril):
 
 def test_tendril_numeric_map(tendril):
     d = tendril
-    assert d.scheme == "general" and d.passed and d.extra["change_of_variables"] == "numeric"
+    assert d.scheme == "general" and d.passed and d.change_of_variables.kind == "numeric"
     assert all(d.checks[k]["passed"] for k in CHECKS)
     assert max(d.checks["metric"]["order0"], d.checks["metric"]["order1"]) <= 1e-8
-    assert d.checks["seam"]["passed"] and d.extra["periodic"] == [True, False]
-    assert "symbolic_tensors" not in d.extra and d.G0_symbolic is None
-    assert "seed line" in d.extra["normalisation"]
+    assert d.checks["seam"]["passed"] and d.change_of_variables.periodic == (True, False)
+    assert d.symbolic_general is None and d.G0_symbolic is None
+    assert "seed line" in d.change_of_variables.normalisation
     assert np.all(np.diff(d.fields["eta2"][50, :]) > 0)  # eta2 increases along theta2 ...
     assert np.all(np.diff(d.fields["eta1"][:, 50]) > 0)  # ... and eta1 along theta1
     json.dumps(d.checks)
@@ -143,7 +143,7 @@ def test_tendril_numeric_map(tendril):
 def test_cereus_numeric_equals_analytic(cereus):
     """Without the map the numeric eta differ from the paper's by constants; G is the same."""
     d = design(parse_case(without_map(example("cereus-forbesii-spiralis"))), grid=(41, 41))
-    assert d.extra["change_of_variables"] == "numeric" and d.passed
+    assert d.change_of_variables.kind == "numeric" and d.passed
     shift = np.arcsinh(np.pi) / np.pi
     np.testing.assert_allclose(d.fields["eta1"], cereus.fields["eta1"] - shift, atol=1e-9)
     np.testing.assert_allclose(d.fields["eta2"], cereus.fields["eta2"] + shift, atol=1e-9)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy
+from sympy import cos, sin
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -100,17 +101,36 @@ def test_principal_directions_diagonalise_the_curvature():
     assert np.allclose(np.einsum("...i,...i", d_max, s.n), 0, atol=1e-14)
 
 
-def test_singular_point_is_rejected_but_a_pole_line_is_admitted():
+def test_a_cone_apex_is_singular_but_poles_with_a_tangent_plane_or_line_are_admitted():
     cone = ParametricSurface((t2 * cos(t1), t2 * sin(t1), t2))
     s = cone.evaluate(*grid(0, 2 * np.pi, 0, 1, n=11))
     with pytest.raises(DegenerateSurfaceError, match=r"target.position: singular parametrisation"):
         check_regular(s, "target.position")
-    poles = check_regular(s, "target.position", allow_poles=True)
-    assert poles[:, 0].all() and not poles[:, 1:].any()
+    with pytest.raises(DegenerateSurfaceError, match=r"^target.position: singular point at theta2 = 0: .* apex"):
+        check_regular(s, "target.position", allow_poles=True)
+    # the sphere's pole (a tangent plane) and a cusp along the axis (a tangent line, the apple's kind)
+    sphere = ParametricSurface((sin(t2) * cos(t1), sin(t2) * sin(t1), cos(t2)))
+    cusp = ParametricSurface(((t2 - 1) ** 2 * cos(t1), (t2 - 1) ** 2 * sin(t1), t2))
+    for surface, line in ((sphere, 0), (cusp, 5)):
+        poles = check_regular(surface.evaluate(*grid(0, 2 * np.pi, 0, 2, n=11)), "target.position", allow_poles=True)
+        assert poles[:, line].all() and poles.sum() == 11
     # a fold (g1 = 0 along a theta2-curve) is not a pole: still singular
     crease = ParametricSurface((t1**2, t2, sympy.Integer(0))).evaluate(*grid(-1, 1, 0, 1, n=11))
     with pytest.raises(DegenerateSurfaceError, match=r"theta = \(0, "):
         check_regular(crease, "target.position", allow_poles=True)
+    # a point (every line collapsed) and a curve (g2 = 0 everywhere) are not surfaces with poles
+    for degenerate in ((sympy.Integer(1), sympy.Integer(2), sympy.Integer(3)), (t1, t1, t1)):
+        with pytest.raises(DegenerateSurfaceError, match=r"singular parametrisation"):
+            check_regular(ParametricSurface(degenerate).evaluate(*grid(0, 1, 0, 1, n=5)), "target.position",
+                          allow_poles=True)
+
+
+@pytest.mark.parametrize("scale, match", [("1e300", "outside the range"), ("1e-300", "outside the range"),
+                                          ("exp(exp(theta1))", "outside the range")])
+def test_surfaces_beyond_floating_point_are_rejected_in_one_line(scale, match):
+    scaled = ParametricSurface(tuple(sympy.sympify(scale) * c for c in (cos(t1), sin(t1), t2)))
+    with pytest.raises(DegenerateSurfaceError, match=rf"^target.position: .*{match}"):
+        check_regular(scaled.evaluate(*grid(0, 2 * np.pi, 0, 1, n=7)), "target.position", allow_poles=True)
 
 
 def _rotation(a, b, c):

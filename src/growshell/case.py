@@ -40,7 +40,7 @@ import math
 import os
 import re
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Callable, NoReturn
 
 import sympy
@@ -144,6 +144,10 @@ class Case:
         The thickness ``2h`` (positive).
     change_of_variables : ChangeOfVariables or None
     simulation : SimulationSettings or None
+    text : str
+        The TOML source the case was parsed from (set by :func:`parse_case`; saved as
+        ``case.toml`` beside a design, so that ``Design.read`` gets the case back).  Not
+        part of equality or the repr.
     """
 
     name: str
@@ -154,6 +158,7 @@ class Case:
     thickness: float
     change_of_variables: ChangeOfVariables | None = None
     simulation: SimulationSettings | None = None
+    text: str = field(default="", compare=False, repr=False)
 
 
 _TABLES = {"domain": ("theta1", "theta2"), "reference": ("position",),
@@ -330,7 +335,7 @@ def parse_case(text: str, source: str = "<string>") -> Case:
         doc = tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:
         reader.fail(f"TOML syntax error: {exc}")
-    return reader.case(doc)
+    return replace(reader.case(doc), text=text)
 
 
 def load_case(path: str | os.PathLike) -> Case:

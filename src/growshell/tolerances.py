@@ -23,6 +23,16 @@ class Tolerances:
         absolute floor) before a point counts as umbilic.
     self_check : float
         Largest relative residual of the built-in design checks (metric, C0, C1).
+    thin_shell : float
+        Largest ``2h max|kappa|`` (of the reference or the target) of a thin shell; a design
+        above it is warned about (the first-order design ``G0 + Z G1`` assumes a thin shell).
+    pole_tangent_plane : float
+        Largest smallest eigenvalue of the second moment of the unit tangents at a pole
+        (a coordinate line collapsed to a point) for them to count as lying in one plane:
+        a pole with a tangent plane or line is admitted, an apex (a cone's) is singular.
+    finite_range : float
+        Largest admissible size of tangent vectors (and smallest of their nonzero sizes is
+        its inverse): beyond it the fundamental forms overflow or underflow in floating point.
     """
 
     regular: float = 1e-10
@@ -30,6 +40,9 @@ class Tolerances:
     thickness_margin: float = 1e-6
     umbilic: float = 1e-6
     self_check: float = 1e-8
+    thin_shell: float = 0.1
+    pole_tangent_plane: float = 1e-6
+    finite_range: float = 1e100
 
 
 TOL = Tolerances()

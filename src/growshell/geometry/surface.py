@@ -115,6 +115,18 @@ class SurfaceSample:
         return np.stack([np.stack([E, F], -1), np.stack([F, G], -1)], -2)
 
     @cached_property
+    def inverse_metric(self) -> np.ndarray:
+        """``g^{alpha beta}``, shape S + (2, 2); not finite where the surface is singular.
+
+        The closed-form inverse of the 2x2 metric, so a singular point (a pole, an apex)
+        gives inf or NaN there instead of stopping the whole evaluation.
+        """
+        E, F, G = self.first_fundamental_form
+        with np.errstate(all="ignore"):
+            det = E * G - F * F
+            return np.stack([np.stack([G, -F], -1), np.stack([-F, E], -1)], -2) / det[..., None, None]
+
+    @cached_property
     def shape_operator(self) -> np.ndarray:
         """Mixed curvature components ``b_alpha^beta = b_{alpha gamma} g^{gamma beta}``, S + (2, 2).
 
@@ -122,8 +134,7 @@ class SurfaceSample:
         """
         L, M, N = self.second_fundamental_form
         b = np.stack([np.stack([L, M], -1), np.stack([M, N], -1)], -2)
-        with np.errstate(all="ignore"):
-            return b @ np.linalg.inv(self.metric)
+        return b @ self.inverse_metric
 
     @cached_property
     def normal_derivatives(self) -> tuple[np.ndarray, np.ndarray]:
@@ -164,7 +175,7 @@ class SurfaceSample:
         n1, n2 = self.normal_derivatives
         frame = np.stack([self.g1, self.g2], -2)  # rows g_alpha
         # K e = -(n_{,alpha} g^alpha . e); express via dual basis
-        ginv = np.linalg.inv(self.metric)
+        ginv = self.inverse_metric
         dual = np.einsum("...ab,...bi->...ai", ginv, frame)  # rows g^alpha
         dn = np.stack([n1, n2], -2)
         K = -np.einsum("...ai,...aj->...ij", dn, dual)  # K = -n_{,a} (x) g^a

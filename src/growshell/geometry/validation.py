@@ -7,13 +7,18 @@ including the parameter point where it is worst.
 
 from __future__ import annotations
 
-import numpy as np
+import contextlib
+from collections.abc import Iterator
 
-from growshell.errors import DegenerateSurfaceError, NotCurvatureLineNetError, ShellTooThickError
+import numpy as np
+import sympy
+
+from growshell.errors import DegenerateSurfaceError, GrowshellError, NotCurvatureLineNetError, ShellTooThickError
 from growshell.geometry.surface import SurfaceSample
 from growshell.tolerances import TOL
 
 __all__ = [
+    "numeric_failures_as",
     "check_regular",
     "curvature_line_defect",
     "check_curvature_line_net",
@@ -24,6 +29,91 @@ __all__ = [
 
 def _where(sample: SurfaceSample, index) -> str:
     return f"theta = ({sample.theta1[index]:.6g}, {sample.theta2[index]:.6g})"
+
+
+# what NumPy and SymPy raise on data they cannot compute with (a singular matrix, an overflow,
+# a formula SymPy cannot differentiate or simplify); GrowshellError, a ValueError, passes through
+_NUMERIC_FAILURES = (ArithmeticError, np.linalg.LinAlgError, RecursionError, NotImplementedError,
+                     TypeError, ValueError, sympy.polys.polyerrors.BasePolynomialError)
+
+
+@contextlib.contextmanager
+def numeric_failures_as(field: str) -> Iterator[None]:
+    """Turn a numerical failure inside the block into a one-line :class:`DegenerateSurfaceError`.
+
+    ``field`` names the case-file entry whose data the block computes with (e.g.
+    ``"target.position"``); the original exception is chained for ``--debug``.
+    """
+    try:
+        yield
+    except GrowshellError:
+        raise
+    except _NUMERIC_FAILURES as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else ""
+        raise DegenerateSurfaceError(
+            f"{field}: cannot be evaluated numerically ({type(exc).__name__}{': ' + reason if reason else ''})"
+        ) from exc
+
+
+def _check_finite(sample: SurfaceSample, field: str) -> None:
+    """The position and its derivatives finite and real, their sizes within floating point's range."""
+    for name in ("r", "g1", "g2", "r11", "r12", "r22"):
+        values = getattr(sample, name)
+        bad = ~np.all(np.isfinite(values), axis=-1)
+        if bad.any():
+            index = np.unravel_index(np.argmax(bad), bad.shape)
+            what = "the position" if name == "r" else "a derivative"
+            raise DegenerateSurfaceError(
+                f"{field}: {what} is not a finite real number at {_where(sample, index)}"
+            )
+    largest = float(max(np.abs(sample.g1).max(), np.abs(sample.g2).max()))  # no squares: no overflow here
+    if largest > TOL.finite_range or 0 < largest < 1 / TOL.finite_range:
+        raise DegenerateSurfaceError(
+            f"{field}: tangent vectors of size up to {largest:.3g}, outside the range growshell computes with "
+            f"({1 / TOL.finite_range:g} to {TOL.finite_range:g}): rescale the formula")
+    E, F, G = sample.first_fundamental_form
+    bad = ~(np.isfinite(E) & np.isfinite(F) & np.isfinite(G))
+    if bad.any():
+        index = np.unravel_index(np.argmax(bad), bad.shape)
+        raise DegenerateSurfaceError(
+            f"{field}: the first fundamental form overflows (is not finite) at {_where(sample, index)}")
+
+
+def _pole_lines(sample: SurfaceSample, collapsed: list[np.ndarray], field: str) -> np.ndarray:
+    """Points on admissible pole lines, (n1, n2) bool; raise for a collapsed line that is an apex.
+
+    A pole line (say ``theta2 = c`` with ``g1 = 0`` along it) is one point of space.  It is
+    admitted when the other tangent ``g2`` does not vanish there, its neighbouring lines are
+    not collapsed, and the unit tangents ``g2/|g2|`` along the line lie in one plane (the
+    surface has a tangent plane there, as at the poles of a sphere, or a tangent line, as at
+    the apple's): the eigenvalue test of :attr:`Tolerances.pole_tangent_plane`.  At a cone's
+    apex the tangents sweep a cone, and the point is singular.
+    """
+    poles = np.zeros(sample.regularity.shape, bool)
+    for axis, vanishing in enumerate(collapsed):
+        line = np.all(vanishing, axis=axis)  # line[k]: the k-th line across `axis` collapsed
+        other = (sample.g2, sample.g1)[axis]
+        for k in np.flatnonzero(line):
+            if (k > 0 and line[k - 1]) or (k + 1 < line.size and line[k + 1]):
+                continue  # a band of collapsed lines, not a pole: singular below
+            tangents = np.take(other, k, axis=1 - axis)
+            size = np.linalg.norm(tangents, axis=-1)
+            if not np.all(size > 0):
+                continue
+            unit = tangents / size[..., None]
+            spread = float(np.linalg.eigvalsh(unit.T @ unit / len(unit))[0])
+            if spread > TOL.pole_tangent_plane:
+                where = f"theta2 = {sample.theta2[0, k]:.6g}" if axis == 0 else f"theta1 = {sample.theta1[k, 0]:.6g}"
+                raise DegenerateSurfaceError(
+                    f"{field}: singular point at {where}: the coordinate line collapses to a point where the surface "
+                    "has no tangent plane (an apex, as of a cone); only poles with a tangent plane or line are "
+                    "admitted (a surface of revolution meeting its axis smoothly or in a cusp, like the apple): "
+                    "shrink the domain to exclude the point")
+            if axis == 0:
+                poles[:, k] = True
+            else:
+                poles[k, :] = True
+    return poles
 
 
 def check_regular(sample: SurfaceSample, field: str, allow_poles: bool = False) -> np.ndarray:
@@ -41,15 +131,7 @@ def check_regular(sample: SurfaceSample, field: str, allow_poles: bool = False) 
     ndarray of bool, shape S
         True at the points of pole lines (all False without ``allow_poles``).
     """
-    for name in ("r", "g1", "g2", "r11", "r12", "r22"):
-        values = getattr(sample, name)
-        bad = ~np.all(np.isfinite(values), axis=-1)
-        if bad.any():
-            index = np.unravel_index(np.argmax(bad), bad.shape)
-            what = "the position" if name == "r" else "a derivative"
-            raise DegenerateSurfaceError(
-                f"{field}: {what} is not a finite real number at {_where(sample, index)}"
-            )
+    _check_finite(sample, field)
     # a tangent vector that is tiny against its own size elsewhere counts as vanishing
     collapsed = [
         np.linalg.norm(t, axis=-1) <= TOL.regular * max(float(np.linalg.norm(t, axis=-1).max()), 1e-300)
@@ -58,10 +140,7 @@ def check_regular(sample: SurfaceSample, field: str, allow_poles: bool = False) 
     singular = ~(sample.regularity > TOL.regular) | collapsed[0] | collapsed[1]
     poles = np.zeros_like(singular)
     if allow_poles and singular.any() and sample.r.ndim == 3:
-        for axis, vanishing in enumerate(collapsed):
-            # a pole line: the tangent along the line vanishes at every point of the line
-            line = np.all(vanishing, axis=axis, keepdims=True)
-            poles |= np.broadcast_to(line, singular.shape)
+        poles = _pole_lines(sample, collapsed, field)
     remaining = singular & ~poles
     if remaining.any():
         regularity = np.where(poles, np.inf, np.where(singular, -1.0, sample.regularity))

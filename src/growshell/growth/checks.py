@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from growshell.geometry import SurfaceSample
+from growshell.growth.tensor_algebra import frobenius, masked_max, transpose
 
 __all__ = ["metric_check", "stress_free_check", "growth_positivity", "inside_out_fraction"]
 
@@ -28,13 +29,6 @@ def _columns(*vectors: np.ndarray) -> np.ndarray:
     return np.stack(vectors, axis=-1)
 
 
-def _T(a: np.ndarray) -> np.ndarray:
-    return np.swapaxes(a, -1, -2)
-
-
-def _frobenius(a: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.einsum("...ij,...ij->...", a, a))
-
 
 def shell_jacobians(sample: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
     """``(J0, J1)`` with ``d(r + Z n)/d(theta1, theta2, Z) = J0 + Z J1``, each S + (3, 3)."""
@@ -42,11 +36,6 @@ def shell_jacobians(sample: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
     zero = np.zeros_like(sample.n)
     return _columns(sample.g1, sample.g2, sample.n), _columns(n1, n2, zero)
 
-
-def _masked_max(values: np.ndarray, mask: np.ndarray | None) -> float:
-    """Largest value over the points where ``mask`` is True (all points when None)."""
-    values = values if mask is None else values[mask]
-    return float(np.max(values)) if values.size else 0.0
 
 
 def metric_check(
@@ -64,25 +53,25 @@ def metric_check(
     """
     J0, J1 = shell_jacobians(reference)
     K0, K1 = shell_jacobians(target)
-    C0 = _T(G0) @ G0
-    C01 = _T(G0) @ G1
-    C01 = C01 + _T(C01)
-    target0 = _T(K0) @ K0
-    target1 = _T(K0) @ K1
-    target1 = target1 + _T(target1)
-    design0 = _T(J0) @ C0 @ J0
-    cross = _T(J1) @ C0 @ J0
-    design1 = cross + _T(cross) + _T(J0) @ C01 @ J0
-    scale0 = _frobenius(target0)
-    scale1 = _frobenius(target1) + _frobenius(cross) + _frobenius(_T(J0) @ C01 @ J0)
+    C0 = transpose(G0) @ G0
+    C01 = transpose(G0) @ G1
+    C01 = C01 + transpose(C01)
+    target0 = transpose(K0) @ K0
+    target1 = transpose(K0) @ K1
+    target1 = target1 + transpose(target1)
+    design0 = transpose(J0) @ C0 @ J0
+    cross = transpose(J1) @ C0 @ J0
+    design1 = cross + transpose(cross) + transpose(J0) @ C01 @ J0
+    scale0 = frobenius(target0)
+    scale1 = frobenius(target1) + frobenius(cross) + frobenius(transpose(J0) @ C01 @ J0)
     with np.errstate(all="ignore"):
-        r0 = _frobenius(design0 - target0) / scale0
+        r0 = frobenius(design0 - target0) / scale0
     # the first-order residual is measured against the zeroth-order metric times a
     # curvature scale where the first-order terms themselves vanish (flat to flat)
     with np.errstate(all="ignore"):
-        r1 = _frobenius(design1 - target1) / np.maximum(scale1, 1e-12 * scale0)
+        r1 = frobenius(design1 - target1) / np.maximum(scale1, 1e-12 * scale0)
     r0, r1 = np.where(np.isfinite(r0), r0, np.inf), np.where(np.isfinite(r1), r1, np.inf)
-    return {"order0": _masked_max(r0, mask), "order1": _masked_max(r1, mask), "field": np.maximum(r0, r1)}
+    return {"order0": masked_max(r0, mask), "order1": masked_max(r1, mask), "field": np.maximum(r0, r1)}
 
 
 def stress_free_check(
@@ -134,7 +123,7 @@ def stress_free_check(
                 float(np.max(np.abs(k1[keep]))), float(np.max(np.abs(k2[keep]))), 1e-300)
     c0 = np.where(np.isfinite(c0), np.abs(c0), np.inf).max(axis=-1)
     c1 = np.where(np.isfinite(c1), np.abs(c1), np.inf).max(axis=-1)
-    return {"c0": _masked_max(c0, mask), "c1": _masked_max(c1, mask) / scale}
+    return {"c0": masked_max(c0, mask), "c1": masked_max(c1, mask) / scale}
 
 
 def growth_positivity(
@@ -149,7 +138,7 @@ def growth_positivity(
         l0, l1 = values[f"lambda{alpha}_0"], values[f"lambda{alpha}_1"]
         stretch = np.minimum(l0, l0 + thickness * l1)
         stretch = np.where(np.isfinite(stretch), stretch, -np.inf)
-        smallest = min(smallest, -_masked_max(-stretch, mask))
+        smallest = min(smallest, -masked_max(-stretch, mask))
     return smallest
 
 
@@ -171,7 +160,7 @@ def inside_out_fraction(ref: SurfaceSample, tgt: SurfaceSample, mask: np.ndarray
     with the shell on the reference's side, which is what a growth path from the reference
     reaches.  Near 1 for such a design, 0 for a tube grown without turning over.
     """
-    from growshell.growth.curvature_lines import detect_periodic
+    from growshell.growth.change_of_variables import detect_periodic
 
     if ref.r.shape[0] < 3 or not detect_periodic(ref, tgt)[0]:
         return None

@@ -1,7 +1,7 @@
 """The growth tensor of the general case (paper section 3.2, steps 4-7 of section 3.3).
 
 When the target's parametric net is not a net of curvature lines (F != 0 or M != 0) the
-scheme changes variables ``theta -> eta`` (:mod:`growshell.growth.curvature_lines`) so that
+scheme changes variables ``theta -> eta`` (:mod:`growshell.growth.change_of_variables`) so that
 the eta-curves are the lines of curvature of ``x*(eta) = x(theta(eta))``, and splits the
 growth in two steps through the intermediate surface S_i, ``s*(theta) = s(eta(theta))``
 (``Eq:ParaESi1``, ``Eq:ParaESi2``, ``Eq:posiV``).  With ``J^beta_alpha = d eta^beta /
@@ -29,7 +29,7 @@ surface drops out:
     G1 = sum sqrt(E_beta/E_r beta) J^beta_alpha (kappa_alpha - kappa^t_beta) g_beta (x) g^alpha.
 
 Note the two meanings of "G1": the paper's tensor ``G_1`` of ``Eq:G1`` (here
-:func:`intermediate_growth`) and the first-order coefficient ``GrowthDesign.G1``.
+:func:`intermediate_growth`) and the first-order coefficient ``Design.G1``.
 """
 
 from __future__ import annotations
@@ -43,11 +43,12 @@ import numpy as np
 import sympy
 
 from growshell.errors import ChangeOfVariablesError, ShellTooThickError
-from growshell.expressions import THETA
+from growshell.expressions import THETA, Z
 from growshell.geometry import SurfaceSample
-from growshell.geometry.validation import check_regular, check_thickness, curvature_scale
+from growshell.geometry.validation import check_regular, check_thickness, curvature_scale, numeric_failures_as
 from growshell.growth import checks
-from growshell.growth.curvature_lines import (
+from growshell.growth.base_surfaces import BaseSurfaces, sample_surfaces
+from growshell.growth.change_of_variables import (
     AnalyticCoordinates,
     check_coordinates,
     detect_periodic,
@@ -55,7 +56,9 @@ from growshell.growth.curvature_lines import (
     target_in_eta,
 )
 from growshell.growth.symbolic import lambdify_scalar, refine_on_domain, simplify_growth_function
-from growshell.tolerances import TOL
+from growshell.growth.result import CoordinateChange, Design, GeneralSymbolic
+from growshell.growth.tensor_algebra import frobenius, masked_max, outer, transpose
+from growshell.growth.validity import design_warnings, record_warnings, require_passed, validity_margins, verdict
 
 __all__ = ["design_general", "ShellParts", "growth_tensor", "first_order", "deformation_F0",
            "intermediate_growth", "rotation_Q", "qg_residual", "stress_free_general"]
@@ -64,9 +67,6 @@ log = logging.getLogger(__name__)
 
 EXCURSION_WARNING = 0.25  #: leaf excursion beyond Omega_r (fraction of its extent) that is worth a warning
 
-
-def _outer(a, b):
-    return a[..., :, None] * b[..., None, :]
 
 
 def _dual(sample: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
@@ -128,23 +128,23 @@ def growth_tensor(p: ShellParts, Z) -> np.ndarray:
     E_r, kappa, g, g_up, n = p.ref
     _, kappa_s, _, _, _ = p.star
     Z = _z(Z, p.J.shape[:-2])
-    out = _outer(n, n)
+    out = outer(n, n)
     for b in (0, 1):
         grow = (1 + Z * (kappa_s[..., b] - p.kappa_t[..., b])) * np.sqrt(p.E[..., b] / E_r[..., b])
         for a in (0, 1):
             factor = grow * p.J[..., b, a] * (1 - kappa_s[..., b] * Z) / (1 - kappa[..., a] * Z)
-            out = out + factor[..., None, None] * _outer(g[b], g_up[a])
+            out = out + factor[..., None, None] * outer(g[b], g_up[a])
     return out
 
 
 def first_order(p: ShellParts) -> tuple[np.ndarray, np.ndarray]:
     """``(G0, G1)`` with ``G = G0 + Z G1 + O(Z^2)``: value and Z-derivative of ``Eq:GT2`` at Z = 0."""
     E_r, kappa, g, g_up, n = p.ref
-    G0, G1 = _outer(n, n), np.zeros(p.J.shape[:-2] + (3, 3))
+    G0, G1 = outer(n, n), np.zeros(p.J.shape[:-2] + (3, 3))
     for b in (0, 1):
         root = np.sqrt(p.E[..., b] / E_r[..., b])
         for a in (0, 1):
-            basis = _outer(g[b], g_up[a])
+            basis = outer(g[b], g_up[a])
             G0 = G0 + (root * p.J[..., b, a])[..., None, None] * basis
             G1 = G1 + (root * p.J[..., b, a] * (kappa[..., a] - p.kappa_t[..., b]))[..., None, None] * basis
     return G0, G1
@@ -155,11 +155,11 @@ def deformation_F0(p: ShellParts, Z) -> np.ndarray:
     _, kappa, _, g_up, n = p.ref
     _, kappa_s, g_s, _, n_s = p.star
     Z = _z(Z, p.J.shape[:-2])
-    out = _outer(n_s, n)
+    out = outer(n_s, n)
     for b in (0, 1):
         for a in (0, 1):
             factor = p.J[..., b, a] * (1 - kappa_s[..., b] * Z) / (1 - kappa[..., a] * Z)
-            out = out + factor[..., None, None] * _outer(g_s[b], g_up[a])
+            out = out + factor[..., None, None] * outer(g_s[b], g_up[a])
     return out
 
 
@@ -167,10 +167,10 @@ def intermediate_growth(p: ShellParts, Z) -> np.ndarray:
     """``Eq:G1``: the paper's growth tensor G_1 from K_i to K_t, S + (3, 3)."""
     E_s, kappa_s, g_s, g_s_up, n_s = p.star
     Z = _z(Z, p.J.shape[:-2])
-    out = _outer(n_s, n_s)
+    out = outer(n_s, n_s)
     for b in (0, 1):
         factor = (1 + Z * (kappa_s[..., b] - p.kappa_t[..., b])) * np.sqrt(p.E[..., b] / E_s[..., b])
-        out = out + factor[..., None, None] * _outer(g_s[b], g_s_up[b])
+        out = out + factor[..., None, None] * outer(g_s[b], g_s_up[b])
     return out
 
 
@@ -178,20 +178,11 @@ def rotation_Q(p: ShellParts) -> np.ndarray:
     """The rotation of ``Eq:QG``: ``sum ghat_alpha(eta) (x) ghat_alpha(theta) + n(eta) (x) n(theta)``."""
     E_r, _, g, _, n = p.ref
     E_s, _, g_s, _, n_s = p.star
-    out = _outer(n_s, n)
+    out = outer(n_s, n)
     for a in (0, 1):
-        out = out + _outer(g_s[a], g[a]) / np.sqrt(E_s[..., a] * E_r[..., a])[..., None, None]
+        out = out + outer(g_s[a], g[a]) / np.sqrt(E_s[..., a] * E_r[..., a])[..., None, None]
     return out
 
-
-def _frobenius(a):
-    return np.sqrt(np.einsum("...ij,...ij->...", a, a))
-
-
-def _masked_max(values, mask):
-    values = values[mask] if mask is not None else values
-    values = np.where(np.isfinite(values), values, np.inf)
-    return float(values.max()) if values.size else 0.0
 
 
 def qg_residual(p: ShellParts, thickness: float, mask=None) -> dict[str, float]:
@@ -200,9 +191,9 @@ def qg_residual(p: ShellParts, thickness: float, mask=None) -> dict[str, float]:
     worst = 0.0
     for Z in (0.0, 0.5 * thickness, thickness):
         left = intermediate_growth(p, Z) @ deformation_F0(p, Z)
-        worst = max(worst, _masked_max(_frobenius(left - Q @ growth_tensor(p, Z)) / _frobenius(left), mask))
-    orth = _frobenius(np.swapaxes(Q, -1, -2) @ Q - np.eye(3))
-    return {"residual": worst, "Q_orthogonality": _masked_max(orth, mask)}
+        worst = max(worst, masked_max(frobenius(left - Q @ growth_tensor(p, Z)) / frobenius(left), mask))
+    orth = frobenius(np.swapaxes(Q, -1, -2) @ Q - np.eye(3))
+    return {"residual": worst, "Q_orthogonality": masked_max(orth, mask)}
 
 
 def stress_free_general(reference: SurfaceSample, target: SurfaceSample, G0, G1, mask=None) -> dict[str, float]:
@@ -219,12 +210,11 @@ def stress_free_general(reference: SurfaceSample, target: SurfaceSample, G0, G1,
         J0i, G0i = np.linalg.inv(J0), np.linalg.inv(G0)
         A0 = K0 @ J0i @ G0i
         A1 = K1 @ J0i @ G0i - K0 @ J0i @ J1 @ J0i @ G0i - A0 @ G1 @ G0i
-        T = lambda a: np.swapaxes(a, -1, -2)  # noqa: E731
-        C0, C1 = T(A0) @ A0, T(A0) @ A1 + T(A1) @ A0
+        C0, C1 = transpose(A0) @ A0, transpose(A0) @ A1 + transpose(A1) @ A0
     scale = curvature_scale(reference, target)
-    return {"C0_minus_I": _masked_max(_frobenius(C0 - np.eye(3)), mask),
-            "C1": _masked_max(_frobenius(C1), mask) / scale,
-            "min_det_A0": -_masked_max(-np.linalg.det(A0), mask)}
+    return {"C0_minus_I": masked_max(frobenius(C0 - np.eye(3)), mask),
+            "C1": masked_max(frobenius(C1), mask) / scale,
+            "min_det_A0": -masked_max(-np.linalg.det(A0), mask)}
 
 
 def _parts(reference, coords, ref: SurfaceSample, tgt: SurfaceSample, t1, t2, eta_J=None):
@@ -247,23 +237,18 @@ def _exact_callable(reference, target, coords):
     return G_exact
 
 
-def _verdict(values: dict, tol: float = TOL.self_check, keys=None) -> dict:
-    keys = list(values) if keys is None else keys
-    return {**values, "tolerance": tol, "passed": bool(all(values[k] <= tol for k in keys))}
-
-
 def _seam(G0, G1, periodic, scale) -> dict | None:
     """Continuity of G across the seam of each closed theta direction, relative to |G0|."""
     jumps = []
     for axis in (k for k in (0, 1) if periodic[k]):
         first, last = (np.take(G0, i, axis) for i in (0, -1)), (np.take(G1, i, axis) for i in (0, -1))
         (a0, b0), (a1, b1) = first, last
-        jump = np.maximum(_frobenius(a0 - b0), _frobenius(a1 - b1) / scale) / _frobenius(a0)
+        jump = np.maximum(frobenius(a0 - b0), frobenius(a1 - b1) / scale) / frobenius(a0)
         jumps.append(float(np.max(jump)))
-    return _verdict({"max_jump_relative": max(jumps)}) if jumps else None
+    return verdict({"max_jump_relative": max(jumps)}) if jumps else None
 
 
-def design_general(case, grid, timings=None, net_info=None, samples=None, resolution=None, strict=True):
+def design_general(case, grid, timings=None, net_info=None, base=None, resolution=None, strict=True) -> Design:
     """Design the growth tensor of ``case`` by the general scheme (``Eq:GT2``).
 
     Parameters
@@ -273,51 +258,100 @@ def design_general(case, grid, timings=None, net_info=None, samples=None, resolu
     grid : (n1, n2)
     timings, net_info : dict, optional
         Timings so far and the target's F, M defects (from :func:`growshell.growth.design.design`).
-    samples : tuple, optional
-        :func:`growshell.growth.design.sample_surfaces` output, to avoid sampling twice.
+    base : BaseSurfaces, optional
+        :func:`growshell.growth.base_surfaces.sample_surfaces` output, to avoid sampling twice.
     resolution : (n_t, n_xi), optional
         Fixed resolution of the numeric change of variables (convergence studies).
     strict : bool
-        Raise :class:`~growshell.growth.design.SelfCheckError` when a check fails (False:
+        Raise :class:`~growshell.growth.validity.SelfCheckError` when a check fails (False:
         return the design with its failed checks, for convergence studies).
 
     Returns
     -------
-    GrowthDesign
+    Design
         ``scheme = "general"``; ``G0, G1`` (n1, n2, 3, 3) of ``Eq:GT2``; fields ``eta1, eta2``;
         surfaces ``reference, target, intermediate`` (n1, n2, 3); checks ``target_net``,
         ``eta_net`` (F, M of ``x*(eta)``), ``QG`` (``Eq:QG``), ``stress_free`` (``C^(0) - I``,
         ``C^(1)``), ``metric``, ``validity`` (and ``seam`` for a closed direction,
-        ``warnings``); extra ``change_of_variables`` ("analytic" | "numeric"),
-        ``normalisation``, ``coordinates`` (the map: ``(theta1, theta2) -> (eta, J)``),
-        ``coordinates_report``, ``periodic``, ``omega_star`` (eta on the grid: the net of
-        Omega_r*), ``G_exact``, ``metric_field``, and for an analytic map ``symbolic_tensors``,
-        ``G1_functions``, ``G1_text``, ``G1_variables``, ``inverse_map``.
+        ``warnings``); ``change_of_variables`` (:class:`CoordinateChange`), ``G_exact``,
+        ``metric_residual`` and, for an analytic map, ``symbolic_general``.
     """
-    from growshell.growth.design import GrowthDesign, _margins, _require_passed, _warnings, sample_surfaces
-
     timings = {} if timings is None else timings
     start = time.perf_counter()
-    if samples is None:
-        samples = sample_surfaces(case, grid)
+    if base is None:
+        base = sample_surfaces(case, grid)
         timings["geometry"] = time.perf_counter() - start
-    theta1, theta2, reference, target, ref, tgt, poles = samples
-    regular = ~poles
-    T1, T2 = ref.theta1, ref.theta2
+    with numeric_failures_as("target.position"):
+        return _design_general(case, base, timings, net_info or {}, resolution, strict)
+
+
+def _coordinates(case, base: BaseSurfaces, periodic, resolution):
+    """The map theta -> eta: the case's analytic one or integrated lines of curvature."""
+    if case.change_of_variables is not None:
+        return AnalyticCoordinates(case.change_of_variables.eta1, case.change_of_variables.eta2)
+    if base.poles.any():
+        raise ChangeOfVariablesError(
+            "target.position: the target has a pole (a coordinate line collapsed to a point); the numeric "
+            "change of variables needs a regular target: give [change_of_variables] or shrink the domain")
     bounds = (tuple(case.domain.theta1), tuple(case.domain.theta2))
+    return numeric_coordinates(base.target, base.tgt, bounds, periodic, resolution)
+
+
+def _smallest_det(G0, G1, thickness: float, regular) -> float:
+    """Smallest ``det G`` at Z = 0 and Z = 2h; raise :class:`ShellTooThickError` unless positive."""
+    dets = [np.linalg.det(G0 + Z * G1)[regular] for Z in (0.0, thickness)]
+    smallest = float(min(d.min() for d in dets)) if regular.any() else 1.0
+    if not smallest > 0:
+        raise ShellTooThickError(
+            f"shell.thickness: det G(Z) reaches {smallest:.3g} <= 0 for Z in [0, {thickness:g}]: "
+            "the shell is too thick for the target's curvature")
+    return smallest
+
+
+def _general_checks(case, base: BaseSurfaces, parts: ShellParts, G0, G1, net_check, net_info, periodic):
+    """``(checks, metric residual field)`` of a general-case design."""
+    ref, tgt, regular = base.ref, base.tgt, base.regular
+    smallest = _smallest_det(G0, G1, case.thickness, regular)
+    metric = checks.metric_check(ref, tgt, G0, G1, regular)
+    stress = stress_free_general(ref, tgt, G0, G1, regular)
+    result_checks = {
+        "target_net": {**net_info, "curvature_lines": False},
+        "eta_net": verdict({k: net_check[k] for k in ("max_F_relative", "max_M_relative")}),
+        "QG": verdict(qg_residual(parts, case.thickness, regular)),
+        "stress_free": {**verdict({"C0_minus_I": stress["C0_minus_I"], "C1": stress["C1"]}),
+                        "min_det_A0": stress["min_det_A0"]},
+        "metric": verdict({"order0": metric["order0"], "order1": metric["order1"]}),
+        "validity": {"min_det_growth": smallest, "min_jacobian_relative": net_check["min_jacobian_relative"],
+                     **validity_margins(ref, tgt, G0, G1, case.thickness, regular)},
+    }
+    result_checks["stress_free"]["passed"] &= bool(stress["min_det_A0"] > 0)
+    seam = _seam(G0, G1, periodic, curvature_scale(ref, tgt))
+    if seam:
+        result_checks["seam"] = seam
+    return result_checks, metric["field"]
+
+
+def _excursion_warnings(coords, validity: dict) -> list[str]:
+    excursion = getattr(coords, "excursion", (0.0, 0.0))
+    if coords.kind == "numeric":
+        validity["leaf_excursion"] = [float(e) for e in excursion]
+    if max(excursion) <= EXCURSION_WARNING:
+        return []
+    return ["lines of curvature through the domain leave Omega_r before reaching their seed line; the target's "
+            "formula was continued beyond the domain by up to "
+            + ", ".join(f"{100 * e:.3g}% in theta{k + 1}" for k, e in enumerate(excursion) if e > 0)
+            + " of its extent (Omega_r* then involves the target beyond Omega_r)"]
+
+
+def _design_general(case, base: BaseSurfaces, timings: dict, net_info: dict, resolution, strict) -> Design:
+    ref, tgt = base.ref, base.tgt
+    T1, T2 = ref.theta1, ref.theta2
     periodic = detect_periodic(ref, tgt)
     start = time.perf_counter()
-    if case.change_of_variables is not None:
-        coords = AnalyticCoordinates(case.change_of_variables.eta1, case.change_of_variables.eta2)
-    else:
-        if poles.any():
-            raise ChangeOfVariablesError(
-                "target.position: the target has a pole (a coordinate line collapsed to a point); the numeric "
-                "change of variables needs a regular target: give [change_of_variables] or shrink the domain")
-        coords = numeric_coordinates(target, tgt, bounds, periodic, resolution)
+    coords = _coordinates(case, base, periodic, resolution)
     eta, J = coords(T1, T2)
-    net_check = check_coordinates(coords, tgt, eta, J, regular)
-    eta, J, si, parts = _parts(reference, coords, ref, tgt, T1, T2, (eta, J))
+    net_check = check_coordinates(coords, tgt, eta, J, base.regular)
+    eta, J, si, parts = _parts(base.reference, coords, ref, tgt, T1, T2, (eta, J))
     timings["change_of_variables"] = time.perf_counter() - start
     log.info("%s: %s change of variables (%s)", case.name, coords.kind, coords.normalisation)
 
@@ -329,63 +363,25 @@ def design_general(case, grid, timings=None, net_info=None, samples=None, resolu
     timings["numeric"] = time.perf_counter() - start
 
     start = time.perf_counter()
-    dets = [np.linalg.det(G0 + Z * G1)[regular] for Z in (0.0, case.thickness)]
-    smallest = float(min(d.min() for d in dets)) if regular.any() else 1.0
-    if not smallest > 0:
-        raise ShellTooThickError(
-            f"shell.thickness: det G(Z) reaches {smallest:.3g} <= 0 for Z in [0, {case.thickness:g}]: "
-            "the shell is too thick for the target's curvature")
-    metric = checks.metric_check(ref, tgt, G0, G1, regular)
-    stress = stress_free_general(ref, tgt, G0, G1, regular)
-    qg = qg_residual(parts, case.thickness, regular)
-    scale = curvature_scale(ref, tgt)
-    result_checks = {
-        "target_net": {**(net_info or {}), "curvature_lines": False},
-        "eta_net": _verdict({k: net_check[k] for k in ("max_F_relative", "max_M_relative")}),
-        "QG": _verdict(qg),
-        "stress_free": {**_verdict({"C0_minus_I": stress["C0_minus_I"], "C1": stress["C1"]}),
-                        "min_det_A0": stress["min_det_A0"]},
-        "metric": _verdict({"order0": metric["order0"], "order1": metric["order1"]}),
-        "validity": {"min_det_growth": smallest, "min_jacobian_relative": net_check["min_jacobian_relative"],
-                     **_margins(ref, tgt, case.thickness, regular)},
-    }
-    result_checks["stress_free"]["passed"] &= bool(stress["min_det_A0"] > 0)
-    seam = _seam(G0, G1, periodic, scale)
-    if seam:
-        result_checks["seam"] = seam
+    result_checks, metric_residual = _general_checks(case, base, parts, G0, G1, net_check, net_info, periodic)
     timings["checks"] = time.perf_counter() - start
-    warnings = _warnings(result_checks["validity"], theta1, theta2, poles)
-    excursion = getattr(coords, "excursion", (0.0, 0.0))
-    if coords.kind == "numeric":
-        result_checks["validity"]["leaf_excursion"] = [float(e) for e in excursion]
-    if max(excursion) > EXCURSION_WARNING:
-        warnings.append(
-            "lines of curvature through the domain leave Omega_r before reaching their seed line; the target's "
-            "formula was continued beyond the domain by up to "
-            + ", ".join(f"{100 * e:.3g}% in theta{k + 1}" for k, e in enumerate(excursion) if e > 0)
-            + " of its extent (Omega_r* then involves the target beyond Omega_r)")
-    if warnings:
-        result_checks["warnings"] = warnings
-        for w in warnings:
-            log.warning("%s: %s", case.name, w)
-    extra = {
-        "change_of_variables": coords.kind, "normalisation": coords.normalisation, "coordinates": coords,
-        "coordinates_report": coords.report, "periodic": list(periodic),
-        "omega_star": {"eta1": eta[..., 0], "eta2": eta[..., 1]},
-        "G_exact": _exact_callable(reference, target, coords), "metric_field": metric["field"],
-    }
+    warnings = design_warnings(result_checks["validity"], base.theta1, base.theta2, base.poles, case.thickness)
+    record_warnings(case.name, result_checks, warnings + _excursion_warnings(coords, result_checks["validity"]))
+    symbolic = None
     if coords.kind == "analytic":
         start = time.perf_counter()
-        extra.update(symbolic_general(reference, target, coords, (T1, T2), eta))
+        symbolic = symbolic_general(base.reference, base.target, coords, (T1, T2), eta)
         timings["symbolic"] = time.perf_counter() - start
-    result = GrowthDesign(
-        case=case, scheme="general", theta1=theta1, theta2=theta2, G0=G0, G1=G1,
+    if strict:
+        require_passed(result_checks)
+    return Design(
+        case=case, scheme="general", theta1=base.theta1, theta2=base.theta2, G0=G0, G1=G1,
         fields={"eta1": eta[..., 0], "eta2": eta[..., 1]},
         surfaces={"reference": ref.r, "target": tgt.r, "intermediate": si.r}, checks=result_checks,
-        timings=timings, reference=reference, target=target, extra=extra)
-    if strict:
-        _require_passed(result)
-    return result
+        timings=timings, reference=base.reference, target=base.target, metric_residual=metric_residual,
+        change_of_variables=CoordinateChange(coords.kind, coords.normalisation, coords, coords.report,
+                                             tuple(bool(p) for p in periodic)),
+        symbolic_general=symbolic, G_exact=_exact_callable(base.reference, base.target, coords))
 
 
 ETA1, ETA2 = sympy.Symbol("eta1", real=True), sympy.Symbol("eta2", real=True)
@@ -449,20 +445,13 @@ def _verify_inverse(eta1, eta2, inverse, samples) -> bool:
     return bool(np.all(np.abs(back[0] - t1) <= 1e-9 * scale) and np.all(np.abs(back[1] - t2) <= 1e-9 * scale))
 
 
-def symbolic_general(reference, target, coords: AnalyticCoordinates, samples, eta_grid) -> dict:
-    """Symbolic results of the general case for an analytic map.
+def symbolic_general(reference, target, coords: AnalyticCoordinates, samples, eta_grid) -> GeneralSymbolic:
+    """Symbolic results of the general case for an analytic map (:class:`GeneralSymbolic`).
 
-    Returns
-    -------
-    dict
-        ``symbolic_tensors``: Cartesian ``(G0, G1)`` 3x3 Matrices in theta1, theta2 (first
-        order of ``Eq:GT2``); ``G1_functions``: the growth functions of the paper's G_1
-        (``Eq:G1``, printed as ``Eq:G1e1``), ``{"g1(eta) (x) g^1(eta)": ..., "g2(eta) (x)
-        g^2(eta)": ...}`` in ``eta1, eta2`` (real symbols) and Z, or in theta where the map
-        could not be inverted; ``G1_text``; ``G1_variables`` ("eta" or "theta").
+    The tensors are the first order of ``Eq:GT2``; the G_1 functions (``Eq:G1``, printed as
+    ``Eq:G1e1``) are in ``eta1, eta2`` (real symbols) and Z, or in theta where the map could
+    not be inverted.
     """
-    from growshell.growth.special import Z
-
     simp = lambda e: simplify_growth_function(e, samples)  # noqa: E731
     J = coords.jacobian_symbolic
     Jinv = J.inv().applyfunc(sympy.cancel)
@@ -501,6 +490,6 @@ def symbolic_general(reference, target, coords: AnalyticCoordinates, samples, et
         functions[f"g{b + 1}(eta) (x) g^{b + 1}(eta)"] = ratio + Z * ratio * tidy(star_k - kt_b)
     names = list(functions)
     text = " + ".join(f"[{sympy.sstr(functions[k])}] {k}" for k in names) + " + n(eta) (x) n(eta)"
-    return {"symbolic_tensors": (G0, G1), "G1_functions": functions, "G1_text": "G_1 = " + text,
-            "G1_variables": "eta" if inverse is not None else "theta",
-            "inverse_map": None if inverse is None else {str(k): v for k, v in inverse.items()}}
+    return GeneralSymbolic(tensors=(G0, G1), G1_functions=functions, G1_text="G_1 = " + text,
+                           G1_variables="eta" if inverse is not None else "theta",
+                           inverse_map=None if inverse is None else {str(k): v for k, v in inverse.items()})

@@ -25,13 +25,12 @@ from functools import cached_property
 import numpy as np
 import sympy
 
+from growshell.expressions import Z
 from growshell.geometry import ParametricSurface, SurfaceSample
 from growshell.growth.symbolic import evaluate_with_limits, lambdify_scalar, simplify_growth_function
+from growshell.growth.tensor_algebra import outer
 
-__all__ = ["GrowthFunctions", "growth_functions", "growth_tensor_special", "Z"]
-
-Z = sympy.Symbol("Z", real=True)
-"""The thickness coordinate, ``0 <= Z <= 2h`` (``Eq:2``)."""
+__all__ = ["GrowthFunctions", "growth_functions", "growth_tensor_special", "growth_tensor_special_symbolic"]
 
 NAMES = ("lambda1_0", "lambda1_1", "lambda2_0", "lambda2_1")
 
@@ -97,9 +96,6 @@ def growth_functions(
     return GrowthFunctions(**{k: simplify_growth_function(v, samples) for k, v in raw.items()})
 
 
-def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[..., :, None] * b[..., None, :]
-
 
 def growth_tensor_special(
     reference: SurfaceSample, values: dict[str, np.ndarray]
@@ -116,7 +112,7 @@ def growth_tensor_special(
     E_r, _, G_r = reference.first_fundamental_form
     e1 = reference.g1 / np.sqrt(E_r)[..., None]
     e2 = reference.g2 / np.sqrt(G_r)[..., None]
-    P1, P2, Pn = _outer(e1, e1), _outer(e2, e2), _outer(reference.n, reference.n)
+    P1, P2, Pn = outer(e1, e1), outer(e2, e2), outer(reference.n, reference.n)
     s1, s2 = np.sqrt(E_r)[..., None, None], np.sqrt(G_r)[..., None, None]
     G0 = values["lambda1_0"][..., None, None] / s1 * P1 + values["lambda2_0"][..., None, None] / s2 * P2 + Pn
     G1 = values["lambda1_1"][..., None, None] / s1 * P1 + values["lambda2_1"][..., None, None] / s2 * P2

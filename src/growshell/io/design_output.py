@@ -1,4 +1,4 @@
-"""Write a :class:`~growshell.growth.design.GrowthDesign` into an output directory.
+"""Write a :class:`~growshell.growth.result.Design` into an output directory.
 
 Files (the contract with users' scripts is described in the README, "Outputs"):
 
@@ -8,6 +8,8 @@ Files (the contract with users' scripts is described in the README, "Outputs"):
   the general case);
 - ``summary.json``: case, scheme, symbolic growth functions (text and LaTeX), checks,
   timings, files;
+- ``case.toml``: the case file's text (``Case.text``), so that ``Design.read`` gets the
+  case back;
 - ``base_surfaces.vtu``: reference, target (and intermediate) base surfaces with the
   growth fields as point data, for ParaView;
 - ``abaqus/``: per-component tables of ``G0`` and ``G1`` in the reference's orthonormal
@@ -18,8 +20,10 @@ Files (the contract with users' scripts is described in the README, "Outputs"):
 
 from __future__ import annotations
 
+import json
 import logging
 import platform
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +33,7 @@ from growshell import __version__
 from growshell.io.tables import write_grid_tables, write_growth_table, write_json
 from growshell.io.vtk import write_surfaces_vtu
 
-__all__ = ["write_design", "design_summary", "reference_frame_components"]
+__all__ = ["write_design", "design_summary", "reference_frame_components", "case_toml"]
 
 log = logging.getLogger(__name__)
 
@@ -61,11 +65,12 @@ def design_summary(design, files: list[str]) -> dict:
         functions["lambda1"] = _expression_entry(design.functions.lambda1)
         functions["lambda2"] = _expression_entry(design.functions.lambda2)
     # general case with an analytic map: the growth functions of G_1 (Eq:G1, as Eq:G1e1)
-    for name, expr in design.extra.get("G1_functions", {}).items():
-        functions[f"G1: {name}"] = _expression_entry(expr)
-    if "G1_text" in design.extra:
-        functions["G1"] = {"text": design.extra["G1_text"],
-                           "variables": design.extra.get("G1_variables", "eta")}
+    general = design.symbolic_general
+    if general is not None:
+        for name, expr in general.G1_functions.items():
+            functions[f"G1: {name}"] = _expression_entry(expr)
+        functions["G1"] = {"text": general.G1_text, "variables": general.G1_variables}
+    eta_map = design.change_of_variables
     return {
         "growshell_version": __version__,
         "python": platform.python_version(),
@@ -73,8 +78,8 @@ def design_summary(design, files: list[str]) -> dict:
         "source": str(case.source),
         "scheme": design.scheme,
         "equation": "Eq:GT1" if design.scheme == "special" else "Eq:GT2",
-        "change_of_variables": design.extra.get("change_of_variables"),
-        "eta_normalisation": design.extra.get("normalisation"),
+        "change_of_variables": None if eta_map is None else eta_map.kind,
+        "eta_normalisation": None if eta_map is None else eta_map.normalisation,
         "grid": [int(design.theta1.size), int(design.theta2.size)],
         "domain": {"theta1": [float(v) for v in case.domain.theta1],
                    "theta2": [float(v) for v in case.domain.theta2]},
@@ -116,9 +121,9 @@ def _figures(design, directory: Path) -> list[str]:
     surfaces = {nice.get(k, k): v for k, v in design.surfaces.items()}
     plot.plot_surfaces_3d(directory / "surfaces.png", surfaces, title=f"{case.name}: base surfaces")
     written.append("surfaces.png")
-    if "metric_field" in design.extra:
+    if design.metric_residual is not None:
         plot.plot_check_residuals(directory / "check_residuals.png", design.theta1, design.theta2,
-                                  {"metric check residual": design.extra["metric_field"]},
+                                  {"metric check residual": design.metric_residual},
                                   title=f"{case.name}: G^T G vs target shell metric")
         written.append("check_residuals.png")
     if "eta1" in design.fields:
@@ -129,10 +134,43 @@ def _figures(design, directory: Path) -> list[str]:
     return written
 
 
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    return json.dumps(value if isinstance(value, str) else sympy.sstr(value))
+
+
+def case_toml(case) -> str:
+    """The text of a case file for ``case``: its own text where that parses to ``case``
+    (comments kept), else one written from its fields (a case changed after parsing)."""
+    from growshell.case import parse_case
+
+    if case.text and parse_case(case.text, case.source) == case:
+        return case.text
+    lines = [f"name = {_toml_value(case.name)}", "", "[domain]"]
+    lines += [f"{k} = {_toml_value(getattr(case.domain, k + '_exact'))}" for k in ("theta1", "theta2")]
+    lines += ["", "[reference]", f"position = {_toml_value(case.reference)}",
+              "", "[target]", f"position = {_toml_value(case.target)}",
+              "", "[shell]", f"thickness = {case.thickness!r}"]
+    if case.change_of_variables is not None:
+        lines += ["", "[change_of_variables]"]
+        lines += [f"{k} = {_toml_value(getattr(case.change_of_variables, k))}" for k in ("eta1", "eta2")]
+    if case.simulation is not None:
+        lines += ["", "[simulation]"]
+        lines += [f"{f.name} = {_toml_value(getattr(case.simulation, f.name))}" for f in fields(case.simulation)
+                  if getattr(case.simulation, f.name) is not None]
+    return "\n".join(lines) + "\n"
+
+
 def write_design(design, directory: Path, figures: bool = True) -> dict:
     """Write all design outputs into ``directory`` (which must exist); return the summary."""
     directory = Path(directory)
-    files = ["growth.csv", "growth.npz", "base_surfaces.vtu", "summary.json"]
+    files = ["growth.csv", "growth.npz", "base_surfaces.vtu", "summary.json", "case.toml"]
+    (directory / "case.toml").write_text(case_toml(design.case), encoding="utf-8")
     write_growth_table(directory / "growth.csv", directory / "growth.npz", design.theta1,
                        design.theta2, design.G0, design.G1, design.fields)
     point_data = {"G0": design.G0, "G1": design.G1, **design.fields}

@@ -67,7 +67,7 @@ import sympy
 
 from growshell.errors import ChangeOfVariablesError, UmbilicPointError
 from growshell.expressions import THETA
-from growshell.geometry.curvature_lines import (
+from growshell.geometry.curvature_line_integration import (
     MAX_NODES,
     TAIL,
     TRANSVERSAL,

@@ -6,7 +6,7 @@ detection (:func:`umbilic_cells`), a fused evaluator of the derivatives
 ``s = phi(t, xi)`` of one principal family as a spectral interpolant with its exact inverse
 (:class:`LeafFan`), and the vectorised DOP853 integration of leaves (:class:`LeafSystem`).
 How these build the curvature-line coordinates eta of the paper's section 3.2 is described
-in :mod:`growshell.growth.curvature_lines`.
+in :mod:`growshell.growth.change_of_variables`.
 """
 
 from __future__ import annotations

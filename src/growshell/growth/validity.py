@@ -1,0 +1,165 @@
+"""What both schemes report about a finished design: validity margins, warnings, verdicts.
+
+- :func:`principal_growth_stretches`: the dimensionless stretches of the growth, the
+  singular values of the in-plane part ``G - n (x) n`` of ``G = G0 + Z G1`` (lengths of
+  reference line elements after growth over before; the paper's ``lambda_alpha`` of
+  ``Eq:GF1`` are lengths, ``lambda_alpha / sqrt(E_r alpha)`` in the special case);
+- :func:`validity_margins`: regularity, thickness factors ``1 - kappa Z``, thinness
+  ``2h max|kappa|``, the share turned inside out, the principal stretches;
+- :func:`design_warnings`: the conditions worth a user's attention that do not invalidate
+  the design (poles, thick shells, folds of the target shell, inside-out shells);
+- :func:`verdict` and :func:`require_passed` for the self-checks.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from growshell.errors import GrowshellError
+from growshell.geometry import SurfaceSample
+from growshell.growth import checks
+from growshell.growth.tensor_algebra import outer
+from growshell.tolerances import TOL
+
+__all__ = ["SelfCheckError", "principal_growth_stretches", "validity_margins", "design_warnings", "verdict",
+           "require_passed", "record_warnings", "INSIDE_OUT_WARNING", "INSIDE_OUT_WHOLE", "STRETCH_DEFINITION"]
+
+# share of a closed shell turned inside out above which the design warns (checks.inside_out_fraction),
+# and above which it advises reversing the target's orientation (the shell turned over as a whole)
+INSIDE_OUT_WARNING = 0.05
+INSIDE_OUT_WHOLE = 0.9
+
+log = logging.getLogger(__name__)
+
+STRETCH_DEFINITION = ("principal growth stretches: singular values of G - n (x) n at Z (dimensionless, "
+                      "length of a reference line element after growth over its length before)")
+
+
+class SelfCheckError(GrowshellError):
+    """A built-in check of a finished design exceeds its tolerance."""
+
+
+def principal_growth_stretches(G: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(largest, smallest)`` in-plane growth stretch of ``G`` S + (3, 3), each shape S.
+
+    ``n`` (S + (3,)) is the reference normal: both schemes have ``G n = n`` and
+    ``n^T G = n^T`` (``Eq:GT1``, ``Eq:GT2``), so the singular values of ``G - n (x) n`` are
+    the two in-plane stretches and 0.
+    """
+    with np.errstate(all="ignore"):
+        values = np.linalg.svd(np.nan_to_num(G - outer(n, n), nan=np.inf), compute_uv=False)
+    return values[..., 0], values[..., 1]
+
+
+def _stretch_range(G0, G1, n, thickness: float, regular: np.ndarray) -> dict[str, dict[str, float]]:
+    lows, highs = {}, {}
+    for label, Zvalue in (("Z=0", 0.0), ("Z=2h", thickness)):
+        high, low = principal_growth_stretches(G0 + Zvalue * G1, n)
+        lows[label], highs[label] = float(np.min(low[regular])), float(np.max(high[regular]))
+    return {"principal_growth_stretch_min": lows, "principal_growth_stretch_max": highs}
+
+
+def _thinness(sample: SurfaceSample, thickness: float, mask=None) -> tuple[float, str]:
+    """``2h max|kappa|`` over the sample (poles excluded: small for a thin shell) and where."""
+    k1, k2 = sample.principal_curvatures
+    with np.errstate(all="ignore"):
+        curvature = np.maximum(np.abs(k1), np.abs(k2))
+    keep = np.isfinite(curvature) & (True if mask is None else mask)
+    if not keep.any():
+        return 0.0, ""
+    index = np.unravel_index(np.argmax(np.where(keep, curvature, -np.inf)), curvature.shape)
+    return float(thickness * curvature[index]), f"theta = ({sample.theta1[index]:.6g}, {sample.theta2[index]:.6g})"
+
+
+def _thinness_entries(ref: SurfaceSample, tgt: SurfaceSample, thickness: float, regular) -> dict:
+    (r, r_at), (t, t_at) = _thinness(ref, thickness), _thinness(tgt, thickness, regular)
+    return {"thickness_curvature_reference": r, "thickness_curvature_reference_at": r_at,
+            "thickness_curvature_target": t, "thickness_curvature_target_at": t_at}
+
+
+def validity_margins(ref: SurfaceSample, tgt: SurfaceSample, G0: np.ndarray, G1: np.ndarray,
+                     thickness: float, regular: np.ndarray) -> dict:
+    """The JSON-ready validity margins of a design on the grid (poles excluded via ``regular``)."""
+    E_r, _, G_r = ref.first_fundamental_form
+    L_r, _, N_r = ref.second_fundamental_form
+    k1, k2 = tgt.principal_curvatures
+    target_factor = np.minimum(1 - thickness * k1, 1 - thickness * k2)[regular]
+    return {
+        **_stretch_range(G0, G1, ref.n, thickness, regular),
+        "principal_growth_stretch_definition": STRETCH_DEFINITION,
+        "min_regularity_reference": float(ref.regularity.min()),
+        "min_regularity_target": float(tgt.regularity[regular].min()),
+        "min_thickness_factor_reference": float(
+            np.min(np.minimum(1 - thickness * L_r / E_r, 1 - thickness * N_r / G_r))),
+        "min_thickness_factor_target": float(target_factor.min()),
+        **_thinness_entries(ref, tgt, thickness, regular),
+        "inside_out_fraction": checks.inside_out_fraction(ref, tgt, regular),
+    }
+
+
+def _pole_warnings(theta1, theta2, poles: np.ndarray) -> list[str]:
+    out = []
+    for name, lines in (("theta2", theta2[np.all(poles, axis=0)]), ("theta1", theta1[np.all(poles, axis=1)])):
+        if lines.size:
+            out.append(f"target has a pole (a coordinate line collapsed to a point) at {name} = "
+                       + ", ".join(f"{v:.6g}" for v in lines)
+                       + "; the growth degenerates there (lambda = 0) and the checks skip it")
+    return out
+
+
+def _thick_shell_warning(validity: dict, thickness: float) -> list[str]:
+    surface = max(("reference", "target"), key=lambda name: validity[f"thickness_curvature_{name}"])
+    worst = validity[f"thickness_curvature_{surface}"]
+    if worst <= TOL.thin_shell:
+        return []
+    return [f"shell.thickness: 2h max|kappa| = {worst:.3g} for the {surface} at "
+            f"{validity[f'thickness_curvature_{surface}_at']} (2h = {thickness:g}, radius of curvature "
+            f"{thickness / worst:.3g}) exceeds {TOL.thin_shell:g}: the shell is not thin there, and the design, "
+            "first order in Z (G = G0 + Z G1 + O(Z^2)), is stress-free only approximately"]
+
+
+def _inside_out_warning(flipped: float | None) -> list[str]:
+    if flipped is None or flipped <= INSIDE_OUT_WARNING:
+        return []
+    text = (f"target.position: the target's normal x,1 x x,2 points to the other side of its theta1-loops "
+            f"than the reference's on {100 * flipped:.0f}% of the surface: there the designed shell is the "
+            "reference turned inside out. Growth from the reference keeps the shell's side and may reach "
+            "another surface with the same metric instead")
+    if flipped > INSIDE_OUT_WHOLE:
+        text += (" (for a target turned over as a whole: its mirror image); reversing the target's orientation "
+                 "(e.g. theta1 -> -theta1) puts the shell on the reference's side")
+    return [text]
+
+
+def design_warnings(validity: dict, theta1, theta2, poles: np.ndarray, thickness: float) -> list[str]:
+    """Conditions worth a user's attention that do not invalidate the design."""
+    out = _pole_warnings(theta1, theta2, poles) + _thick_shell_warning(validity, thickness)
+    if validity["min_thickness_factor_target"] <= 0:
+        out.append("the target shell x + Z n_t folds over itself within Z <= 2h "
+                   f"(min 1 - kappa_t Z = {validity['min_thickness_factor_target']:.3g}): "
+                   "the target is more curved than the shell is thin somewhere")
+    return out + _inside_out_warning(validity.get("inside_out_fraction"))
+
+
+def verdict(residuals: dict, tol: float = TOL.self_check, keys=None) -> dict:
+    """``residuals`` with the tolerance and ``passed`` (all of ``keys``, default all, within ``tol``)."""
+    keys = list(residuals) if keys is None else keys
+    return {**residuals, "tolerance": tol, "passed": bool(all(residuals[k] <= tol for k in keys))}
+
+
+def require_passed(design_checks: dict) -> None:
+    """Raise :class:`SelfCheckError` for the first failed check of ``design_checks``."""
+    for name, check in design_checks.items():
+        if isinstance(check, dict) and not check.get("passed", True):
+            worst = {k: v for k, v in check.items() if isinstance(v, float)}
+            raise SelfCheckError(f"self-check '{name}' failed: {worst} exceeds {TOL.self_check:g}")
+
+
+def record_warnings(name: str, design_checks: dict, warnings: list[str]) -> None:
+    """Put ``warnings`` into ``design_checks["warnings"]`` and log each (``name``: the case's)."""
+    if warnings:
+        design_checks["warnings"] = warnings
+        for w in warnings:
+            log.warning("%s: %s", name, w)
