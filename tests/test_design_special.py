@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from importlib import resources
 
 import numpy as np
@@ -11,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from growshell.case import parse_case
-from growshell.errors import NotCurvatureLineNetError, ShellTooThickError
+from growshell.errors import DegenerateSurfaceError, GrowshellError, NotCurvatureLineNetError, ShellTooThickError
 from growshell.expressions import THETA2 as t2
 from growshell.growth import Z
 from growshell.growth.design import design
@@ -159,18 +160,43 @@ def test_random_surfaces_of_revolution_match_eq_gfrevo(a, b, c, d):
     assert result.checks["metric"]["order0"] < 1e-12 and result.checks["metric"]["order1"] < 1e-10
 
 
+TORUS = ["(3 + cos(theta2))*cos(theta1)", "(3 + cos(theta2))*sin(theta1)", "sin(theta2)"]
+CYLINDER = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
+
+
+@functools.lru_cache(maxsize=None)
+def _cylinder_to_torus():
+    return design(parse_case(case_text(CYLINDER, TORUS, theta1=(0.0, 3.0), theta2=(0.0, 3.0))), grid=(9, 9))
+
+
 @settings(max_examples=4, deadline=None)
 @given(q=st.tuples(*[st.integers(-2, 2)] * 4).filter(any), shift=st.tuples(*[st.integers(-3, 3)] * 3))
 def test_rigid_motion_of_the_target_leaves_the_growth_tensor_unchanged(q, shift):
     Q = _rotation_from_quaternion(q)
-    base = ["(3 + cos(theta2))*cos(theta1)", "(3 + cos(theta2))*sin(theta1)", "sin(theta2)"]
-    moved = [" + ".join(f"({Q[i, j]})*({base[j]})" for j in range(3)) + f" + ({shift[i]})" for i in range(3)]
-    reference = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
-    kwargs = dict(theta1=(0.0, 3.0), theta2=(0.0, 3.0))
-    d0 = design(parse_case(case_text(reference, base, **kwargs)), grid=(9, 9))
-    d1 = design(parse_case(case_text(reference, moved, **kwargs)), grid=(9, 9))
+    moved = [" + ".join(f"({Q[i, j]})*({TORUS[j]})" for j in range(3)) + f" + ({shift[i]})" for i in range(3)]
+    d0 = _cylinder_to_torus()
+    d1 = design(parse_case(case_text(CYLINDER, moved, theta1=(0.0, 3.0), theta2=(0.0, 3.0))), grid=(9, 9))
     assert np.allclose(d0.G0, d1.G0, atol=1e-11) and np.allclose(d0.G1, d1.G1, atol=1e-10)
-    assert d1.checks["metric"]["order1"] < 1e-9
+    assert d1.passed and d1.checks["metric"]["order1"] < 1e-9
+    for key in ("principal_growth_stretch_min", "principal_growth_stretch_max"):
+        for Zkey in ("Z=0", "Z=2h"):
+            assert d1.checks["validity"][key][Zkey] == pytest.approx(d0.checks["validity"][key][Zkey], rel=1e-12)
+
+
+@settings(max_examples=3, deadline=None)
+@given(q=st.tuples(*[st.integers(-2, 2)] * 4).filter(any), shift=st.tuples(*[st.integers(-3, 3)] * 3))
+def test_rigid_motion_of_the_reference_rotates_the_growth_tensor(q, shift):
+    """Moving the reference by x -> Q x + c gives Q G Q^T: the same stretches, the metric check passing."""
+    Q = _rotation_from_quaternion(q)
+    moved = [" + ".join(f"({Q[i, j]})*({CYLINDER[j]})" for j in range(3)) + f" + ({shift[i]})" for i in range(3)]
+    d0 = _cylinder_to_torus()
+    d1 = design(parse_case(case_text(moved, TORUS, theta1=(0.0, 3.0), theta2=(0.0, 3.0))), grid=(9, 9))
+    Qn = np.array(Q, dtype=float)
+    np.testing.assert_allclose(d1.G0, Qn @ d0.G0 @ Qn.T, atol=1e-11)
+    np.testing.assert_allclose(d1.G1, Qn @ d0.G1 @ Qn.T, atol=1e-10)
+    assert d1.passed and d1.checks["metric"]["order1"] < 1e-9
+    for key in ("principal_growth_stretch_min", "principal_growth_stretch_max"):
+        assert d1.checks["validity"][key] == pytest.approx(d0.checks["validity"][key], rel=1e-12)
 
 
 # where a surface of revolution about the cylinder's axis has n = e_phi x t pointing towards the
@@ -200,3 +226,67 @@ def test_inside_out_fraction_of_an_everted_cylinder():
     assert any("reversing the target's orientation" in w for w in result.checks["warnings"])
     kept = design(parse_case(text.replace("-2*sin", "2*sin"), source="kept.toml"), grid=(41, 11))
     assert kept.checks["validity"]["inside_out_fraction"] == 0.0
+
+
+def test_principal_growth_stretches_are_the_papers_lambda_over_the_reference_metric(paper_design):
+    """Dimensionless stretches lambda_alpha / sqrt(E_r alpha) (cylinder R0 = 4: E_r = 16, G_r = 1)
+    of the printed Eq:ExampleSphere to Eq:ExampleApple, away from the apple's pole."""
+    name, result = paper_design
+    T2 = result.grid[1]
+    regular = ~np.isclose(T2, 2.0) if name == "apple" else np.ones(T2.shape, bool)
+    validity = result.checks["validity"]
+    for Zkey, Zvalue in (("Z=0", 0.0), ("Z=2h", 0.02)):
+        stretches = [sympy.lambdify(t2, lam.subs(Z, Zvalue) / root)(T2) * np.ones(T2.shape)
+                     for lam, root in zip(PAPER[name], (4, 1))]
+        assert validity["principal_growth_stretch_min"][Zkey] == pytest.approx(
+            min(float(np.min(s[regular])) for s in stretches), rel=1e-10)
+        assert validity["principal_growth_stretch_max"][Zkey] == pytest.approx(
+            max(float(np.max(s[regular])) for s in stretches), rel=1e-10)
+    if name == "sweet-melon":  # the parallels at theta2 = 0, 4 shrink to 2 cos(9 pi/20) = 0.3129 (not 1.25)
+        assert validity["principal_growth_stretch_min"]["Z=0"] == pytest.approx(2 * np.cos(9 * np.pi / 20), rel=1e-12)
+
+
+def test_the_apples_pole_is_admitted_with_a_warning(paper_design, caplog):
+    name, result = paper_design
+    poles = [w for w in result.warnings if "pole" in w]
+    if name != "apple":
+        assert not poles
+        return
+    assert poles == ["target has a pole (a coordinate line collapsed to a point) at theta2 = 2; the growth "
+                     "degenerates there (lambda = 0) and the checks skip it"]
+    assert result.passed
+
+
+def test_a_cone_apex_in_the_domain_is_one_error_line_naming_the_target_and_where():
+    cone = ["theta2*cos(theta1)", "theta2*sin(theta1)", "theta2"]
+    text = case_text(CYLINDER, cone, theta1=(0.0, "2*pi"), theta2=(0.0, 4.0))
+    with pytest.raises(DegenerateSurfaceError, match=r"^cone.toml: target.position: singular point at theta2 = 0: "):
+        design(parse_case(text, source="cone.toml"), grid=(21, 21))
+
+
+def test_a_thick_shell_is_warned_about(caplog):
+    radius2 = ["2*cos(theta1)", "2*sin(theta1)", "theta2"]
+    thick = design(parse_case(case_text(radius2, radius2, thickness=3)), grid=(9, 9))
+    expected = "shell.thickness: 2h max|kappa| = 1.5 for the reference at theta = ("
+    assert thick.passed and [w[:len(expected)] for w in thick.warnings] == [expected]
+    assert any(r.levelname == "WARNING" and expected in r.getMessage() for r in caplog.records)
+    thin = design(parse_case(case_text(radius2, radius2, thickness=0.19)), grid=(9, 9))
+    assert thin.warnings == [] and thin.checks["validity"]["thickness_curvature_reference"] == pytest.approx(0.095)
+
+
+@pytest.mark.parametrize("target, field", [
+    (["exp(exp(theta1))*cos(theta1)", "4*sin(theta1)", "theta2"], "target.position"),
+    (["1e300*cos(theta1)", "1e300*sin(theta1)", "1e300*theta2"], "target.position"),
+    (["1e-300*cos(theta1)", "1e-300*sin(theta1)", "1e-300*theta2"], "target.position"),
+    (["1", "2", "3"], "target.position"),
+    (["theta1", "theta1", "theta1"], "target.position"),
+    (["sqrt(theta2 - 2)*cos(theta1)", "sqrt(theta2 - 2)*sin(theta1)", "theta2"], "target.position"),
+    (["log(theta1 - theta1)", "4*sin(theta1)", "theta2"], "target.position[0]"),
+    (["asin(5)", "4*sin(theta1)", "theta2"], "target.position[0]"),
+    (["1/0 + theta1", "4*sin(theta1)", "theta2"], "target.position[0]"),
+])
+def test_data_numpy_cannot_compute_with_is_one_error_line_naming_the_field(target, field):
+    with pytest.raises(GrowshellError) as caught:
+        design(parse_case(case_text(CYLINDER, target, theta1=(0.0, "2*pi")), source="c.toml"), grid=(9, 9))
+    message = str(caught.value)
+    assert message.startswith(f"c.toml: {field}: ") and "\n" not in message

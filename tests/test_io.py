@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -241,3 +242,85 @@ def test_vtu_rejects_mismatched_grids(tmp_path):
         write_surfaces_vtu(tmp_path / "x.vtu", {"a": cyl, "b": cyl[:, :3]}, {})
     with pytest.raises(ValueError, match="reserved"):
         write_surfaces_vtu(tmp_path / "x.vtu", {"a": cyl}, {"surface_id": cyl[..., 0]})
+
+
+# --------------------------------------------------------------------------- design directories
+FRUSTUM = '''name = "frustum"  # a comment that case.toml keeps
+[domain]
+theta1 = [0.0, "pi"]
+theta2 = [0.0, 4.0]
+[reference]
+position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
+[target]
+position = ["(2 + theta2/4)*cos(theta1)", "(2 + theta2/4)*sin(theta1)", "theta2"]
+[shell]
+thickness = 0.02
+'''
+
+
+@pytest.fixture(scope="module")
+def saved_design(tmp_path_factory):
+    from growshell.case import parse_case
+    from growshell.growth.design import design as make_design
+
+    result = make_design(parse_case(FRUSTUM, source="frustum.toml"), grid=(9, 7))
+    return result, result.save(tmp_path_factory.mktemp("d") / "frustum", figures=False)
+
+
+def test_design_read_gives_back_the_saved_design(saved_design):
+    from growshell.growth.result import Design
+
+    result, directory = saved_design
+    assert (directory / "case.toml").read_text() == FRUSTUM
+    back = Design.read(directory)
+    assert back.case.source == str(directory / "case.toml")  # messages name the file that is there
+    assert back.case == dataclasses.replace(result.case, source=back.case.source)
+    assert back.scheme == "special" and back.passed
+    for name in ("theta1", "theta2", "G0", "G1"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(result, name))
+    assert set(back.fields) == set(result.fields)
+    for name, value in result.fields.items():
+        np.testing.assert_array_equal(back.fields[name], value)
+    assert back.checks["metric"] == pytest.approx(result.checks["metric"])
+    assert back.functions is None and back.G0_symbolic is None and back.G_exact is None
+    np.testing.assert_allclose(back.surfaces["target"], result.surfaces["target"], atol=1e-15)
+
+
+def test_design_save_refuses_a_foreign_directory(saved_design, tmp_path):
+    foreign = tmp_path / "thesis"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("keep me")
+    with pytest.raises(OutputExistsError):
+        saved_design[0].save(foreign, figures=False)
+    assert (foreign / "thesis.tex").read_text() == "keep me" and len(list(foreign.iterdir())) == 1
+
+
+@pytest.mark.parametrize("damage, file", [
+    (lambda d: (d / "case.toml").unlink(), "case.toml"),
+    (lambda d: (d / "growth.npz").write_bytes(b"not a zip"), "growth.npz"),
+    (lambda d: (d / "summary.json").write_text("{"), "summary.json"),
+    (lambda d: (d / "case.toml").write_text(FRUSTUM.replace("4.0]", "5.0]")), "growth.npz"),
+])
+def test_design_read_errors_are_one_line_naming_the_file(saved_design, tmp_path, damage, file):
+    import shutil
+
+    from growshell.growth.result import Design
+
+    copy = tmp_path / "copy"
+    shutil.copytree(saved_design[1], copy)
+    damage(copy)
+    with pytest.raises(GrowshellError) as caught:
+        Design.read(copy)
+    assert str(caught.value).startswith(f"{copy / file}: ") and "\n" not in str(caught.value)
+
+
+def test_case_toml_writes_a_changed_case_from_its_fields():
+    from importlib import resources
+
+    from growshell.case import load_case, parse_case
+    from growshell.io.design_output import case_toml
+
+    case = load_case(resources.files("growshell") / "examples" / "apple.toml")
+    assert case_toml(case) == case.text
+    changed = dataclasses.replace(case, thickness=0.5)
+    assert parse_case(case_toml(changed), case.source) == changed

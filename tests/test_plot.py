@@ -104,3 +104,35 @@ def test_change_of_variables_png(tmp_path):
     path = plot_change_of_variables(tmp_path / "cv.png", theta1, theta2, T1 + T2, T2 - 0.3 * T1)
     data = path.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+@pytest.mark.parametrize("value, expected", [(2.5, (2.375, 2.625)), (-0.3129, (-0.328545, -0.297255)),
+                                             (0.0, (-0.05, 0.05))])
+def test_a_constant_field_gets_a_five_percent_colour_scale(value, expected):
+    from growshell.plot.figures import _norm
+
+    field = np.full((5, 4), value) * (1 + 1e-13 * np.arange(20).reshape(5, 4))  # round-off, not a variation
+    norm = _norm(field)
+    assert (norm.vmin, norm.vmax) == pytest.approx(expected)
+    varying = _norm(np.linspace(1.0, 1.001, 20))  # a real variation keeps its own range
+    assert (varying.vmin, varying.vmax) == pytest.approx((1.0, 1.001))
+
+
+def test_design_growth_functions_png_shows_dimensionless_stretches(tmp_path):
+    from growshell.case import parse_case
+    from growshell.growth.design import design
+    from growshell.io.design_output import growth_stretch_panels
+
+    text = ('name = "f"\n[domain]\ntheta1 = [0.0, "pi"]\ntheta2 = [0.0, 4.0]\n'
+            '[reference]\nposition = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]\n'
+            '[target]\nposition = ["(2 + theta2/4)*cos(theta1)", "(2 + theta2/4)*sin(theta1)", "theta2"]\n'
+            '[shell]\nthickness = 0.02\n')
+    result = design(parse_case(text), grid=(5, 9))
+    panels = growth_stretch_panels(result)
+    T2 = result.grid[1]
+    # the parallel of radius 2 + theta2/4 from one of radius 4; the meridian sqrt(1 + 1/16)
+    np.testing.assert_allclose(panels["λ₁/√E_r at Z = 0 (along θ¹)"], (2 + T2 / 4) / 4, rtol=1e-12)
+    np.testing.assert_allclose(panels["λ₂/√G_r at Z = 0 (along θ²)"], np.sqrt(17 / 16), rtol=1e-12)
+    assert len(panels) == 4
+    plot_growth_functions(tmp_path / "g.png", result.theta1, result.theta2, panels, "stretches")
+    assert png_size(tmp_path / "g.png")[0] >= 1000

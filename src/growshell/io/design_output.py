@@ -30,6 +30,7 @@ import numpy as np
 import sympy
 
 from growshell import __version__
+from growshell.growth.validity import principal_growth_stretches
 from growshell.io.tables import write_grid_tables, write_growth_table, write_json
 from growshell.io.vtk import write_surfaces_vtu
 
@@ -95,28 +96,43 @@ def design_summary(design, files: list[str]) -> dict:
     }
 
 
+STRETCH_TITLE = ("growth stretches over Ω_r\n(dimensionless: length after growth / length before; "
+                 "the singular values of G − n⊗n)")
+
+
+def growth_stretch_panels(design) -> dict[str, np.ndarray]:
+    """The dimensionless growth stretches at Z = 0 and Z = 2h, each (n1, n2), by panel title.
+
+    Special case: ``lambda_alpha / sqrt(E_r alpha)`` with the paper's ``lambda_alpha =
+    lambda_alpha_0 + Z lambda_alpha_1`` (``Eq:GF1``, ``Eq:GF3``, a length), the stretch
+    along the reference's theta-alpha curve; general case: the largest and smallest
+    singular value of the in-plane part of ``G0 + Z G1``.
+    """
+    h2, panels = design.case.thickness, {}
+    if design.functions is not None or "lambda1_0" in design.fields:
+        T1, T2 = design.grid
+        E_r, _, G_r = design.reference.evaluate(T1, T2).first_fundamental_form
+        f = design.fields
+        for label, Zvalue in (("Z = 0", 0.0), (f"Z = 2h = {h2:g}", h2)):
+            panels[f"λ₁/√E_r at {label} (along θ¹)"] = (f["lambda1_0"] + Zvalue * f["lambda1_1"]) / np.sqrt(E_r)
+            panels[f"λ₂/√G_r at {label} (along θ²)"] = (f["lambda2_0"] + Zvalue * f["lambda2_1"]) / np.sqrt(G_r)
+        return panels
+    T1, T2 = design.grid
+    n = design.reference.evaluate(T1, T2).n
+    for label, Zvalue in (("Z = 0", 0.0), (f"Z = 2h = {h2:g}", h2)):
+        largest, smallest = principal_growth_stretches(design.G_at(Zvalue), n)
+        panels[f"largest stretch at {label}"] = largest
+        panels[f"smallest stretch at {label}"] = smallest
+    return panels
+
+
 def _figures(design, directory: Path) -> list[str]:
     from growshell import plot
 
-    case, h2 = design.case, design.case.thickness
-    written = []
-    if design.functions is not None:
-        f = design.fields
-        panels = {
-            "λ₁ at Z = 0": f["lambda1_0"],
-            "λ₂ at Z = 0": f["lambda2_0"],
-            f"λ₁ at Z = 2h = {h2:g}": f["lambda1_0"] + h2 * f["lambda1_1"],
-            f"λ₂ at Z = 2h = {h2:g}": f["lambda2_0"] + h2 * f["lambda2_1"],
-        }
-    else:
-        panels = {}
-        for label, Zv in (("Z = 0", 0.0), (f"Z = 2h = {h2:g}", h2)):
-            stretches = np.linalg.svd(design.G_at(Zv), compute_uv=False)
-            panels[f"largest growth stretch at {label}"] = stretches[..., 0]
-            panels[f"middle growth stretch at {label}"] = stretches[..., 1]
+    case = design.case
     plot.plot_growth_functions(directory / "growth_functions.png", design.theta1, design.theta2,
-                               panels, title=f"{case.name}: growth functions over Ω_r")
-    written.append("growth_functions.png")
+                               growth_stretch_panels(design), title=f"{case.name}: {STRETCH_TITLE}")
+    written = ["growth_functions.png"]
     nice = {"reference": "reference S_r", "intermediate": "intermediate S_i", "target": "target S"}
     surfaces = {nice.get(k, k): v for k, v in design.surfaces.items()}
     plot.plot_surfaces_3d(directory / "surfaces.png", surfaces, title=f"{case.name}: base surfaces")

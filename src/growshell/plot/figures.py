@@ -48,19 +48,31 @@ def _panel_grid(count: int) -> tuple[int, int]:
     return math.ceil(count / ncols), ncols
 
 
+CONSTANT = 1e-9  #: relative spread below which a field counts as constant
+CONSTANT_SCALE = 0.05  #: half-width of the colour scale of a constant field, relative to its size
+
+
+def _constant_value(finite: np.ndarray) -> float | None:
+    """The value of a (numerically) constant field, else None."""
+    lo, hi = float(finite.min()), float(finite.max())
+    return 0.5 * (lo + hi) if hi - lo <= CONSTANT * max(abs(lo), abs(hi), 1e-300) else None
+
+
 def _norm(values: np.ndarray, min_span: float = 0.0) -> Normalize:
     """A colour normalisation of the finite values.
 
-    A (nearly) constant range is widened by 0.1 % of the value, and any range to at
-    least ``min_span``.
+    A constant field (spread below ``CONSTANT`` of its size) gets a scale of +-5 % of its
+    value (+-0.05 around 0), so it shows as one mid-scale colour with readable ticks, not
+    round-off noise; any range is widened to at least ``min_span``.
     """
     finite = values[np.isfinite(values)]
     if finite.size == 0:
         return Normalize(0.0, 1.0)
     lo, hi = float(finite.min()), float(finite.max())
-    if hi - lo <= 1e-12 * max(1.0, abs(lo), abs(hi)):
-        pad = 1e-3 * max(1.0, abs(lo))
-        lo, hi = lo - pad, hi + pad
+    constant = _constant_value(finite)
+    if constant is not None:
+        pad = CONSTANT_SCALE * (abs(constant) if constant != 0 else 1.0)
+        lo, hi = constant - pad, constant + pad
     if hi - lo < min_span:
         mid = (lo + hi) / 2
         lo, hi = mid - min_span / 2, mid + min_span / 2
@@ -79,8 +91,12 @@ def _net_legend(owner, labels: tuple[str, str], **kwargs) -> None:
                  **kwargs)
 
 
-def _color_map(fig, ax, T1, T2, values, title, xlabel, ylabel, min_span=0.0):
+def _color_map(fig, ax, T1, T2, values, title, xlabel, ylabel, min_span=0.0, note_constant=True):
     values = np.ma.masked_invalid(np.asarray(values, dtype=float))
+    finite = values.compressed()
+    constant = _constant_value(finite) if finite.size and note_constant else None
+    if constant is not None:
+        title = f"{title}\n(constant {constant:.6g})"
     shading = "gouraud" if not np.ma.is_masked(values) else "nearest"
     mesh = ax.pcolormesh(T1, T2, values, shading=shading, cmap="viridis", norm=_norm(values.filled(np.nan), min_span),
                          rasterized=True)
@@ -106,6 +122,16 @@ def _panel_figure(theta1, theta2, fields: Mapping[str, np.ndarray], what: str):
     return _new_figure(4.8 * ncols, 3.9 * nrows + 0.4), T1, T2, (nrows, ncols)
 
 
+def _panels(path, theta1, theta2, fields: Mapping[str, np.ndarray], title: str, what: str, draw) -> Path:
+    """One colour-map panel per field; ``draw(fig, ax, T1, T2, name, values)`` fills one."""
+    fig, T1, T2, (nrows, ncols) = _panel_figure(theta1, theta2, fields, what)
+    for k, (name, value) in enumerate(fields.items()):
+        draw(fig, fig.add_subplot(nrows, ncols, k + 1), T1, T2, name, _check_field(name, value, T1.shape))
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
 def plot_growth_functions(path, theta1, theta2, fields: Mapping[str, np.ndarray], title: str = "") -> Path:
     """Colour maps of scalar fields over the parameter domain Omega_r.
 
@@ -117,22 +143,19 @@ def plot_growth_functions(path, theta1, theta2, fields: Mapping[str, np.ndarray]
     theta2 : ndarray, shape (n2,)
     fields : dict of str -> ndarray, shape (n1, n2)
         One panel per entry, titled with its key verbatim (e.g. ``"λ₁ at Z = 0"``), in a
-        near-square grid (2 x 2 for four fields).
+        near-square grid (2 x 2 for four fields).  A constant field is drawn in one colour
+        on a +-5 % scale, its value in the panel title.
     title : str
-        Figure title.
+        Figure title (say what the fields are, e.g. their definition and units).
 
     Returns
     -------
     pathlib.Path
     """
-    fig, T1, T2, (nrows, ncols) = _panel_figure(theta1, theta2, fields, "fields")
-    shape = T1.shape
-    for k, (name, value) in enumerate(fields.items()):
-        ax = fig.add_subplot(nrows, ncols, k + 1)
-        _color_map(fig, ax, T1, T2, _check_field(name, value, shape), name, *THETA_LABELS)
-    if title:
-        fig.suptitle(title)
-    return _save(fig, path)
+    def draw(fig, ax, T1, T2, name, values):
+        _color_map(fig, ax, T1, T2, values, name, *THETA_LABELS)
+
+    return _panels(path, theta1, theta2, fields, title, "fields", draw)
 
 
 def _axis_limits(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -330,21 +353,17 @@ def plot_check_residuals(path, theta1, theta2, residuals: Mapping[str, np.ndarra
     -------
     pathlib.Path
     """
-    fig, T1, T2, (nrows, ncols) = _panel_figure(theta1, theta2, residuals, "residuals")
-    shape = T1.shape
-    for k, (name, value) in enumerate(residuals.items()):
-        mag = np.abs(_check_field(name, value, shape))
+    def draw(fig, ax, T1, T2, name, values):
+        mag = np.abs(values)
         positive = mag[np.isfinite(mag) & (mag > 0)]
         floor = positive.min() if positive.size else 1e-16
         with np.errstate(invalid="ignore"):
             logmag = np.where(np.isfinite(mag), np.log10(np.maximum(mag, floor)), np.nan)
         peak = np.nanmax(np.where(np.isfinite(mag), mag, np.nan)) if np.isfinite(mag).any() else np.nan
-        ax = fig.add_subplot(nrows, ncols, k + 1)
-        _color_map(fig, ax, T1, T2, logmag, f"log₁₀|{name}|  (max {peak:.2e})", *THETA_LABELS,
-                   min_span=1.0)
-    if title:
-        fig.suptitle(title)
-    return _save(fig, path)
+        _color_map(fig, ax, T1, T2, logmag, f"log₁₀|{name}|  (max {peak:.2e})", *THETA_LABELS, min_span=1.0,
+                   note_constant=False)
+
+    return _panels(path, theta1, theta2, residuals, title, "residuals", draw)
 
 
 def plot_change_of_variables(path, theta1, theta2, eta1: np.ndarray, eta2: np.ndarray,
