@@ -29,6 +29,7 @@ import numpy as np
 import sympy
 
 from growshell.expressions import THETA
+from growshell.geometry.simplification import simplify_within
 
 __all__ = ["ParametricSurface", "SurfaceSample"]
 
@@ -303,5 +304,5 @@ def _cheap_simplify(expr: sympy.Expr, max_ops: int = 400) -> sympy.Expr:
     """Simplify ``expr`` where that is cheap: full ``simplify`` for small expressions only."""
     expr = sympy.sympify(expr)
     if expr.count_ops() > max_ops:
-        return sympy.cancel(expr) if expr.is_rational_function() else expr
-    return sympy.simplify(expr)
+        return simplify_within(expr, sympy.cancel) if expr.is_rational_function() else expr
+    return simplify_within(expr)

@@ -45,6 +45,7 @@ import sympy
 from growshell.errors import ChangeOfVariablesError, ShellTooThickError
 from growshell.expressions import THETA, Z
 from growshell.geometry import SurfaceSample
+from growshell.geometry.simplification import simplify_within
 from growshell.geometry.validation import check_regular, check_thickness, curvature_scale, numeric_failures_as
 from growshell.growth import checks
 from growshell.growth.base_surfaces import BaseSurfaces, sample_surfaces
@@ -399,7 +400,7 @@ def _tidy(expr: sympy.Expr) -> sympy.Expr:
 
 def _simplify(expr: sympy.Expr, max_ops: int = 300) -> sympy.Expr:
     """``trigsimp`` (which keeps hyperbolic forms such as the paper's) for small expressions."""
-    return sympy.trigsimp(expr) if sympy.count_ops(expr) <= max_ops else expr
+    return simplify_within(expr, sympy.trigsimp) if sympy.count_ops(expr) <= max_ops else expr
 
 
 def invert_map(eta1: sympy.Expr, eta2: sympy.Expr, samples) -> dict | None:
@@ -429,7 +430,7 @@ def invert_map(eta1: sympy.Expr, eta2: sympy.Expr, samples) -> dict | None:
                 tk_roots = sympy.solve(sympy.Eq(back.subs(tl, tl_eta), ETA1 if c1 != 0 else ETA2), tk,
                                        check=False, simplify=False)
                 for r in tk_roots:
-                    inverse = {tl: tl_eta, tk: sympy.simplify(_tidy(r))}
+                    inverse = {tl: tl_eta, tk: simplify_within(_tidy(r))}
                     if _verify_inverse(eta1, eta2, inverse, samples):
                         return inverse
         except (NotImplementedError, ValueError, TypeError):

@@ -12,6 +12,7 @@ import numpy as np
 import sympy
 
 from growshell.expressions import THETA
+from growshell.geometry.simplification import simplify_within
 
 __all__ = ["refine_on_domain", "simplify_growth_function", "lambdify_scalar", "evaluate_with_limits"]
 
@@ -78,11 +79,12 @@ def simplify_growth_function(
     """Simplify a growth function for printing: domain-aware ``Abs`` removal, then ``simplify``.
 
     Large expressions (more than ``max_ops`` operations) are only refined, not simplified,
-    so that the design stays fast for complicated targets.
+    and a simplification that takes too long is given up (:func:`simplify_within`), so
+    that the design stays fast for complicated targets.
     """
     expr = refine_on_domain(sympy.sympify(expr), samples)
     if expr.count_ops() <= max_ops:
-        expr = sympy.simplify(expr)
+        expr = simplify_within(expr)
         expr = refine_on_domain(expr, samples)
     return expr
 
