@@ -162,41 +162,48 @@ def test_random_surfaces_of_revolution_match_eq_gfrevo(a, b, c, d):
 
 TORUS = ["(3 + cos(theta2))*cos(theta1)", "(3 + cos(theta2))*sin(theta1)", "sin(theta2)"]
 CYLINDER = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
+MOTIONS = dict(q=st.tuples(*[st.integers(-2, 2)] * 4).filter(any), shift=st.tuples(*[st.integers(-3, 3)] * 3))
 
 
-@functools.lru_cache(maxsize=None)
-def _cylinder_to_torus():
-    return design(parse_case(case_text(CYLINDER, TORUS, theta1=(0.0, 3.0), theta2=(0.0, 3.0))), grid=(9, 9))
+def _cylinder_to_torus(move_reference=None, move_target=None):
+    """The design cylinder -> torus patch, with either surface moved by ``(Q, shift)``."""
+    def moved(formulas, motion):
+        if motion is None:
+            return formulas
+        Q, shift = motion
+        return [" + ".join(f"({Q[i, j]})*({formulas[j]})" for j in range(3)) + f" + ({shift[i]})" for i in range(3)]
+
+    text = case_text(moved(CYLINDER, move_reference), moved(TORUS, move_target), theta1=(0.0, 3.0), theta2=(0.0, 3.0))
+    return design(parse_case(text), grid=(9, 9))
 
 
-@settings(max_examples=4, deadline=None)
-@given(q=st.tuples(*[st.integers(-2, 2)] * 4).filter(any), shift=st.tuples(*[st.integers(-3, 3)] * 3))
-def test_rigid_motion_of_the_target_leaves_the_growth_tensor_unchanged(q, shift):
-    Q = _rotation_from_quaternion(q)
-    moved = [" + ".join(f"({Q[i, j]})*({TORUS[j]})" for j in range(3)) + f" + ({shift[i]})" for i in range(3)]
-    d0 = _cylinder_to_torus()
-    d1 = design(parse_case(case_text(CYLINDER, moved, theta1=(0.0, 3.0), theta2=(0.0, 3.0))), grid=(9, 9))
-    assert np.allclose(d0.G0, d1.G0, atol=1e-11) and np.allclose(d0.G1, d1.G1, atol=1e-10)
-    assert d1.passed and d1.checks["metric"]["order1"] < 1e-9
-    for key in ("principal_growth_stretch_min", "principal_growth_stretch_max"):
-        for Zkey in ("Z=0", "Z=2h"):
-            assert d1.checks["validity"][key][Zkey] == pytest.approx(d0.checks["validity"][key][Zkey], rel=1e-12)
+_unmoved = functools.lru_cache(maxsize=None)(_cylinder_to_torus)
 
 
-@settings(max_examples=3, deadline=None)
-@given(q=st.tuples(*[st.integers(-2, 2)] * 4).filter(any), shift=st.tuples(*[st.integers(-3, 3)] * 3))
-def test_rigid_motion_of_the_reference_rotates_the_growth_tensor(q, shift):
-    """Moving the reference by x -> Q x + c gives Q G Q^T: the same stretches, the metric check passing."""
-    Q = _rotation_from_quaternion(q)
-    moved = [" + ".join(f"({Q[i, j]})*({CYLINDER[j]})" for j in range(3)) + f" + ({shift[i]})" for i in range(3)]
-    d0 = _cylinder_to_torus()
-    d1 = design(parse_case(case_text(moved, TORUS, theta1=(0.0, 3.0), theta2=(0.0, 3.0))), grid=(9, 9))
-    Qn = np.array(Q, dtype=float)
-    np.testing.assert_allclose(d1.G0, Qn @ d0.G0 @ Qn.T, atol=1e-11)
-    np.testing.assert_allclose(d1.G1, Qn @ d0.G1 @ Qn.T, atol=1e-10)
+def _assert_same_checks_and_stretches(d0, d1):
     assert d1.passed and d1.checks["metric"]["order1"] < 1e-9
     for key in ("principal_growth_stretch_min", "principal_growth_stretch_max"):
         assert d1.checks["validity"][key] == pytest.approx(d0.checks["validity"][key], rel=1e-12)
+
+
+@settings(max_examples=4, deadline=None)
+@given(**MOTIONS)
+def test_rigid_motion_of_the_target_leaves_the_growth_tensor_unchanged(q, shift):
+    d0, d1 = _unmoved(), _cylinder_to_torus(move_target=(_rotation_from_quaternion(q), shift))
+    assert np.allclose(d0.G0, d1.G0, atol=1e-11) and np.allclose(d0.G1, d1.G1, atol=1e-10)
+    _assert_same_checks_and_stretches(d0, d1)
+
+
+@settings(max_examples=3, deadline=None)
+@given(**MOTIONS)
+def test_rigid_motion_of_the_reference_rotates_the_growth_tensor(q, shift):
+    """Moving the reference by x -> Q x + c gives Q G Q^T: the same stretches, the metric check passing."""
+    Q = _rotation_from_quaternion(q)
+    d0, d1 = _unmoved(), _cylinder_to_torus(move_reference=(Q, shift))
+    Qn = np.array(Q, dtype=float)
+    np.testing.assert_allclose(d1.G0, Qn @ d0.G0 @ Qn.T, atol=1e-11)
+    np.testing.assert_allclose(d1.G1, Qn @ d0.G1 @ Qn.T, atol=1e-10)
+    _assert_same_checks_and_stretches(d0, d1)
 
 
 # where a surface of revolution about the cylinder's axis has n = e_phi x t pointing towards the

@@ -245,17 +245,10 @@ def test_vtu_rejects_mismatched_grids(tmp_path):
 
 
 # --------------------------------------------------------------------------- design directories
-FRUSTUM = '''name = "frustum"  # a comment that case.toml keeps
-[domain]
-theta1 = [0.0, "pi"]
-theta2 = [0.0, 4.0]
-[reference]
-position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
-[target]
-position = ["(2 + theta2/4)*cos(theta1)", "(2 + theta2/4)*sin(theta1)", "theta2"]
-[shell]
-thickness = 0.02
-'''
+def _example(name: str) -> str:
+    from importlib import resources
+
+    return (resources.files("growshell") / "examples" / f"{name}.toml").read_text()
 
 
 @pytest.fixture(scope="module")
@@ -263,15 +256,15 @@ def saved_design(tmp_path_factory):
     from growshell.case import parse_case
     from growshell.growth.design import design as make_design
 
-    result = make_design(parse_case(FRUSTUM, source="frustum.toml"), grid=(9, 7))
-    return result, result.save(tmp_path_factory.mktemp("d") / "frustum", figures=False)
+    result = make_design(parse_case(_example("morning-glory"), source="morning-glory.toml"), grid=(9, 7))
+    return result, result.save(tmp_path_factory.mktemp("d") / "morning-glory", figures=False)
 
 
 def test_design_read_gives_back_the_saved_design(saved_design):
     from growshell.growth.result import Design
 
     result, directory = saved_design
-    assert (directory / "case.toml").read_text() == FRUSTUM
+    assert (directory / "case.toml").read_text() == _example("morning-glory")  # comments kept
     back = Design.read(directory)
     assert back.case.source == str(directory / "case.toml")  # messages name the file that is there
     assert back.case == dataclasses.replace(result.case, source=back.case.source)
@@ -299,7 +292,7 @@ def test_design_save_refuses_a_foreign_directory(saved_design, tmp_path):
     (lambda d: (d / "case.toml").unlink(), "case.toml"),
     (lambda d: (d / "growth.npz").write_bytes(b"not a zip"), "growth.npz"),
     (lambda d: (d / "summary.json").write_text("{"), "summary.json"),
-    (lambda d: (d / "case.toml").write_text(FRUSTUM.replace("4.0]", "5.0]")), "growth.npz"),
+    (lambda d: (d / "case.toml").write_text(_example("morning-glory").replace("4.0]", "5.0]")), "growth.npz"),
 ])
 def test_design_read_errors_are_one_line_naming_the_file(saved_design, tmp_path, damage, file):
     import shutil
@@ -315,12 +308,10 @@ def test_design_read_errors_are_one_line_naming_the_file(saved_design, tmp_path,
 
 
 def test_case_toml_writes_a_changed_case_from_its_fields():
-    from importlib import resources
-
-    from growshell.case import load_case, parse_case
+    from growshell.case import parse_case
     from growshell.io.design_output import case_toml
 
-    case = load_case(resources.files("growshell") / "examples" / "apple.toml")
+    case = parse_case(_example("apple"), "apple.toml")
     assert case_toml(case) == case.text
     changed = dataclasses.replace(case, thickness=0.5)
     assert parse_case(case_toml(changed), case.source) == changed
