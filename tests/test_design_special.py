@@ -291,6 +291,7 @@ def test_a_thick_shell_is_warned_about(caplog):
     (["log(theta1 - theta1)", "4*sin(theta1)", "theta2"], "target.position[0]"),
     (["asin(5)", "4*sin(theta1)", "theta2"], "target.position[0]"),
     (["1/0 + theta1", "4*sin(theta1)", "theta2"], "target.position[0]"),
+    ([f"(2 + acosh((4**pi)**cosh(theta2))/8)*{f}(theta1)" for f in ("cos", "sin")] + ["theta2"], "target.position"),
 ])
 def test_data_numpy_cannot_compute_with_is_one_error_line_naming_the_field(target, field):
     with pytest.raises(GrowshellError) as caught:

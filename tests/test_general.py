@@ -10,7 +10,7 @@ import pytest
 import sympy
 
 from growshell.case import parse_case
-from growshell.errors import ChangeOfVariablesError, UmbilicPointError
+from growshell.errors import ChangeOfVariablesError, GrowshellError, UmbilicPointError
 from growshell.expressions import THETA1, THETA2
 from growshell.growth import Z
 from growshell.growth.design import design
@@ -173,10 +173,12 @@ NOT_LINES = r"^c\.toml: change_of_variables\.eta{0}: the curves eta{0} = const a
     ("-asinh(2*theta1)/pi + theta2", "asinh(2*theta1)/pi + theta2", r"Jacobian .* is negative .*swap"),
     ("asinh(2*theta1)/pi + theta2", "2*asinh(2*theta1)/pi + 2*theta2", r"Jacobian .* vanishes"),
     ("sqrt(theta1 - 1)", "theta2", r"change_of_variables\.eta1: not a finite real number"),
+    ("exp(exp(3*theta1))", "theta2", r"^c\.toml: change_of_variables\.eta1: not a finite real number"),
+    ("1e300*(asinh(2*theta1)/pi + theta2)", "-asinh(2*theta1)/pi + theta2", r"^c\.toml: change_of_variables: "),
 ])
 def test_wrong_analytic_map_is_rejected(e1, e2, match):
     case = parse_case(with_map(example("cereus-forbesii-spiralis"), e1, e2), source="c.toml")
-    with pytest.raises(ChangeOfVariablesError, match=match) as info:
+    with pytest.raises(GrowshellError, match=match) as info:
         design(case, grid=(21, 21))
     assert "\n" not in str(info.value)
 

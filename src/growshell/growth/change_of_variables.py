@@ -494,8 +494,10 @@ def check_coordinates(coords, target, eta: np.ndarray, J: np.ndarray, mask: np.n
             at = np.unravel_index(np.argmax(bad), bad.shape)
             raise ChangeOfVariablesError(f"{source}.eta{k + 1}: not a finite real number at {_where(target, at)}")
     det = np.linalg.det(J)
-    size = np.abs(J).reshape(J.shape[:-2] + (4,)).max(-1) ** 2
-    relative = np.where(keep, det / size, np.inf)
+    with np.errstate(all="ignore"):  # the sine of the angle between grad eta1 and grad eta2, any scale of each
+        rows = J / np.abs(J).max(-1, keepdims=True)
+        rows = rows / np.linalg.norm(rows, axis=-1, keepdims=True)
+        relative = np.where(keep, np.linalg.det(rows), np.inf)
     worst = np.unravel_index(np.argmin(relative), relative.shape)
     tol = TOL.curvature_line if coords.kind == "analytic" else TOL.self_check
     if not relative[worst] > TOL.regular:

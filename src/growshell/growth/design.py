@@ -29,6 +29,7 @@ from growshell.growth.validity import (
     SelfCheckError,
     design_warnings,
     record_warnings,
+    require_finite,
     require_passed,
     validity_margins,
     verdict,
@@ -93,6 +94,7 @@ def _design_special(case: Case, base: BaseSurfaces, timings: dict, net_info: dic
     step = 1e-6 * max(base.theta1[-1] - base.theta1[0], base.theta2[-1] - base.theta2[0])
     values = functions.evaluate(*samples, step=step)
     G0, G1 = growth_tensor_special(ref, values)
+    require_finite(G0, G1, ref, regular)
     timings["numeric"] = time.perf_counter() - start
 
     start = time.perf_counter()

@@ -56,7 +56,14 @@ from growshell.growth.change_of_variables import (
 from growshell.growth.general_symbolic import symbolic_general
 from growshell.growth.result import CoordinateChange, Design
 from growshell.growth.tensor_algebra import frobenius, masked_max, outer, transpose
-from growshell.growth.validity import design_warnings, record_warnings, require_passed, validity_margins, verdict
+from growshell.growth.validity import (
+    design_warnings,
+    record_warnings,
+    require_finite,
+    require_passed,
+    validity_margins,
+    verdict,
+)
 
 __all__ = ["design_general", "ShellParts", "growth_tensor", "first_order", "deformation_F0",
            "intermediate_growth", "rotation_Q", "qg_residual", "stress_free_general"]
@@ -346,10 +353,11 @@ def _design_general(case, base: BaseSurfaces, timings: dict, net_info: dict, res
     T1, T2 = ref.theta1, ref.theta2
     periodic = detect_periodic(ref, tgt)
     start = time.perf_counter()
-    coords = _coordinates(case, base, periodic, resolution)
-    eta, J = coords(T1, T2)
-    net_check = check_coordinates(coords, tgt, eta, J, base.regular)
-    eta, J, si, parts = _parts(base.reference, coords, ref, tgt, T1, T2, (eta, J))
+    with numeric_failures_as("change_of_variables" if case.change_of_variables is not None else "target.position"):
+        coords = _coordinates(case, base, periodic, resolution)
+        eta, J = coords(T1, T2)
+        net_check = check_coordinates(coords, tgt, eta, J, base.regular)
+        eta, J, si, parts = _parts(base.reference, coords, ref, tgt, T1, T2, (eta, J))
     timings["change_of_variables"] = time.perf_counter() - start
     log.info("%s: %s change of variables (%s)", case.name, coords.kind, coords.normalisation)
 
@@ -358,6 +366,7 @@ def _design_general(case, base: BaseSurfaces, timings: dict, net_info: dict, res
     _, kappa_s = _net(si)
     check_thickness(kappa_s[..., 0], kappa_s[..., 1], case.thickness, "intermediate surface s(eta)", si)
     G0, G1 = first_order(parts)
+    require_finite(G0, G1, ref, base.regular)
     timings["numeric"] = time.perf_counter() - start
 
     start = time.perf_counter()

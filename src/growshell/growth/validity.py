@@ -17,14 +17,14 @@ import logging
 
 import numpy as np
 
-from growshell.errors import GrowshellError
+from growshell.errors import DegenerateSurfaceError, GrowshellError
 from growshell.geometry import SurfaceSample
 from growshell.growth import checks
 from growshell.growth.tensor_algebra import outer
 from growshell.tolerances import TOL
 
 __all__ = ["SelfCheckError", "principal_growth_stretches", "validity_margins", "design_warnings", "verdict",
-           "require_passed", "record_warnings", "INSIDE_OUT_WARNING", "INSIDE_OUT_WHOLE", "STRETCH_DEFINITION"]
+           "require_passed", "record_warnings", "require_finite", "INSIDE_OUT_WARNING", "INSIDE_OUT_WHOLE", "STRETCH_DEFINITION"]
 
 # share of a closed shell turned inside out above which the design warns (checks.inside_out_fraction),
 # and above which it advises reversing the target's orientation (the shell turned over as a whole)
@@ -141,6 +141,20 @@ def design_warnings(validity: dict, theta1, theta2, poles: np.ndarray, thickness
                    f"(min 1 - kappa_t Z = {validity['min_thickness_factor_target']:.3g}): "
                    "the target is more curved than the shell is thin somewhere")
     return out + _inside_out_warning(validity.get("inside_out_fraction"))
+
+
+def require_finite(G0: np.ndarray, G1: np.ndarray, sample: SurfaceSample, regular: np.ndarray) -> None:
+    """Raise :class:`DegenerateSurfaceError` naming the target where ``G0`` or ``G1`` is not finite.
+
+    The surfaces are finite where they were checked; a growth tensor that overflows or is
+    NaN there comes from a target whose fundamental forms are too large or too small.
+    """
+    bad = ~(np.all(np.isfinite(G0), axis=(-1, -2)) & np.all(np.isfinite(G1), axis=(-1, -2))) & regular
+    if bad.any():
+        index = np.unravel_index(np.argmax(bad), bad.shape)
+        raise DegenerateSurfaceError(
+            f"target.position: the growth tensor is not a finite number at theta = ({sample.theta1[index]:.6g}, "
+            f"{sample.theta2[index]:.6g}): the target's curvature or metric overflows there")
 
 
 def verdict(residuals: dict, tol: float = TOL.self_check, keys=None) -> dict:
