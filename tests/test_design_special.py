@@ -291,10 +291,26 @@ def test_a_thick_shell_is_warned_about(caplog):
     (["log(theta1 - theta1)", "4*sin(theta1)", "theta2"], "target.position[0]"),
     (["asin(5)", "4*sin(theta1)", "theta2"], "target.position[0]"),
     (["1/0 + theta1", "4*sin(theta1)", "theta2"], "target.position[0]"),
-    ([f"(2 + acosh((4**pi)**cosh(theta2))/8)*{f}(theta1)" for f in ("cos", "sin")] + ["theta2"], "target.position"),
 ])
 def test_data_numpy_cannot_compute_with_is_one_error_line_naming_the_field(target, field):
     with pytest.raises(GrowshellError) as caught:
         design(parse_case(case_text(CYLINDER, target, theta1=(0.0, "2*pi")), source="c.toml"), grid=(9, 9))
     message = str(caught.value)
     assert message.startswith(f"c.toml: {field}: ") and "\n" not in message
+
+
+def test_a_growth_tensor_that_overflows_names_the_target_and_where():
+    from growshell.geometry import ParametricSurface
+    from growshell.growth.validity import require_finite
+
+    T1, T2 = np.meshgrid(np.linspace(0, 1, 3), np.linspace(0, 2, 5), indexing="ij")
+    sample = ParametricSurface(tuple(sympy.sympify(c) for c in CYLINDER)).evaluate(T1, T2)
+    G0, G1 = np.broadcast_to(np.eye(3), T1.shape + (3, 3)).copy(), np.zeros(T1.shape + (3, 3))
+    regular = np.ones(T1.shape, bool)
+    require_finite(G0, G1, sample, regular)
+    G1[1, 3, 0, 0] = -np.inf  # as when lambda_alpha_1 overflows (acosh((4**pi)**cosh(theta2)) in a target)
+    with pytest.raises(DegenerateSurfaceError, match=r"^target.position: the growth tensor is not a finite number "
+                                                     r"at theta = \(0.5, 1.5\)"):
+        require_finite(G0, G1, sample, regular)
+    regular[1, 3] = False  # a pole: skipped
+    require_finite(G0, G1, sample, regular)

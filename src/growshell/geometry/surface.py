@@ -31,7 +31,7 @@ import sympy
 from growshell.expressions import THETA
 from growshell.geometry.simplification import simplify_within
 
-__all__ = ["ParametricSurface", "SurfaceSample"]
+__all__ = ["ParametricSurface", "SurfaceSample", "inverse_2x2"]
 
 
 def _lambdify_vector(components, symbols):
@@ -122,10 +122,7 @@ class SurfaceSample:
         The closed-form inverse of the 2x2 metric, so a singular point (a pole, an apex)
         gives inf or NaN there instead of stopping the whole evaluation.
         """
-        E, F, G = self.first_fundamental_form
-        with np.errstate(all="ignore"):
-            det = E * G - F * F
-            return np.stack([np.stack([G, -F], -1), np.stack([-F, E], -1)], -2) / det[..., None, None]
+        return inverse_2x2(self.metric)
 
     @cached_property
     def shape_operator(self) -> np.ndarray:
@@ -192,6 +189,19 @@ class SurfaceSample:
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", a, b)
+
+
+def inverse_2x2(a: np.ndarray) -> np.ndarray:
+    """Inverse of each 2x2 matrix of a stack S + (2, 2), in closed form.
+
+    Unlike ``np.linalg.inv`` it never raises: a singular matrix gives inf or NaN entries
+    at its point only, for the caller's checks to report.
+    """
+    with np.errstate(all="ignore"):
+        det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
+        adjugate = np.stack([np.stack([a[..., 1, 1], -a[..., 0, 1]], -1),
+                             np.stack([-a[..., 1, 0], a[..., 0, 0]], -1)], -2)
+        return adjugate / det[..., None, None]
 
 
 @dataclass(frozen=True)

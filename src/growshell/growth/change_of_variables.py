@@ -84,6 +84,7 @@ from growshell.geometry.curvature_line_integration import (
     transversality,
     umbilic_cells,
 )
+from growshell.geometry.surface import inverse_2x2
 from growshell.geometry.validation import curvature_scale
 from growshell.growth.symbolic import lambdify_scalar
 from growshell.tolerances import TOL
@@ -444,16 +445,16 @@ def target_in_eta(target, J: np.ndarray) -> dict[str, np.ndarray]:
         ``x*``), ``kappa`` S + (2,) (``L/E``, ``N/G``), ``F_relative`` and ``M_relative`` S
         (``|F|/sqrt(EG)``, ``|M|/(c sqrt(EG))`` with the curvature scale c).
     """
-    Jinv = np.linalg.inv(J)  # d theta^alpha / d eta^beta, row alpha
+    Jinv = inverse_2x2(J)  # d theta^alpha / d eta^beta, row alpha
     frame = np.stack([target.g1, target.g2], -2)  # rows x_{,alpha}
-    tangents = np.einsum("...ab,...ai->...bi", Jinv, frame)
     L, M, N = target.second_fundamental_form
     b = np.stack([np.stack([L, M], -1), np.stack([M, N], -1)], -2)
-    bs = np.einsum("...ab,...ac,...cd->...bd", Jinv, b, Jinv)
-    gs = np.einsum("...ai,...bi->...ab", tangents, tangents)
-    E = np.stack([gs[..., 0, 0], gs[..., 1, 1]], -1)
-    root = np.sqrt(E[..., 0] * E[..., 1])
     with np.errstate(all="ignore"):
+        tangents = np.einsum("...ab,...ai->...bi", Jinv, frame)
+        bs = np.einsum("...ab,...ac,...cd->...bd", Jinv, b, Jinv)
+        gs = np.einsum("...ai,...bi->...ab", tangents, tangents)
+        E = np.stack([gs[..., 0, 0], gs[..., 1, 1]], -1)
+        root = np.sqrt(E[..., 0] * E[..., 1])
         return {"tangents": tangents, "E": E, "kappa": np.stack([bs[..., 0, 0], bs[..., 1, 1]], -1) / E,
                 "F_relative": np.abs(gs[..., 0, 1]) / root,
                 "M_relative": np.abs(bs[..., 0, 1]) / (curvature_scale(target) * root)}
@@ -468,13 +469,12 @@ def _level_set_defect(target, gradient: np.ndarray) -> np.ndarray:
     t = np.stack([-gradient[..., 1], gradient[..., 0]], -1)  # parameter components of T
     T = t[..., :1] * target.g1 + t[..., 1:] * target.g2
     Tp = np.cross(target.n, T)
-    inv = np.linalg.inv(target.metric)
     frame = np.stack([target.g1, target.g2], -2)
-    tp = np.einsum("...ab,...bi,...i->...a", inv, frame, Tp)  # parameter components of T'
     L, M, N = target.second_fundamental_form
-    II = (L * t[..., 0] * tp[..., 0] + M * (t[..., 0] * tp[..., 1] + t[..., 1] * tp[..., 0])
-          + N * t[..., 1] * tp[..., 1])
     with np.errstate(all="ignore"):
+        tp = np.einsum("...ab,...bi,...i->...a", target.inverse_metric, frame, Tp)  # parameter components of T'
+        II = (L * t[..., 0] * tp[..., 0] + M * (t[..., 0] * tp[..., 1] + t[..., 1] * tp[..., 0])
+              + N * t[..., 1] * tp[..., 1])
         return np.abs(II) / (np.einsum("...i,...i->...", T, T) * curvature_scale(target))
 
 

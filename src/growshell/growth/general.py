@@ -55,7 +55,7 @@ from growshell.growth.change_of_variables import (
 )
 from growshell.growth.general_symbolic import symbolic_general
 from growshell.growth.result import CoordinateChange, Design
-from growshell.growth.tensor_algebra import frobenius, masked_max, outer, transpose
+from growshell.growth.tensor_algebra import frobenius, inverse, masked_max, outer, transpose
 from growshell.growth.validity import (
     design_warnings,
     record_warnings,
@@ -76,7 +76,7 @@ EXCURSION_WARNING = 0.25  #: leaf excursion beyond Omega_r (fraction of its exte
 
 def _dual(sample: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
     """Contravariant base vectors ``g^1, g^2``, each S + (3,)."""
-    inv = np.linalg.inv(sample.metric)
+    inv = sample.inverse_metric
     return (inv[..., 0, 0, None] * sample.g1 + inv[..., 0, 1, None] * sample.g2,
             inv[..., 1, 0, None] * sample.g1 + inv[..., 1, 1, None] * sample.g2)
 
@@ -212,7 +212,7 @@ def stress_free_general(reference: SurfaceSample, target: SurfaceSample, G0, G1,
     J0, J1 = checks.shell_jacobians(reference)
     K0, K1 = checks.shell_jacobians(target)
     with np.errstate(all="ignore"):
-        J0i, G0i = np.linalg.inv(J0), np.linalg.inv(G0)
+        J0i, G0i = inverse(J0), inverse(G0)
         A0 = K0 @ J0i @ G0i
         A1 = K1 @ J0i @ G0i - K0 @ J0i @ J1 @ J0i @ G0i - A0 @ G1 @ G0i
         C0, C1 = transpose(A0) @ A0, transpose(A0) @ A1 + transpose(A1) @ A0

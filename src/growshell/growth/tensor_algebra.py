@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["outer", "transpose", "frobenius", "masked_max"]
+__all__ = ["outer", "transpose", "frobenius", "masked_max", "inverse"]
 
 
 def outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -30,3 +30,13 @@ def masked_max(values: np.ndarray, mask: np.ndarray | None = None) -> float:
     values = values if mask is None else values[mask]
     values = np.where(np.isfinite(values), values, np.inf)
     return float(values.max()) if values.size else 0.0
+
+
+def inverse(a: np.ndarray) -> np.ndarray:
+    """Inverse of each square matrix of a stack S + (m, m); NaN where one is singular or not finite."""
+    with np.errstate(all="ignore"):
+        det = np.linalg.det(np.nan_to_num(a))
+    ok = np.isfinite(det) & (det != 0) & np.all(np.isfinite(a), axis=(-1, -2))
+    out = np.full(a.shape, np.nan)
+    out[ok] = np.linalg.inv(a[ok])
+    return out
