@@ -16,6 +16,8 @@ from __future__ import annotations
 import logging
 import time
 
+import numpy as np
+
 from growshell.case import Case
 from growshell.errors import GrowshellError, ShellTooThickError
 from growshell.geometry import SurfaceSample
@@ -51,7 +53,8 @@ def design(case: Case, grid: tuple[int, int] = (101, 101)) -> Design:
     """Design the stress-free growth tensor of ``case`` on an ``n1 x n2`` grid.
 
     Errors name the case file: a :class:`GrowshellError` raised while designing gets the
-    prefix ``"{case.source}: "`` unless it has it already.
+    prefix ``"{case.source}: "`` unless it has it already.  Floating-point warnings are
+    off: non-finite values are found and reported by the checks, in one line.
 
     Raises
     ------
@@ -61,7 +64,8 @@ def design(case: Case, grid: tuple[int, int] = (101, 101)) -> Design:
         change of variables, a formula that cannot be computed with, or a failed self-check.
     """
     try:
-        return _design(case, grid)
+        with np.errstate(all="ignore"):  # every result is checked for finite values; no RuntimeWarning noise
+            return _design(case, grid)
     except GrowshellError as error:
         if str(error).startswith(f"{case.source}: "):
             raise

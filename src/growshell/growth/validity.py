@@ -20,7 +20,7 @@ import numpy as np
 from growshell.errors import DegenerateSurfaceError, GrowshellError
 from growshell.geometry import SurfaceSample
 from growshell.growth import checks
-from growshell.growth.tensor_algebra import outer
+from growshell.growth.tensor_algebra import masked_max, outer
 from growshell.tolerances import TOL
 
 __all__ = ["SelfCheckError", "principal_growth_stretches", "validity_margins", "design_warnings", "verdict",
@@ -49,7 +49,10 @@ def principal_growth_stretches(G: np.ndarray, n: np.ndarray) -> tuple[np.ndarray
     the two in-plane stretches and 0.
     """
     with np.errstate(all="ignore"):
-        values = np.linalg.svd(np.nan_to_num(G - outer(n, n), nan=np.inf), compute_uv=False)
+        in_plane = G - outer(n, n)
+    finite = np.all(np.isfinite(in_plane), axis=(-1, -2))  # LAPACK must not see inf or NaN (poles)
+    values = np.full(in_plane.shape[:-1], np.nan)
+    values[finite] = np.linalg.svd(in_plane[finite], compute_uv=False)
     return values[..., 0], values[..., 1]
 
 
@@ -57,7 +60,7 @@ def _stretch_range(G0, G1, n, thickness: float, regular: np.ndarray) -> dict[str
     lows, highs = {}, {}
     for label, Zvalue in (("Z=0", 0.0), ("Z=2h", thickness)):
         high, low = principal_growth_stretches(G0 + Zvalue * G1, n)
-        lows[label], highs[label] = float(np.min(low[regular])), float(np.max(high[regular]))
+        lows[label], highs[label] = -masked_max(-low, regular), masked_max(high, regular)
     return {"principal_growth_stretch_min": lows, "principal_growth_stretch_max": highs}
 
 

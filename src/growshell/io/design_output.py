@@ -201,7 +201,8 @@ def write_design(design, directory: Path, figures: bool = True) -> dict:
         files.append(str(Path(path).relative_to(directory)))
     if figures:
         log.info("writing figures")
-        files.extend(_figures(design, directory))
+        with np.errstate(all="ignore"):  # NaN at poles is masked in the figures
+            files.extend(_figures(design, directory))
     summary = design_summary(design, files)
     write_json(directory / "summary.json", summary)
     return summary
