@@ -279,6 +279,18 @@ def test_design_read_gives_back_the_saved_design(saved_design):
     np.testing.assert_allclose(back.surfaces["target"], result.surfaces["target"], atol=1e-15)
 
 
+def test_design_read_with_a_case_checks_its_domain(saved_design, tmp_path):
+    from growshell.case import parse_case
+    from growshell.growth.result import Design
+
+    result, directory = saved_design
+    assert Design.read(directory, case=result.case).case is result.case
+    other = parse_case(_example("morning-glory").replace("4.0]", "5.0]"), source="other.toml")
+    with pytest.raises(GrowshellError, match=r"growth.npz: grid \[0, 3.14159\] x \[0, 4\] does not cover the case "
+                                             r"domain \[0, 3.14159\] x \[0, 5\]$"):
+        Design.read(directory, case=other)
+
+
 def test_design_save_refuses_a_foreign_directory(saved_design, tmp_path):
     foreign = tmp_path / "thesis"
     foreign.mkdir()

@@ -187,8 +187,16 @@ class Design:
         return Path(directory)
 
     @classmethod
-    def read(cls, directory: str | os.PathLike) -> Design:
+    def read(cls, directory: str | os.PathLike, *, case: Case | None = None) -> Design:
         """The design saved in ``directory``: tabulated ``G0, G1``, the case, checks; no symbolic parts.
+
+        Parameters
+        ----------
+        directory : path-like
+            A :meth:`save` (or ``growshell design``) output.
+        case : Case, optional
+            Use this case instead of the directory's ``case.toml`` (``growshell simulate
+            CASE --design DIR``); the grid must still cover its domain.
 
         Raises
         ------
@@ -197,7 +205,7 @@ class Design:
             cover the case's domain.
         """
         directory = Path(directory)
-        case = _read_case(directory / CASE_FILE)
+        case = _read_case(directory / CASE_FILE) if case is None else case
         table = read_growth_npz(directory / GROWTH_FILE, case)
         summary = _read_summary(directory / SUMMARY_FILE)
         reference, target = ParametricSurface(case.reference), ParametricSurface(case.target)
