@@ -22,20 +22,12 @@ from growshell.case import Case
 from growshell.errors import GrowshellError, ShellTooThickError
 from growshell.geometry import SurfaceSample
 from growshell.geometry.validation import curvature_line_defect, numeric_failures_as
-from growshell.growth import checks
+from growshell.growth import checks, validity
 from growshell.growth.base_surfaces import BaseSurfaces, sample_surfaces
 from growshell.growth.general import design_general
 from growshell.growth.result import Design, GrowthDesign
 from growshell.growth.special import growth_functions, growth_tensor_special
-from growshell.growth.validity import (
-    SelfCheckError,
-    design_warnings,
-    record_warnings,
-    require_finite,
-    require_passed,
-    validity_margins,
-    verdict,
-)
+from growshell.growth.validity import SelfCheckError
 from growshell.tolerances import TOL
 
 __all__ = ["Design", "GrowthDesign", "design", "SelfCheckError"]
@@ -98,7 +90,7 @@ def _design_special(case: Case, base: BaseSurfaces, timings: dict, net_info: dic
     step = 1e-6 * max(base.theta1[-1] - base.theta1[0], base.theta2[-1] - base.theta2[0])
     values = functions.evaluate(*samples, step=step)
     G0, G1 = growth_tensor_special(ref, values)
-    require_finite(G0, G1, ref, regular)
+    validity.require_finite(G0, G1, ref, regular)
     timings["numeric"] = time.perf_counter() - start
 
     start = time.perf_counter()
@@ -111,17 +103,18 @@ def _design_special(case: Case, base: BaseSurfaces, timings: dict, net_info: dic
     metric = checks.metric_check(ref, tgt, G0, G1, regular)
     stress = checks.stress_free_check(ref, tgt, values, regular)
     timings["checks"] = time.perf_counter() - start
-    validity = {"min_growth_function_lambda": smallest, **validity_margins(ref, tgt, G0, G1, case.thickness, regular)}
+    margins = {"min_growth_function_lambda": smallest,
+               **validity.validity_margins(ref, tgt, G0, G1, case.thickness, regular)}
     result_checks = {
         "target_net": {**net_info, "curvature_lines": True},
-        "metric": verdict({"order0": metric["order0"], "order1": metric["order1"]}),
-        "stress_free": verdict({"C0_minus_I": stress["c0"], "C1": stress["c1"]}),
-        "validity": validity,
+        "metric": validity.verdict({"order0": metric["order0"], "order1": metric["order1"]}),
+        "stress_free": validity.verdict({"C0_minus_I": stress["c0"], "C1": stress["c1"]}),
+        "validity": margins,
     }
-    record_warnings(case.name, result_checks,
-                    design_warnings(validity, base.theta1, base.theta2, base.poles, case.thickness))
+    validity.record_warnings(case.name, result_checks,
+                             validity.design_warnings(margins, base.theta1, base.theta2, base.poles, case.thickness))
     fields = {name: values[name] for name in ("lambda1_0", "lambda1_1", "lambda2_0", "lambda2_1")}
-    require_passed(result_checks)
+    validity.require_passed(result_checks)
     return Design(
         case=case, scheme="special", theta1=base.theta1, theta2=base.theta2, G0=G0, G1=G1,
         fields=fields, surfaces={"reference": ref.r, "target": tgt.r}, checks=result_checks,

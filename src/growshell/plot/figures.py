@@ -336,22 +336,10 @@ def plot_parameter_domains(path, panels: Mapping[str, tuple[np.ndarray, np.ndarr
 def plot_check_residuals(path, theta1, theta2, residuals: Mapping[str, np.ndarray], title: str = "") -> Path:
     """Colour maps of ``log10 |r|`` for residual fields over Omega_r.
 
-    Parameters
-    ----------
-    path : path-like
-        Output image.
-    theta1 : ndarray, shape (n1,)
-    theta2 : ndarray, shape (n2,)
-    residuals : dict of str -> ndarray, shape (n1, n2)
-        One panel per entry, titled ``log₁₀|name|`` with the maximum of ``|r|``.
-        Exact zeros are shown at the smallest nonzero magnitude of the field (1e-16 if
-        the field is all zero); non-finite values are left blank.
-    title : str
-        Figure title.
-
-    Returns
-    -------
-    pathlib.Path
+    As :func:`plot_growth_functions`, with one panel per entry of ``residuals`` (each
+    (n1, n2)) titled ``log₁₀|name|`` and the maximum of ``|r|``.  Exact zeros are shown at
+    the smallest nonzero magnitude of the field (1e-16 if the field is all zero);
+    non-finite values are left blank.  Returns the path.
     """
     def draw(fig, ax, T1, T2, name, values):
         mag = np.abs(values)
