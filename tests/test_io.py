@@ -13,6 +13,7 @@ import pytest
 from growshell.errors import GrowshellError
 from growshell.io import (
     GROWTH_COLUMNS,
+    OutputExistsError,
     TableFormatError,
     read_growth_table,
     write_grid_tables,
@@ -261,3 +262,21 @@ def test_case_toml_writes_a_changed_case_from_its_fields():
     assert case_toml(case) == case.text
     changed = dataclasses.replace(case, thickness=0.5)
     assert parse_case(case_toml(changed), case.source) == changed
+
+
+def test_design_save_replaces_its_own_output_and_keeps_the_case_file(saved_design, tmp_path):
+    import shutil
+
+    from growshell.case import load_case
+    from growshell.growth.result import Design
+
+    result, directory = saved_design
+    again = result.save(tmp_path / "again", figures=False)
+    assert result.save(again, figures=False) == again  # an earlier design output: replaced
+    home = tmp_path / "home"
+    home.mkdir()
+    shutil.copy(again / "case.toml", home / "mine.toml")
+    mine = Design.read(again, case=load_case(home / "mine.toml"))
+    with pytest.raises(OutputExistsError):
+        mine.save(home, figures=False, force=True)  # never the directory of the case file
+    assert (home / "mine.toml").is_file()

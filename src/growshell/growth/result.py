@@ -176,13 +176,14 @@ class Design:
         """Write the design into ``directory`` (all files or none); return its path.
 
         An existing ``directory`` is replaced only when it is an earlier design output, or
-        with ``force`` (see :func:`growshell.io.atomic_output_dir`).
+        with ``force``, and never when it holds the case file or the current directory
+        (see :func:`growshell.io.atomic_output_dir`).
         """
         from growshell.io import atomic_output_dir
         from growshell.io.design_output import write_design
 
-        # TODO(merge): atomic_output_dir(directory, command="design", force=force) once io/atomic.py lands
-        with atomic_output_dir(directory, overwrite=force) as tmp:
+        protect = [self.case.source] if os.path.exists(self.case.source) else []
+        with atomic_output_dir(directory, command="design", force=force, protect=protect) as tmp:
             write_design(self, tmp, figures=figures)
         return Path(directory)
 
