@@ -29,8 +29,9 @@ import numpy as np
 import sympy
 
 from growshell.expressions import THETA
+from growshell.geometry.simplification import simplify_within
 
-__all__ = ["ParametricSurface", "SurfaceSample"]
+__all__ = ["ParametricSurface", "SurfaceSample", "inverse_2x2"]
 
 
 def _lambdify_vector(components, symbols):
@@ -115,6 +116,15 @@ class SurfaceSample:
         return np.stack([np.stack([E, F], -1), np.stack([F, G], -1)], -2)
 
     @cached_property
+    def inverse_metric(self) -> np.ndarray:
+        """``g^{alpha beta}``, shape S + (2, 2); not finite where the surface is singular.
+
+        The closed-form inverse of the 2x2 metric, so a singular point (a pole, an apex)
+        gives inf or NaN there instead of stopping the whole evaluation.
+        """
+        return inverse_2x2(self.metric)
+
+    @cached_property
     def shape_operator(self) -> np.ndarray:
         """Mixed curvature components ``b_alpha^beta = b_{alpha gamma} g^{gamma beta}``, S + (2, 2).
 
@@ -122,8 +132,7 @@ class SurfaceSample:
         """
         L, M, N = self.second_fundamental_form
         b = np.stack([np.stack([L, M], -1), np.stack([M, N], -1)], -2)
-        with np.errstate(all="ignore"):
-            return b @ np.linalg.inv(self.metric)
+        return b @ self.inverse_metric
 
     @cached_property
     def normal_derivatives(self) -> tuple[np.ndarray, np.ndarray]:
@@ -164,7 +173,7 @@ class SurfaceSample:
         n1, n2 = self.normal_derivatives
         frame = np.stack([self.g1, self.g2], -2)  # rows g_alpha
         # K e = -(n_{,alpha} g^alpha . e); express via dual basis
-        ginv = np.linalg.inv(self.metric)
+        ginv = self.inverse_metric
         dual = np.einsum("...ab,...bi->...ai", ginv, frame)  # rows g^alpha
         dn = np.stack([n1, n2], -2)
         K = -np.einsum("...ai,...aj->...ij", dn, dual)  # K = -n_{,a} (x) g^a
@@ -180,6 +189,19 @@ class SurfaceSample:
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", a, b)
+
+
+def inverse_2x2(a: np.ndarray) -> np.ndarray:
+    """Inverse of each 2x2 matrix of a stack S + (2, 2), in closed form.
+
+    Unlike ``np.linalg.inv`` it never raises: a singular matrix gives inf or NaN entries
+    at its point only, for the caller's checks to report.
+    """
+    with np.errstate(all="ignore"):
+        det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
+        adjugate = np.stack([np.stack([a[..., 1, 1], -a[..., 0, 1]], -1),
+                             np.stack([-a[..., 1, 0], a[..., 0, 0]], -1)], -2)
+        return adjugate / det[..., None, None]
 
 
 @dataclass(frozen=True)
@@ -315,5 +337,5 @@ def _cheap_simplify(expr: sympy.Expr, max_ops: int = 400) -> sympy.Expr:
     """Simplify ``expr`` where that is cheap: full ``simplify`` for small expressions only."""
     expr = sympy.sympify(expr)
     if expr.count_ops() > max_ops:
-        return sympy.cancel(expr) if expr.is_rational_function() else expr
-    return sympy.simplify(expr)
+        return simplify_within(expr, sympy.cancel) if expr.is_rational_function() else expr
+    return simplify_within(expr)
