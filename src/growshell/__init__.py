@@ -2,38 +2,48 @@
 
 Design the growth tensor field that makes a thin shell grow, stress-free, from a reference
 shell into a target surface (Li, Wang, Hossain, Kadapa, IJSS 2023), check it, and verify it
-with a nonlinear finite-element simulation of the growth.
+with a nonlinear finite-element simulation of the growth::
 
-Heavy parts (the symbolic design, plotting, the NGSolve simulation) are imported lazily.
+    import growshell as gs
+    design = gs.design(gs.load_example("sweet-melon"), grid=(41, 41))
+    sim = gs.simulate(design, elements=(6, 3, 1), order=3)
+    print(sim.passed, sim.shape_error.rms)
+
+Every public name is imported on first use (module ``__getattr__``), so ``import growshell``
+stays fast; SymPy, the plotting stack and NGSolve load only when needed.
 """
 
 from __future__ import annotations
 
+import importlib
+
 __version__ = "0.1.0"
 
-__all__ = [
-    "load_case",
-    "parse_case",
-    "design",
-    "GrowthDesign",
-    "ParametricSurface",
-    "GrowshellError",
-    "__version__",
-]
-
+#: public name -> the module that defines it
 _LAZY = {
-    "load_case": "growshell.case",
+    "load_case": "growshell.api",
+    "load_example": "growshell.api",
+    "bundled_examples": "growshell.api",
+    "design": "growshell.api",
+    "simulate": "growshell.api",
     "parse_case": "growshell.case",
-    "design": "growshell.growth.design",
+    "Case": "growshell.case",
+    "Design": "growshell.growth.design",
     "GrowthDesign": "growshell.growth.design",
+    "Simulation": "growshell.fem.problem",
+    "SimulationSettings": "growshell.settings",
     "ParametricSurface": "growshell.geometry.surface",
     "GrowshellError": "growshell.errors",
 }
 
+__all__ = sorted(_LAZY) + ["__version__"]
+
 
 def __getattr__(name: str):
     if name in _LAZY:
-        import importlib
-
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'growshell' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -1,4 +1,4 @@
-"""``growshell design CASE.toml --out DIR [--grid N1 N2]``."""
+"""``growshell design CASE.toml --out DIR [--grid N1 N2] [--no-figures] [--force]``."""
 
 from __future__ import annotations
 
@@ -7,30 +7,41 @@ import logging
 import time
 from pathlib import Path
 
+from growshell.cli.options import add_output_args, output_directory
+
 log = logging.getLogger("growshell.cli.design")
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("case", metavar="CASE.toml", help="case file (see the README, 'Case file')")
-    parser.add_argument("--out", required=True, type=Path, metavar="DIR",
-                        help="output directory (replaced atomically when the run succeeds)")
+    add_output_args(parser)
     parser.add_argument("--grid", nargs=2, type=int, default=(101, 101), metavar=("N1", "N2"),
                         help="grid points in theta1 and theta2, domain edges included (default 101 101)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
 
 
-def run(args: argparse.Namespace) -> int:
-    from growshell.case import load_case
-    from growshell.growth.design import design
+def save_design(result, out: Path, *, figures: bool, force: bool) -> Path:
+    """``result.save(out, figures=..., force=...)`` (contract 3)."""
+    if hasattr(result, "save"):
+        return result.save(out, figures=figures, force=force)
+    # TODO(merge): Design.save comes with the growth helper's branch; then only the line above stays
     from growshell.io import atomic_output_dir
     from growshell.io.design_output import write_design
 
+    with atomic_output_dir(out) as tmp:  # TODO(merge): command="design", force=force, protect=(case,)
+        write_design(result, tmp, figures=figures)
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from growshell import api
+
     start = time.perf_counter()
-    case = load_case(args.case)
-    result = design(case, grid=tuple(args.grid))
+    out = output_directory(args.out)
+    case = api.load_case(args.case)
+    result = api.design(case, grid=tuple(args.grid))
     log.info("%s: scheme %s, metric check residual %.2e (Z^0) %.2e (Z^1)", case.name,
              result.scheme, result.checks["metric"]["order0"], result.checks["metric"]["order1"])
-    with atomic_output_dir(args.out) as tmp:
-        write_design(result, tmp, figures=not args.no_figures)
-    log.info("%s: wrote %s in %.1f s", case.name, args.out, time.perf_counter() - start)
+    save_design(result, out, figures=not args.no_figures, force=args.force)
+    log.info("%s: wrote %s in %.1f s", case.name, out, time.perf_counter() - start)
     return 0

@@ -1,8 +1,9 @@
-"""``growshell`` entry point: argument parsing, logging and the one-line error contract.
+"""``growshell`` entry point: argument parsing, logging and the one error boundary.
 
-Every :class:`~growshell.errors.GrowshellError` (bad case file, singular surface, shell
-too thick, solver failure, ...) ends as one line on stderr and exit status 2; a traceback
-only with ``--debug``.  Ctrl-C exits with status 130 and leaves no partial output.
+Exit status: 0 success; 2 an error caused by the user's data or flags, reported as one
+line ``growshell: error: <case file>: <field>: <problem>`` on stderr with no output
+directory left behind; 1 a bug in growshell (one line, or the traceback with ``--debug``);
+130 Ctrl-C (no output left behind).  ``--debug`` shows the traceback of any error.
 """
 
 from __future__ import annotations
@@ -22,6 +23,11 @@ SUBCOMMANDS = {
     "examples": ("growshell.cli.examples", "list the bundled example cases or write them out"),
 }
 
+#: exit statuses
+EXIT_USER_ERROR = 2
+EXIT_BUG = 1
+EXIT_INTERRUPTED = 130
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -29,25 +35,55 @@ def build_parser() -> argparse.ArgumentParser:
         description="Shape-programming of thin hyperelastic shells through differential growth.",
     )
     parser.add_argument("--version", action="version", version=f"growshell {__version__}")
-    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
-    parser.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    parser.add_argument("-q", "--quiet", action="store_true", help="only warnings and errors, no progress")
     parser.add_argument("-v", "--verbose", action="store_true",
-                        help="also log every load step and Newton solve (DEBUG)")
+                        help="also log every load step and Newton iteration (DEBUG)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module, help_text) in SUBCOMMANDS.items():
         sp = sub.add_parser(name, help=help_text, description=help_text)
         sp.set_defaults(_module=module)
-        try:
-            importlib.import_module(module).add_args(sp)
-        except ModuleNotFoundError as error:  # an optional subcommand not installed
-            sp.set_defaults(_missing=str(error))
+        importlib.import_module(module).add_args(sp)
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the command line; return the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _numeric_failures() -> tuple[type[BaseException], ...]:
+    """Exceptions that, raised while a case is processed, mean its numbers broke a computation."""
+    import numpy as np
+
+    return (FloatingPointError, ZeroDivisionError, OverflowError, np.linalg.LinAlgError)
+
+
+def one_line(message: str) -> str:
+    """``message`` on one line: its non-blank lines joined by ``"; "``."""
+    return "; ".join(line.strip() for line in str(message).splitlines() if line.strip())
+
+
+def with_case_prefix(message: str, case: str | None) -> str:
+    """``"<case>: message"`` unless ``message`` already starts with it (contract 5)."""
+    if case is None or message.startswith(f"{case}: "):
+        return message
+    return f"{case}: {message}"
+
+
+def user_error_message(error: BaseException, case: str | None) -> str | None:
+    """The one-line message of an error caused by the user's data, or None for a bug.
+
+    A :class:`GrowshellError` is the user's; so is a numeric failure
+    (:func:`_numeric_failures`) escaping from the processing of a case, the last-resort net
+    for singular or overflowing input that no validator caught.  Anything else is a bug.
+    """
+    if isinstance(error, GrowshellError):
+        message = str(error)
+    elif case is not None and isinstance(error, _numeric_failures()):
+        message = (f"the computation broke down on this case's data ({type(error).__name__}: {error}); "
+                   "check the formulas and the domain for singular or huge values")
+    else:
+        return None
+    return with_case_prefix(one_line(message), case)
+
+
+def configure_logging(args: argparse.Namespace) -> None:
     logging.basicConfig(
         level=logging.WARNING if args.quiet else logging.INFO,
         format="growshell: %(message)s",
@@ -56,18 +92,28 @@ def main(argv: list[str] | None = None) -> int:
     )
     if args.verbose and not args.quiet:
         logging.getLogger("growshell").setLevel(logging.DEBUG)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the exit status."""
+    args = build_parser().parse_args(argv)
+    configure_logging(args)
+    case = getattr(args, "case", None)
     try:
-        if getattr(args, "_missing", None):
-            raise GrowshellError(f"{args.command}: unavailable ({args._missing})")
         return int(importlib.import_module(args._module).run(args) or 0)
-    except GrowshellError as error:
-        if args.debug:
-            raise
-        print(f"growshell: error: {error}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print("growshell: interrupted; no output written", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except Exception as error:
+        if args.debug:
+            raise
+        message = user_error_message(error, case)
+        if message is not None:
+            print(f"growshell: error: {message}", file=sys.stderr)
+            return EXIT_USER_ERROR
+        print(f"growshell: internal error: {type(error).__name__}: {one_line(error)} "
+              "(a bug in growshell; --debug shows the traceback)", file=sys.stderr)
+        return EXIT_BUG
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,14 +1,15 @@
-"""``growshell simulate CASE.toml --out DIR [--design DIR]``: forward FE verification.
+"""``growshell simulate CASE.toml --out DIR [--design DIR] [--grid N1 N2] [--no-progress] [--force]``.
 
-Designs the growth tensor of the case (or reuses ``DIR/growth.npz`` of an earlier
+Designs the growth tensor of the case (or reuses the output of an earlier
 ``growshell design`` run), simulates the growth with NGSolve and writes
 ``deformed_base.csv``, ``simulation.json``, ``growth.pvd`` (+ ``.vtu``) and PNG figures
-into ``--out`` (atomically: nothing is left behind on failure or Ctrl-C).
+into ``--out`` (completely or not at all).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import sys
 import time
@@ -16,132 +17,113 @@ from pathlib import Path
 
 import numpy as np
 
+from growshell.cli.options import add_output_args, output_directory
+from growshell.cli.progress import progress_renderer
 from growshell.errors import GrowshellError
 
 log = logging.getLogger("growshell.cli.simulate")
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("case", metavar="CASE", help="case file (TOML)")
-    parser.add_argument("--out", required=True, type=Path, metavar="DIR",
-                        help="output directory (replaced atomically when the run succeeds)")
+    parser.add_argument("case", metavar="CASE.toml", help="case file (TOML); its [simulation] table applies")
+    add_output_args(parser)
     parser.add_argument("--design", type=Path, metavar="DIR", default=None,
-                        help="reuse a design directory (its growth.npz: theta1, theta2, G0, G1) "
-                             "instead of designing again")
+                        help="reuse the output of 'growshell design' for this case instead of designing again")
     parser.add_argument("--grid", nargs=2, type=int, default=(101, 101), metavar=("N1", "N2"),
                         help="design grid when designing (default 101 101)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress bar or progress lines (warnings and the result still shown)")
 
 
-def _read_design(directory: Path, case):
+#: the parts of a case that decide its growth tensor; a reused design must agree on them
+DESIGN_FIELDS = ("domain", "reference", "target", "thickness", "change_of_variables")
+
+
+def _check_same_geometry(designed_case, case, directory: Path) -> None:
+    for name in DESIGN_FIELDS:
+        if getattr(designed_case, name) != getattr(case, name):
+            raise GrowshellError(f"--design {directory}: designed for another {name} than this case file "
+                                 "(run growshell design again)")
+
+
+@dataclasses.dataclass(frozen=True)
+class _TabulatedDesign:
+    """TODO(merge): stands in for ``Design.read`` (growth helper's branch): the tables of growth.npz."""
+
+    case: object
+    theta1: np.ndarray
+    theta2: np.ndarray
+    G0: np.ndarray
+    G1: np.ndarray
+
+
+def _read_growth_npz(directory: Path, case) -> _TabulatedDesign:
     path = directory / "growth.npz"
     if not path.is_file():
-        raise GrowshellError(f"{directory}: no growth.npz (expected the output of 'growshell design')")
+        raise GrowshellError(f"--design {directory}: no growth.npz (expected the output of 'growshell design')")
     try:
         with np.load(path) as data:
-            table = tuple(np.asarray(data[k], float) for k in ("theta1", "theta2", "G0", "G1"))
+            table = [np.asarray(data[k], float) for k in ("theta1", "theta2", "G0", "G1")]
     except (OSError, KeyError, ValueError) as exc:
-        raise GrowshellError(f"{path}: not a growth table ({exc})") from None
+        raise GrowshellError(f"--design {path}: not a growth table ({exc})") from None
     t1, t2 = table[0], table[1]
     (a1, b1), (a2, b2) = case.domain.theta1, case.domain.theta2
     tol = 1e-9 * max(1.0, abs(b1 - a1), abs(b2 - a2))
-    if abs(t1[0] - a1) > tol or abs(t1[-1] - b1) > tol or abs(t2[0] - a2) > tol or abs(t2[-1] - b2) > tol:
-        raise GrowshellError(f"{path}: grid [{t1[0]:g}, {t1[-1]:g}] x [{t2[0]:g}, {t2[-1]:g}] does not cover "
-                             f"the case domain [{a1:g}, {b1:g}] x [{a2:g}, {b2:g}]")
-    return table
+    if max(abs(t1[0] - a1), abs(t1[-1] - b1), abs(t2[0] - a2), abs(t2[-1] - b2)) > tol:
+        raise GrowshellError(f"--design {path}: grid [{t1[0]:g}, {t1[-1]:g}] x [{t2[0]:g}, {t2[-1]:g}] does not "
+                             f"cover the case domain [{a1:g}, {b1:g}] x [{a2:g}, {b2:g}]")
+    return _TabulatedDesign(case, *table)
 
 
-class _Bar:
-    """A tqdm bar over the growth parameter s (0..1) on stderr, naming the solver phase.
+def read_design(directory: Path, case):
+    """The design saved in ``directory``, simulated with the settings of ``case``."""
+    from growshell.growth import design as growth_design
 
-    While it is shown, log records go through ``tqdm.write`` so they do not break the bar.
-    """
+    design_class = getattr(growth_design, "Design", None)
+    if design_class is None or not hasattr(design_class, "read"):
+        return _read_growth_npz(directory, case)  # TODO(merge): Design.read replaces this
+    saved = design_class.read(directory)
+    _check_same_geometry(saved.case, case, directory)
+    return dataclasses.replace(saved, case=case)
 
-    PHASES = {"growth": "growth", "transfer": "transfer to the final mesh", "thickness": "thickness continuation",
-              "material": "material continuation", "final": "final solve"}
 
-    def __init__(self, enabled: bool, name: str):
-        self.bar = None
-        self.name = name
-        self._redirect = None
-        if enabled:
-            try:
-                from tqdm import tqdm
-                from tqdm.contrib.logging import logging_redirect_tqdm
-            except ImportError:  # pragma: no cover - tqdm is a dependency of the fem extra
-                return
-            self.bar = tqdm(total=1000, desc=f"{name}: growth", file=sys.stderr,
-                            bar_format="{desc} {percentage:3.0f}%|{bar}| {postfix[0]} [{elapsed}]",
-                            postfix=["s = 0"], leave=True)
-            self._redirect = logging_redirect_tqdm()  # the root logger's handler, its format kept
-            self._redirect.__enter__()
+def save_simulation(sim, out: Path, *, force: bool) -> Path:
+    """``sim.save(out, force=...)`` (contract 3)."""
+    if hasattr(sim, "save"):
+        return sim.save(out, force=force)
+    # TODO(merge): Simulation.save comes with the FEM helper's branch; then only the line above stays
+    from growshell.fem import write_outputs
+    from growshell.io import atomic_output_dir
 
-    def __call__(self, s, info):
-        if self.bar is None:
-            return
-        phase = info.get("phase", "growth")
-        label = self.PHASES.get(phase, phase)
-        if phase == "final":
-            label += " done" if info.get("done", True) else " ..."
-        self.bar.set_description_str(f"{self.name}: {label}", refresh=False)
-        value = info.get("value")
-        if phase == "growth":
-            self.bar.postfix[0] = f"s = {s:.3f}"
-        elif phase == "thickness" and value is not None:
-            self.bar.postfix[0] = f"factor {value:.3g}"
-        elif phase == "material" and value is not None:
-            self.bar.postfix[0] = f"t = {value:.2f}"
-        else:
-            self.bar.postfix[0] = "s = 1"
-        self.bar.update(max(0, int(round(1000 * s)) - self.bar.n))
-        self.bar.refresh()
+    with atomic_output_dir(out) as tmp:  # TODO(merge): command="simulate", force=force, protect=(case,)
+        write_outputs(sim, tmp)
+    return out
 
-    def close(self):
-        if self._redirect is not None:
-            self._redirect.__exit__(None, None, None)
-            self._redirect = None
-        if self.bar is not None:
-            self.bar.close()
+
+def _shape_error_rms(sim) -> float:
+    shape_error = getattr(sim, "shape_error", None)
+    return float(shape_error.rms) if hasattr(shape_error, "rms") else float(sim.rms_error)
 
 
 def run(args: argparse.Namespace) -> int:
-    from growshell.case import load_case
-    from growshell.io import atomic_output_dir
-
-    try:
-        from growshell.fem import GrowthProblem, settings_from_case, simulate_growth, write_outputs
-        from growshell.fem.api import problem_from_design
-        import ngsolve  # noqa: F401  - fail early and clearly without the fem extra
-    except ImportError as exc:
-        raise GrowshellError(f"simulate needs NGSolve (pip install growshell[fem]): {exc}") from None
+    from growshell import api
 
     start = time.perf_counter()
-    case = load_case(args.case)
-    settings = settings_from_case(case.simulation)
+    out = output_directory(args.out)
+    case = api.load_case(args.case)
+    api._require_fem()
     if args.design is not None:
-        table = _read_design(Path(args.design), case)
-        problem = GrowthProblem(reference=case.reference, target=case.target,
-                                domain=(tuple(case.domain.theta1), tuple(case.domain.theta2)),
-                                thickness=case.thickness, growth_table=table, name=case.name)
-        log.info("%s: growth from %s/growth.npz (%d x %d grid)", case.name, args.design, table[0].size,
-                 table[1].size)
+        design = read_design(Path(args.design), case)
+        log.info("%s: growth from %s", case.name, args.design)
     else:
-        from growshell.growth.design import design
-
-        result = design(case, grid=tuple(args.grid))
-        problem = problem_from_design(case, result)
-        log.info("%s: designed (%s case, %s growth)", case.name, result.scheme,
-                 "symbolic" if problem.is_symbolic else "tabulated")
-    bar = _Bar(not args.no_progress and not getattr(args, "quiet", False), case.name)
+        design = api.design(case, grid=tuple(args.grid))
+    progress = progress_renderer(case.name, enabled=not (args.no_progress or args.quiet), stream=sys.stderr)
     try:
-        with atomic_output_dir(args.out) as tmp:
-            sim = simulate_growth(problem, settings, progress=bar)
-            write_outputs(sim, tmp)
+        sim = api.simulate(design, progress=progress)
     finally:
-        bar.close()
-    s = sim.summary
-    log.info("%s: shape error RMS %.2e, max %.2e (of the bbox diagonal), path %s, %d load steps, "
-             "%d Newton iterations, %.1f s", case.name, sim.rms_error, sim.max_error, s["path_used"],
-             s["steps"]["accepted"], s["newton_iterations"]["total"], time.perf_counter() - start)
-    log.info("%s: wrote %s", case.name, args.out)
+        if progress is not None:
+            progress.close()
+    save_simulation(sim, out, force=args.force)
+    log.info("%s: shape error RMS %.2e (of the bounding-box diagonal); wrote %s in %.1f s", case.name,
+             _shape_error_rms(sim), out, time.perf_counter() - start)
     return 0

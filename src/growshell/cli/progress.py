@@ -1,0 +1,130 @@
+"""Render the simulation's progress events (contract 4) on stderr.
+
+The solver calls ``progress(s, info)``: after each accepted load step (``info["phase"]``,
+``info["step"]``, ``info["newton"]``, ``info["value"]``), before and after the final solve
+(``info["done"]``), and after each Newton iteration of the long solves
+(``info["newton_iteration"]``, ``info["correction"]``, ``info["energy_change"]``).
+
+- :class:`TerminalProgress` (stderr is a terminal): one tqdm bar over the growth parameter
+  s, one frame per event, log lines written above it.
+- :class:`LogProgress` (a log file, a batch job): plain log lines, no ``\\r``: one when a
+  phase starts, at most one per load step, and Newton iterations of a long solve at most
+  every ``heartbeat`` seconds (every one with ``-v``), so a long final solve never looks hung.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import time
+from typing import Callable, TextIO
+
+log = logging.getLogger("growshell.cli.progress")
+
+PHASES = {"growth": "growth", "transfer": "transfer to the final mesh", "thickness": "thickness continuation",
+          "material": "material continuation", "final": "final solve"}
+
+
+def phase_label(phase: str) -> str:
+    return PHASES.get(phase, phase)
+
+
+def step_text(s: float, info: dict) -> str:
+    """What one event says: the continuation parameter, or the Newton iteration."""
+    if "newton_iteration" in info:
+        text = f"Newton iteration {info['newton_iteration']}, correction {info.get('correction', float('nan')):.2e}"
+        change = info.get("energy_change")
+        return text if change is None else f"{text}, energy change {change:.2e}"
+    phase, value = info.get("phase", "growth"), info.get("value")
+    if phase == "growth":
+        text = f"s = {s:.3f}"
+    elif phase == "thickness" and value is not None:
+        text = f"thickness factor {value:.3g}"
+    elif phase == "material" and value is not None:
+        text = f"t = {value:.2f}"
+    elif phase == "final":
+        text = "done" if info.get("done", True) else "started"
+    else:
+        text = "s = 1"
+    if "step" in info and phase != "final":
+        text += f", step {info['step']}"
+    if info.get("newton") is not None:
+        text += f", {info['newton']} Newton iterations"
+    return text
+
+
+class LogProgress:
+    """Plain log lines (no ``\\r``): a phase line, at most one line per load step."""
+
+    def __init__(self, name: str, heartbeat: float = 10.0, clock: Callable[[], float] = time.monotonic):
+        self.name = name
+        self.heartbeat = heartbeat
+        self.clock = clock
+        self._phase = None
+        self._last_newton = -float("inf")
+
+    def __call__(self, s: float, info: dict) -> None:
+        phase = info.get("phase", "growth")
+        if phase != self._phase:
+            self._phase = phase
+            log.info("%s: %s", self.name, phase_label(phase))
+        if "newton_iteration" in info:
+            now = self.clock()
+            level = logging.DEBUG
+            if now - self._last_newton >= self.heartbeat:
+                level, self._last_newton = logging.INFO, now
+            log.log(level, "%s: %s: %s", self.name, phase_label(phase), step_text(s, info))
+            return
+        if phase == "final" and not info.get("done", True):
+            return  # the phase line says it
+        log.info("%s: %s: %s", self.name, phase_label(phase), step_text(s, info))
+
+    def close(self) -> None:
+        pass
+
+
+class TerminalProgress:
+    """One tqdm bar over s on ``stream`` (one frame per event); log records go above it."""
+
+    STEPS = 1000
+
+    def __init__(self, name: str, stream: TextIO):
+        from tqdm import tqdm
+        from tqdm.contrib.logging import logging_redirect_tqdm
+
+        self.name = name
+        self.bar = tqdm(total=self.STEPS, desc=f"{name}: growth", file=stream, leave=True,
+                        bar_format="{desc} {percentage:3.0f}%|{bar}| {postfix} [{elapsed}]")
+        self._redirect = logging_redirect_tqdm()  # the root handler's format kept
+        self._redirect.__enter__()
+        self._phase = None
+
+    def __call__(self, s: float, info: dict) -> None:
+        phase = info.get("phase", "growth")
+        if phase != self._phase:
+            self._phase = phase
+            log.info("%s: %s", self.name, phase_label(phase))
+        self.bar.set_description_str(f"{self.name}: {phase_label(phase)}", refresh=False)
+        self.bar.set_postfix_str(step_text(s, info), refresh=False)
+        self.bar.n = max(self.bar.n, min(self.STEPS, int(round(self.STEPS * s))))
+        self.bar.refresh()
+
+    def close(self) -> None:
+        if self._redirect is not None:
+            self._redirect.__exit__(None, None, None)
+            self._redirect = None
+        self.bar.close()
+
+
+def progress_renderer(name: str, *, enabled: bool = True, stream: TextIO | None = None):
+    """The renderer for ``stream`` (default stderr): None when disabled, a bar on a terminal,
+    log lines otherwise (also when tqdm is not installed)."""
+    if not enabled:
+        return None
+    stream = sys.stderr if stream is None else stream
+    if getattr(stream, "isatty", lambda: False)():
+        try:
+            return TerminalProgress(name, stream)
+        except ImportError:  # tqdm comes with the fem extra
+            pass
+    return LogProgress(name)
