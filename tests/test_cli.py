@@ -106,9 +106,9 @@ def _replace(text, old, new):
 
 BAD = {
     "toml-syntax": (lambda t: t.replace("thickness = 0.02", "thickness = = 0.02"), "TOML syntax error: Invalid value (at line 10"),
-    "missing-table": (lambda t: t.split("[shell]")[0], "shell"),
-    "unknown-key": (lambda t: t + "colour = 3\n", "colour"),
-    "unknown-table": (lambda t: t + "[extra]\na = 1\n", "extra"),
+    "missing-table": (lambda t: t.split("[shell]")[0], "missing table [shell]"),
+    "unknown-key": (lambda t: t + "colour = 3\n", "unknown key 'colour' in [shell]"),
+    "unknown-table": (lambda t: t + "[extra]\na = 1\n", "unknown top-level table [extra]"),
     "unknown-symbol": (lambda t: _replace(t, '"theta2"]', '"theta3"]'), "reference.position[2]"),
     "unknown-function": (lambda t: _replace(t, '"4*sin(theta1)"', '"4*sine(theta1)"'), "reference.position[1]"),
     "python-code": (lambda t: _replace(t, '"4*sin(theta1)"', '"__import__(\'os\').system(\'true\')"'),
@@ -139,8 +139,9 @@ def test_bad_input_is_one_line_exit_2_and_no_output(kind, tmp_path, capsys):
     status, stdout, err = run_cli(capsys, "design", str(case), "--out", str(out), "--grid", "11", "11")
     assert status == 2, err
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("growshell: error:"), err
-    assert field in lines[0], lines[0]
+    prefix = f"growshell: error: {case}: "
+    assert len(lines) == 1 and lines[0].startswith(prefix), err
+    assert lines[0].removeprefix(prefix).startswith(field), lines[0]
     assert "Traceback" not in err
     assert not out.exists()
     assert [p.name for p in tmp_path.iterdir()] == [case.name]
@@ -175,3 +176,195 @@ def test_general_case_outputs(tmp_path, capsys):
     assert "cosh(pi*(eta1 - eta2))" in summary["growth_functions"]["G1"]["text"]
     for check in ("metric", "stress_free", "QG", "eta_net"):
         assert summary["checks"][check]["passed"], check
+
+
+# ------------------------------------------------------------------------------- the error boundary
+@pytest.fixture
+def melon_case(tmp_path):
+    case = tmp_path / "melon.toml"
+    case.write_text(GOOD)
+    return case
+
+
+def _design_raising(monkeypatch, error):
+    import growshell.growth.design as growth_design
+
+    def fail(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(growth_design, "design", fail)
+
+
+def _only_the_case_left(case):
+    assert [p.name for p in case.parent.iterdir()] == [case.name]
+
+
+@pytest.mark.parametrize("out", [".", "..", "runs/.."])
+def test_out_must_name_a_directory(out, melon_case, capsys, monkeypatch):
+    monkeypatch.chdir(melon_case.parent)
+    status, _, err = run_cli(capsys, "design", melon_case.name, "--out", out, "--grid", "5", "5")
+    assert status == 2
+    assert err.strip().splitlines() == [f"growshell: error: melon.toml: --out {out}: names no directory of its own; "
+                                        "give a new directory, e.g. --out runs/NAME"]
+    _only_the_case_left(melon_case)
+
+
+def test_solver_error_names_the_case_file(melon_case, capsys, monkeypatch):
+    from growshell.errors import ConvergenceError
+
+    _design_raising(monkeypatch, ConvergenceError("growth did not finish within max_steps = 1 (s = 0.25)"))
+    status, _, err = run_cli(capsys, "design", str(melon_case), "--out", str(melon_case.parent / "o"))
+    assert status == 2
+    assert err.strip() == f"growshell: error: {melon_case}: growth did not finish within max_steps = 1 (s = 0.25)"
+
+
+def test_message_with_the_prefix_is_not_prefixed_twice_and_is_one_line(melon_case, capsys, monkeypatch):
+    from growshell.errors import GrowshellError
+
+    _design_raising(monkeypatch, GrowshellError(f"{melon_case}: target.position: singular\n  at theta2 = 0"))
+    status, _, err = run_cli(capsys, "design", str(melon_case), "--out", str(melon_case.parent / "o"))
+    assert status == 2
+    assert err.strip() == f"growshell: error: {melon_case}: target.position: singular; at theta2 = 0"
+
+
+@pytest.mark.parametrize("error", [np.linalg.LinAlgError("Singular matrix"), ZeroDivisionError("division by zero"),
+                                   FloatingPointError("overflow"), OverflowError("math range error")])
+def test_numeric_failure_is_the_cases_one_line_error(error, melon_case, capsys, monkeypatch):
+    _design_raising(monkeypatch, error)
+    status, _, err = run_cli(capsys, "design", str(melon_case), "--out", str(melon_case.parent / "o"))
+    assert status == 2
+    assert err.strip() == (f"growshell: error: {melon_case}: the computation broke down on this case's data "
+                           f"({type(error).__name__}: {error}); check the formulas and the domain for singular or "
+                           "huge values")
+    _only_the_case_left(melon_case)
+    with pytest.raises(type(error)):
+        main(["--debug", "design", str(melon_case), "--out", str(melon_case.parent / "o")])
+
+
+def test_a_bug_is_exit_1_with_one_line_and_a_traceback_with_debug(melon_case, capsys, monkeypatch):
+    _design_raising(monkeypatch, TypeError("unsupported operand"))
+    status, _, err = run_cli(capsys, "design", str(melon_case), "--out", str(melon_case.parent / "o"))
+    assert status == 1
+    assert err.strip() == ("growshell: internal error: TypeError: unsupported operand "
+                           "(a bug in growshell; --debug shows the traceback)")
+    with pytest.raises(TypeError, match="unsupported operand"):
+        main(["--debug", "design", str(melon_case), "--out", str(melon_case.parent / "o")])
+
+
+def test_python_warnings_do_not_reach_stderr(melon_case, capsys, monkeypatch):
+    import warnings
+
+    import growshell.growth.design as growth_design
+
+    def warn_then_fail(*args, **kwargs):
+        warnings.warn("invalid value encountered in sqrt", RuntimeWarning)
+        raise growth_design.GrowshellError("target.position: not finite")
+
+    monkeypatch.setattr(growth_design, "design", warn_then_fail)
+    status, _, err = run_cli(capsys, "-q", "design", str(melon_case), "--out", str(melon_case.parent / "o"))
+    assert status == 2 and err.strip() == f"growshell: error: {melon_case}: target.position: not finite"
+
+
+def test_ctrl_c_exits_130_and_leaves_no_output(melon_case, capsys, monkeypatch):
+    """Interrupted while the outputs are being written: nothing is left behind."""
+    import growshell.io.design_output as design_output
+
+    def write_then_interrupt(design, directory, figures=True):
+        (Path(directory) / "growth.csv").write_text("theta1\n")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(design_output, "write_design", write_then_interrupt)
+    status, out, err = run_cli(capsys, "design", str(melon_case), "--out", str(melon_case.parent / "o"),
+                               "--grid", "5", "5", "--no-figures")
+    assert status == 130
+    assert err.strip().splitlines()[-1] == "growshell: interrupted; no output written"
+    _only_the_case_left(melon_case)
+
+
+def test_missing_subcommand_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main([])
+    assert stop.value.code == 2 and "COMMAND" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------- progress
+from growshell.cli import progress as progress_module  # noqa: E402
+
+#: fake events of a compressible-start run (contract 4): 3 growth steps, the transfer with two
+#: Newton iterations, 2 thickness steps, the final solve with three Newton iterations
+EVENTS = ([(s, {"phase": "growth", "step": k, "newton": 4, "value": s}) for k, s in enumerate((0.2, 0.6, 1.0), 1)]
+          + [(1.0, {"phase": "transfer", "step": 3})]
+          + [(1.0, {"phase": "transfer", "newton_iteration": k, "correction": 10.0 ** -k, "energy_change": None})
+             for k in (1, 2)]
+          + [(1.0, {"phase": "thickness", "step": k, "newton": 3, "value": v}) for k, v in ((4, 2.0), (5, 1.0))]
+          + [(1.0, {"phase": "final", "done": False, "step": 5})]
+          + [(1.0, {"phase": "final", "newton_iteration": k, "correction": 10.0 ** -k, "energy_change": -10.0 ** -k})
+             for k in (1, 2, 3)]
+          + [(1.0, {"phase": "final", "done": True, "step": 5, "newton": 3})])
+LOAD_STEPS, PHASES_SEEN = 6, 4  # growth 3, transfer 1, thickness 2
+
+
+class _Clock:
+    def __init__(self, step):
+        self.now, self.step = 0.0, step
+
+    def __call__(self):
+        self.now += self.step
+        return self.now
+
+
+def _log_lines(caplog, renderer):
+    with caplog.at_level("DEBUG", logger="growshell.cli.progress"):
+        for s, info in EVENTS:
+            renderer(s, info)
+        renderer.close()
+    return [(r.levelname, r.getMessage()) for r in caplog.records]
+
+
+def test_log_progress_one_line_per_phase_and_step_no_carriage_return(caplog):
+    records = _log_lines(caplog, progress_module.LogProgress("melon", heartbeat=10.0, clock=_Clock(1.0)))
+    info = [m for level, m in records if level == "INFO"]
+    assert not any("\r" in m for _, m in records)
+    phase_lines = [m for m in info if m in {f"melon: {progress_module.phase_label(p)}" for p in
+                                            ("growth", "transfer", "thickness", "final")}]
+    assert len(phase_lines) == PHASES_SEEN
+    # one line per load step, the first Newton iteration of each of the two long solves (then
+    # one every 10 s), and the end of the final solve
+    assert len(info) == PHASES_SEEN + LOAD_STEPS + 2 + 1
+    assert "melon: growth: s = 0.600, step 2, 4 Newton iterations" in info
+    assert "melon: final solve: Newton iteration 1, correction 1.00e-01, energy change -1.00e-01" in info
+    debug = [m for level, m in records if level == "DEBUG"]
+    assert "melon: final solve: Newton iteration 3, correction 1.00e-03, energy change -1.00e-03" in debug
+
+
+def test_log_progress_shows_every_newton_iteration_of_a_slow_solve(caplog):
+    """Iterations 10 s apart (a 4-minute final solve): each one is a line, so it never looks hung."""
+    records = _log_lines(caplog, progress_module.LogProgress("melon", heartbeat=10.0, clock=_Clock(10.0)))
+    newton = [m for level, m in records if level == "INFO" and "correction" in m]
+    assert len(newton) == 5
+
+
+class _FakeTerminal(__import__("io").StringIO):
+    def isatty(self):
+        return True
+
+
+def test_terminal_progress_one_frame_per_event():
+    pytest.importorskip("tqdm")
+    stream = _FakeTerminal()
+    renderer = progress_module.progress_renderer("melon", stream=stream)
+    assert isinstance(renderer, progress_module.TerminalProgress)
+    for s, info in EVENTS:
+        renderer(s, info)
+    renderer.close()
+    frames = [f for f in stream.getvalue().split("\r") if f.strip()]
+    assert len(frames) <= len(EVENTS) + 2  # the opening frame, one per event, the closing one
+    assert len(set(frames)) == len(frames), "a frame written twice"
+    assert "final solve" in frames[-1] and "100%" in frames[-1]
+    assert any("Newton iteration 2, correction 1.00e-02, energy change -1.00e-02" in f for f in frames)
+
+
+def test_renderer_for_a_file_is_log_lines_and_none_when_off():
+    assert isinstance(progress_module.progress_renderer("m", stream=__import__("io").StringIO()),
+                      progress_module.LogProgress)
+    assert progress_module.progress_renderer("m", enabled=False) is None

@@ -12,6 +12,7 @@ import argparse
 import importlib
 import logging
 import sys
+import warnings
 
 from growshell import __version__
 from growshell.errors import GrowshellError
@@ -94,13 +95,20 @@ def configure_logging(args: argparse.Namespace) -> None:
         logging.getLogger("growshell").setLevel(logging.DEBUG)
 
 
+def _log_python_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Python warnings (NumPy's ``RuntimeWarning: invalid value``, ...) are details: DEBUG log records."""
+    logging.getLogger("growshell.cli").debug("%s:%s: %s: %s", filename, lineno, category.__name__, message)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit status."""
     args = build_parser().parse_args(argv)
     configure_logging(args)
     case = getattr(args, "case", None)
     try:
-        return int(importlib.import_module(args._module).run(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = _log_python_warning
+            return int(importlib.import_module(args._module).run(args) or 0)
     except KeyboardInterrupt:
         print("growshell: interrupted; no output written", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -66,7 +66,7 @@ class LogProgress:
     def __call__(self, s: float, info: dict) -> None:
         phase = info.get("phase", "growth")
         if phase != self._phase:
-            self._phase = phase
+            self._phase, self._last_newton = phase, -float("inf")
             log.info("%s: %s", self.name, phase_label(phase))
         if "newton_iteration" in info:
             now = self.clock()
