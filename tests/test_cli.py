@@ -321,27 +321,28 @@ def _log_lines(caplog, renderer):
     return [(r.levelname, r.getMessage()) for r in caplog.records]
 
 
-def test_log_progress_one_line_per_phase_and_step_no_carriage_return(caplog):
+def test_log_progress_quick_run_is_one_line_per_phase(caplog):
+    """Events 1 s apart: the phase lines and the end of the final solve; the rest is DEBUG (-v)."""
     records = _log_lines(caplog, progress_module.LogProgress("melon", heartbeat=10.0, clock=_Clock(1.0)))
-    info = [m for level, m in records if level == "INFO"]
     assert not any("\r" in m for _, m in records)
-    phase_lines = [m for m in info if m in {f"melon: {progress_module.phase_label(p)}" for p in
-                                            ("growth", "transfer", "thickness", "final")}]
-    assert len(phase_lines) == PHASES_SEEN
-    # one line per load step, the first Newton iteration of each of the two long solves (then
-    # one every 10 s), and the end of the final solve
-    assert len(info) == PHASES_SEEN + LOAD_STEPS + 2 + 1
-    assert "melon: growth: s = 0.600, step 2, 4 Newton iterations" in info
-    assert "melon: final solve: Newton iteration 1, correction 1.00e-01, energy change -1.00e-01" in info
+    info = [m for level, m in records if level == "INFO"]
+    assert info == ["melon: growth", "melon: transfer to the final mesh", "melon: thickness continuation",
+                    "melon: final solve", "melon: final solve: done, 3 Newton iterations"]
     debug = [m for level, m in records if level == "DEBUG"]
+    assert len(debug) == LOAD_STEPS + 5  # every load step and Newton iteration
+    assert "melon: growth: s = 0.600, step 2, 4 Newton iterations" in debug
     assert "melon: final solve: Newton iteration 3, correction 1.00e-03, energy change -1.00e-03" in debug
 
 
-def test_log_progress_shows_every_newton_iteration_of_a_slow_solve(caplog):
-    """Iterations 10 s apart (a 4-minute final solve): each one is a line, so it never looks hung."""
+def test_log_progress_slow_run_shows_every_step_and_newton_iteration(caplog):
+    """Events 10 s apart (a 4-minute final solve): each is one line, so the run never looks hung."""
     records = _log_lines(caplog, progress_module.LogProgress("melon", heartbeat=10.0, clock=_Clock(10.0)))
-    newton = [m for level, m in records if level == "INFO" and "correction" in m]
-    assert len(newton) == 5
+    info = [m for level, m in records if level == "INFO"]
+    # every event but the one that opens its phase (the phase line stands for it)
+    opening = 3  # growth step 1, the transfer step, thickness step 4
+    assert len(info) == PHASES_SEEN + LOAD_STEPS - opening + 5 + 1 and not any("\r" in m for m in info)
+    assert "melon: final solve: Newton iteration 1, correction 1.00e-01, energy change -1.00e-01" in info
+    assert "melon: transfer to the final mesh: Newton iteration 2, correction 1.00e-02" in info
 
 
 class _FakeTerminal(__import__("io").StringIO):

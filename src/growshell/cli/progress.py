@@ -8,8 +8,9 @@ The solver calls ``progress(s, info)``: after each accepted load step (``info["p
 - :class:`TerminalProgress` (stderr is a terminal): one tqdm bar over the growth parameter
   s, one frame per event, log lines written above it.
 - :class:`LogProgress` (a log file, a batch job): plain log lines, no ``\\r``: one when a
-  phase starts, at most one per load step, and Newton iterations of a long solve at most
-  every ``heartbeat`` seconds (every one with ``-v``), so a long final solve never looks hung.
+  phase starts, and at most one per load step or Newton iteration, only once ``heartbeat``
+  seconds have passed since the last line (every one with ``-v``), so a log stays short and a
+  long final solve never looks hung.
 """
 
 from __future__ import annotations
@@ -54,30 +55,30 @@ def step_text(s: float, info: dict) -> str:
 
 
 class LogProgress:
-    """Plain log lines (no ``\\r``): a phase line, at most one line per load step."""
+    """Plain log lines (no ``\\r``): one when a phase starts and when the final solve ends; a load
+    step or Newton iteration once ``heartbeat`` seconds have passed since the last line (every
+    one at DEBUG, ``-v``), so a log stays short and a long solve never looks hung."""
 
     def __init__(self, name: str, heartbeat: float = 10.0, clock: Callable[[], float] = time.monotonic):
         self.name = name
         self.heartbeat = heartbeat
         self.clock = clock
         self._phase = None
-        self._last_newton = -float("inf")
+        self._last_line = -float("inf")
 
     def __call__(self, s: float, info: dict) -> None:
-        phase = info.get("phase", "growth")
+        phase, now = info.get("phase", "growth"), self.clock()
         if phase != self._phase:
-            self._phase, self._last_newton = phase, -float("inf")
+            self._phase, self._last_line = phase, now
             log.info("%s: %s", self.name, phase_label(phase))
-        if "newton_iteration" in info:
-            now = self.clock()
-            level = logging.DEBUG
-            if now - self._last_newton >= self.heartbeat:
-                level, self._last_newton = logging.INFO, now
-            log.log(level, "%s: %s: %s", self.name, phase_label(phase), step_text(s, info))
+        if phase == "final" and "done" in info:
+            if info["done"]:
+                log.info("%s: %s: %s", self.name, phase_label(phase), step_text(s, info))
             return
-        if phase == "final" and not info.get("done", True):
-            return  # the phase line says it
-        log.info("%s: %s: %s", self.name, phase_label(phase), step_text(s, info))
+        level = logging.DEBUG
+        if now - self._last_line >= self.heartbeat:
+            level, self._last_line = logging.INFO, now
+        log.log(level, "%s: %s: %s", self.name, phase_label(phase), step_text(s, info))
 
     def close(self) -> None:
         pass
@@ -94,7 +95,7 @@ class TerminalProgress:
 
         self.name = name
         self.bar = tqdm(total=self.STEPS, desc=f"{name}: growth", file=stream, leave=True,
-                        bar_format="{desc} {percentage:3.0f}%|{bar}| {postfix} [{elapsed}]")
+                        bar_format="{desc} {percentage:3.0f}%|{bar}| {postfix[0]} [{elapsed}]", postfix=[""])
         self._redirect = logging_redirect_tqdm()  # the root handler's format kept
         self._redirect.__enter__()
         self._phase = None
@@ -105,7 +106,7 @@ class TerminalProgress:
             self._phase = phase
             log.info("%s: %s", self.name, phase_label(phase))
         self.bar.set_description_str(f"{self.name}: {phase_label(phase)}", refresh=False)
-        self.bar.set_postfix_str(step_text(s, info), refresh=False)
+        self.bar.postfix[0] = step_text(s, info)
         self.bar.n = max(self.bar.n, min(self.STEPS, int(round(self.STEPS * s))))
         self.bar.refresh()
 
