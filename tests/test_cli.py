@@ -228,7 +228,8 @@ def test_message_with_the_prefix_is_not_prefixed_twice_and_is_one_line(melon_cas
 
 
 @pytest.mark.parametrize("error", [np.linalg.LinAlgError("Singular matrix"), ZeroDivisionError("division by zero"),
-                                   FloatingPointError("overflow"), OverflowError("math range error")])
+                                   FloatingPointError("overflow"), OverflowError("math range error"),
+                                   MemoryError("Unable to allocate 75 GiB")])
 def test_numeric_failure_is_the_cases_one_line_error(error, melon_case, capsys, monkeypatch):
     _design_raising(monkeypatch, error)
     status, _, err = run_cli(capsys, "design", str(melon_case), "--out", str(melon_case.parent / "o"))

@@ -96,6 +96,16 @@ def test_readme_commands_and_flags_exist_in_the_parser():
         assert any(o.split()[-1] == flag for o in options), flag
 
 
+def test_readme_error_example_is_what_the_command_prints(tmp_path, monkeypatch, capsys):
+    (example,) = re.findall(r"`(growshell: error: cup\.toml: .*?)`", README, flags=re.S)
+    melon = (ROOT / "src" / "growshell" / "examples" / "sweet-melon.toml").read_text()
+    (tmp_path / "cup.toml").write_text(melon.replace("thickness = 0.02", "thickness = -0.02"))
+    monkeypatch.chdir(tmp_path)
+    assert main(["design", "cup.toml", "--out", "runs/cup"]) == 2
+    assert capsys.readouterr().err.strip() == " ".join(example.split())
+    assert [p.name for p in tmp_path.iterdir()] == ["cup.toml"]
+
+
 def test_version_prints_the_package_version(capsys):
     with pytest.raises(SystemExit) as stop:
         main(["--version"])

@@ -49,10 +49,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _numeric_failures() -> tuple[type[BaseException], ...]:
-    """Exceptions that, raised while a case is processed, mean its numbers broke a computation."""
+    """Exceptions that, raised while a case is processed, mean its numbers broke a computation
+    (MemoryError: a grid or mesh too large for the machine)."""
     import numpy as np
 
-    return (FloatingPointError, ZeroDivisionError, OverflowError, np.linalg.LinAlgError)
+    return (FloatingPointError, ZeroDivisionError, OverflowError, np.linalg.LinAlgError, MemoryError)
 
 
 def one_line(message: str) -> str:
