@@ -199,10 +199,11 @@ def _only_the_case_left(case):
     assert [p.name for p in case.parent.iterdir()] == [case.name]
 
 
+@pytest.mark.parametrize("command", ["design", "simulate"])
 @pytest.mark.parametrize("out", [".", "..", "runs/.."])
-def test_out_must_name_a_directory(out, melon_case, capsys, monkeypatch):
+def test_out_must_name_a_directory(command, out, melon_case, capsys, monkeypatch):
     monkeypatch.chdir(melon_case.parent)
-    status, _, err = run_cli(capsys, "design", melon_case.name, "--out", out, "--grid", "5", "5")
+    status, _, err = run_cli(capsys, command, melon_case.name, "--out", out, "--grid", "5", "5")
     assert status == 2
     assert err.strip().splitlines() == [f"growshell: error: melon.toml: --out {out}: names no directory of its own; "
                                         "give a new directory, e.g. --out runs/NAME"]
