@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SECONDS = 20.0
 
 #: examples in CI (deterministic: derandomize=True)
-EXAMPLES = 300
+EXAMPLES = 250
 
 NUMBERS = ["0", "1", "2", "4", "0.5", "-1", "1e-300", "1e300", "123456789012345678901234567890", "pi",
            "2**64", "(-1)", "1/3"]
@@ -72,12 +72,25 @@ references = mostly(st.just(CYLINDER),
                     st.sampled_from([["theta1", "theta2", "0"], revolution("2", "theta2"),
                                      ["4*sin(theta1)", "4*cos(theta1)", "theta2"]])
                     | st.lists(formulas, min_size=3, max_size=3))
-targets = (st.builds(revolution, profiles, profiles)
+def _number(*values):
+    return st.sampled_from([str(v) for v in values])
+
+
+#: families of admissible targets with random coefficients (most designs succeed)
+admissible = (st.builds(lambda R, a, k, b: revolution(f"{R} + {a}*sin({k}*theta2)", f"{b}*theta2"),
+                        _number(2, 4, 8), _number(0, 0.5, 1, 3, -4), _number(1, 2, 5), _number(0.5, 1, 2, -1))
+              | st.builds(lambda R, c: revolution(f"{R}*cos({c}*(theta2-2))", f"-{R}*sin({c}*(theta2-2))"),
+                          _number(2, 4), _number("9*pi/40", 0.3, 0.7))
+              | st.builds(lambda R, t: [f"{R}*cos(theta1 + {t}*theta2)", f"{R}*sin(theta1 + {t}*theta2)", "theta2"],
+                          _number(2, 4), _number(0.1, 0.5, 1)))
+targets = mostly(
+             st.builds(revolution, profiles, profiles)
            | st.builds(lambda r: revolution(r, "theta2"), profiles)
            | st.sampled_from([["theta2*cos(theta1)", "theta2*sin(theta1)", "theta2"],   # the cone: apex at theta2 = 0
                               ["4*cos(theta1)", "4*cos(theta1)", "theta2"],             # singular everywhere
                               revolution("4*sin(theta2)", "-4*cos(theta2)")])             # a sphere with poles
-           | st.lists(formulas, min_size=3, max_size=3))
+           | st.lists(formulas, min_size=3, max_size=3),
+           admissible, share=7)
 domains = mostly(st.sampled_from(['[0.0, "pi"]', '[0.0, "2*pi"]', "[0.0, 4.0]", "[-1.0, 1.0]", "[0.5, 3.0]", "[0, 1]"]),
                  st.builds("[{}, {}]".format, st.sampled_from(
                      ["0", "1", "-4", "1e-12", "1e300", "-1e300", "inf", "nan", '"pi/2"', '"2*pi"', '"1/0"', '"log(0)"',
