@@ -90,7 +90,7 @@ def test_simulate_designs_a_case_and_passes_the_settings(monkeypatch):
     """The facade's wiring, with the FE solve replaced: a case is designed first, settings
     override the case's [simulation] table, the progress callback reaches the solver."""
     fem = importlib.import_module("growshell.fem")
-    monkeypatch.setattr(api, "_require_fem", lambda: None)
+    monkeypatch.setattr(api, "require_fem", lambda: None)
     seen = {}
 
     def fake_simulate_growth(problem, settings, progress=None):
@@ -111,7 +111,7 @@ def test_simulate_designs_a_case_and_passes_the_settings(monkeypatch):
 @pytest.mark.skipif(importlib.util.find_spec("growshell.settings") is None,
                     reason="growshell.settings (FEM helper, contract 3) not merged yet")
 def test_unknown_simulation_setting_names_its_key(monkeypatch):
-    monkeypatch.setattr(api, "_require_fem", lambda: None)
+    monkeypatch.setattr(api, "require_fem", lambda: None)
     design = gs.design(gs.load_example("sweet-melon"), grid=(9, 5))
     with pytest.raises(GrowshellError, match=r"simulation\.colour"):
         gs.simulate(design, colour=3)

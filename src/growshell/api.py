@@ -84,7 +84,8 @@ def design(case, grid: tuple[int, int] = (101, 101)):
     return _design(_as_case(case), grid=tuple(int(n) for n in grid))
 
 
-def _require_fem() -> None:
+def require_fem() -> None:
+    """Raise :class:`GrowshellError` when NGSolve (the ``fem`` extra) is not installed."""
     try:
         import ngsolve  # noqa: F401
     except ImportError as error:
@@ -112,7 +113,7 @@ def simulate(case_or_design, *, progress=None, **settings):
     """
     from growshell.case import Case
 
-    _require_fem()
+    require_fem()
     from growshell import fem
 
     grown = design(case_or_design) if isinstance(case_or_design, (Case, str, os.PathLike)) else case_or_design

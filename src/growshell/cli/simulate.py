@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     out = output_directory(args.out)
     case = api.load_case(args.case)
-    api._require_fem()
+    api.require_fem()
     if args.design is not None:
         design = read_design(Path(args.design), case)
         log.info("%s: growth from %s", case.name, args.design)
