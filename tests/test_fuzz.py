@@ -200,6 +200,11 @@ KNOWN_DEFECTS = {
         "growth/design.py:_require_passed: a domain of width 1e300 passes validation, the residuals overflow "
         "and the error names no field (after a false pole warning); required: domain.theta2 too large",
         [_case('"sqrt(theta2+1)*cos(theta1)", "sqrt(theta2+1)*sin(theta1)", "theta2"', theta2="[0, 1e300]")]),
+    "ValueError: All components of the initial state `y0` must be finite": (
+        "geometry/curvature_lines.py:integrate: the same unchecked domain of width 1e300, general case: the seed "
+        "of the curvature-line integration is not finite: exit 1; required: domain.theta1 too large",
+        [_case('"2*cos(theta1 + theta2)", "2*sin(theta1 + theta2)", "theta2"', theta2="[0.5, 3.0]").replace(
+            'theta1 = [0.0, "pi"]', "theta1 = [-4, 1e300]")]),
 }
 
 #: what an error line says after ``<case file>: ``: a field of the case file (or the TOML syntax)
@@ -212,7 +217,7 @@ def known_crash(err: str) -> str | None:
 
 
 @pytest.mark.parametrize("text", [pytest.param(text, id=f"{signature.split(':')[0]}-{k}", marks=pytest.mark.xfail(
-    strict=True, reason=f"known crash, growth helper's area: {where}"))
+    strict=True, raises=AssertionError, reason=f"known defect, growth helper's area: {where}"))
     for signature, (where, texts) in KNOWN_DEFECTS.items() for k, text in enumerate(texts)])
 def test_known_crash_is_fixed(text):
     result, seconds, err = outcome(text)
