@@ -371,3 +371,15 @@ def test_renderer_for_a_file_is_log_lines_and_none_when_off():
     assert isinstance(progress_module.progress_renderer("m", stream=__import__("io").StringIO()),
                       progress_module.LogProgress)
     assert progress_module.progress_renderer("m", enabled=False) is None
+
+
+def test_apple_pole_is_admitted_with_one_warning_line(tmp_path, capsys):
+    """The apple's target collapses theta2 = 2 to a point: design warns and succeeds."""
+    case = tmp_path / "apple.toml"
+    case.write_text(bundled_examples()["apple"])
+    status, _, err = run_cli(capsys, "-q", "design", str(case), "--out", str(tmp_path / "out"), "--grid", "9", "9",
+                             "--no-figures")
+    assert status == 0, err
+    pole = [line for line in err.splitlines() if "pole" in line]
+    assert len(pole) == 1 and "theta2 = 2" in pole[0], err
+    assert (tmp_path / "out" / "growth.npz").is_file()
