@@ -93,8 +93,9 @@ def test_examples_list_and_write(tmp_path, capsys):
     assert len(bundled_examples()) == 7
     status, out, _ = run_cli(capsys, "examples", "--all", "--out", str(tmp_path))
     assert status == 0 and len(list(tmp_path.glob("*.toml"))) == 7
+    (tmp_path / "sweet-melon.toml").write_text("# edited\n")
     status, _, err = run_cli(capsys, "examples", "sweet-melon", "--out", str(tmp_path))
-    assert status == 2 and "exists" in err
+    assert status == 2 and "sweet-melon.toml exists and differs from the bundled example" in err
     status, _, err = run_cli(capsys, "examples", "banana")
     assert status == 2 and "unknown example 'banana'" in err
 
@@ -205,8 +206,8 @@ def test_out_must_name_a_directory(command, out, melon_case, capsys, monkeypatch
     monkeypatch.chdir(melon_case.parent)
     status, _, err = run_cli(capsys, command, melon_case.name, "--out", out, "--grid", "5", "5")
     assert status == 2
-    assert err.strip().splitlines() == [f"growshell: error: melon.toml: --out {out}: names no directory of its own; "
-                                        "give a new directory, e.g. --out runs/NAME"]
+    assert err.strip().splitlines() == [f"growshell: error: melon.toml: --out {out}: the output directory needs a "
+                                        "name of its own (growshell writes a new directory there)"]
     _only_the_case_left(melon_case)
 
 

@@ -7,7 +7,7 @@ import logging
 import time
 from pathlib import Path
 
-from growshell.cli.options import add_output_args, output_directory
+from growshell.cli.options import add_output_args, check_output
 
 log = logging.getLogger("growshell.cli.design")
 
@@ -20,15 +20,15 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
 
 
-def save_design(result, out: Path, *, figures: bool, force: bool) -> Path:
-    """``result.save(out, figures=..., force=...)`` (contract 3)."""
+def save_design(result, out: Path, *, figures: bool, force: bool, protect: list) -> Path:
+    """``result.save(out, figures=..., force=...)`` (contract 3; ``protect`` checked before the work)."""
     if hasattr(result, "save"):
         return result.save(out, figures=figures, force=force)
     # TODO(merge): Design.save comes with the growth helper's branch; then only the line above stays
     from growshell.io import atomic_output_dir
     from growshell.io.design_output import write_design
 
-    with atomic_output_dir(out) as tmp:  # TODO(merge): command="design", force=force, protect=(case,)
+    with atomic_output_dir(out, command="design", force=force, protect=protect) as tmp:
         write_design(result, tmp, figures=figures)
     return out
 
@@ -37,11 +37,12 @@ def run(args: argparse.Namespace) -> int:
     from growshell import api
 
     start = time.perf_counter()
-    out = output_directory(args.out)
+    protect = [args.case]
+    out = check_output(args, command="design", protect=protect)
     case = api.load_case(args.case)
     result = api.design(case, grid=tuple(args.grid))
     log.info("%s: scheme %s, metric check residual %.2e (Z^0) %.2e (Z^1)", case.name,
              result.scheme, result.checks["metric"]["order0"], result.checks["metric"]["order1"])
-    save_design(result, out, figures=not args.no_figures, force=args.force)
+    save_design(result, out, figures=not args.no_figures, force=args.force, protect=protect)
     log.info("%s: wrote %s in %.1f s", case.name, out, time.perf_counter() - start)
     return 0

@@ -11,8 +11,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from growshell.errors import GrowshellError
-
 OUT_RULES = ("refused if it exists and is not empty, unless it is an earlier output of this "
              "command or --force is given; written completely or not at all")
 
@@ -25,9 +23,15 @@ def add_output_args(parser: argparse.ArgumentParser) -> None:
                              "or the current directory)")
 
 
-def output_directory(value: Path) -> Path:
-    """The ``--out`` value, checked to name a directory of its own (not ``.``, ``..``, ``/``)."""
-    if Path(value).name in ("", ".", ".."):
-        raise GrowshellError(f"--out {value}: names no directory of its own; "
-                             "give a new directory, e.g. --out runs/NAME")
-    return Path(value)
+def check_output(args: argparse.Namespace, *, command: str, protect: list) -> Path:
+    """``args.out``, refused at once (before the work) where contract 1 forbids writing it.
+
+    Raises :class:`~growshell.io.OutputExistsError` naming ``--out``.
+    """
+    from growshell.io import OutputExistsError, check_output_dir
+
+    try:
+        check_output_dir(args.out, command=command, force=args.force, protect=protect)
+    except OutputExistsError as error:
+        raise OutputExistsError(f"--out {error}") from None
+    return Path(args.out)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from growshell.cli.options import add_output_args, output_directory
+from growshell.cli.options import add_output_args, check_output
 from growshell.cli.progress import progress_renderer
 from growshell.errors import GrowshellError
 
@@ -87,15 +87,15 @@ def read_design(directory: Path, case):
     return dataclasses.replace(saved, case=case)
 
 
-def save_simulation(sim, out: Path, *, force: bool) -> Path:
-    """``sim.save(out, force=...)`` (contract 3)."""
+def save_simulation(sim, out: Path, *, force: bool, protect: list) -> Path:
+    """``sim.save(out, force=...)`` (contract 3; ``protect`` checked before the work)."""
     if hasattr(sim, "save"):
         return sim.save(out, force=force)
     # TODO(merge): Simulation.save comes with the FEM helper's branch; then only the line above stays
     from growshell.fem import write_outputs
     from growshell.io import atomic_output_dir
 
-    with atomic_output_dir(out) as tmp:  # TODO(merge): command="simulate", force=force, protect=(case,)
+    with atomic_output_dir(out, command="simulate", force=force, protect=protect) as tmp:
         write_outputs(sim, tmp)
     return out
 
@@ -109,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
     from growshell import api
 
     start = time.perf_counter()
-    out = output_directory(args.out)
+    protect = [args.case] + ([args.design] if args.design is not None else [])
+    out = check_output(args, command="simulate", protect=protect)
     case = api.load_case(args.case)
     api.require_fem()
     if args.design is not None:
@@ -123,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if progress is not None:
             progress.close()
-    save_simulation(sim, out, force=args.force)
+    save_simulation(sim, out, force=args.force, protect=protect)
     log.info("%s: shape error RMS %.2e (of the bounding-box diagonal); wrote %s in %.1f s", case.name,
              _shape_error_rms(sim), out, time.perf_counter() - start)
     return 0
