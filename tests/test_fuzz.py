@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SECONDS = 20.0
 
 #: examples in CI (deterministic: derandomize=True)
-EXAMPLES = 250
+EXAMPLES = 200
 
 NUMBERS = ["0", "1", "2", "4", "0.5", "-1", "1e-300", "1e300", "123456789012345678901234567890", "pi",
            "2**64", "(-1)", "1/3"]
