@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 from pathlib import Path
 
@@ -348,7 +349,7 @@ def test_log_progress_slow_run_shows_every_step_and_newton_iteration(caplog):
     assert "melon: transfer to the final mesh: Newton iteration 2, correction 1.00e-02" in info
 
 
-class _FakeTerminal(__import__("io").StringIO):
+class _FakeTerminal(io.StringIO):
     def isatty(self):
         return True
 
@@ -369,7 +370,7 @@ def test_terminal_progress_one_frame_per_event():
 
 
 def test_renderer_for_a_file_is_log_lines_and_none_when_off():
-    assert isinstance(progress_module.progress_renderer("m", stream=__import__("io").StringIO()),
+    assert isinstance(progress_module.progress_renderer("m", stream=io.StringIO()),
                       progress_module.LogProgress)
     assert progress_module.progress_renderer("m", enabled=False) is None
 

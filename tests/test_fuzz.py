@@ -143,7 +143,7 @@ def run_design(text: str) -> tuple[int, str, float, set[str]]:
                            "--grid", "9", "9", "--no-figures"])
         seconds = time.perf_counter() - start
         files = {str(p.relative_to(root)) for p in Path(root).rglob("*")} - {"fuzz.toml"}
-        return status, stderr.getvalue(), seconds, {f for f in files if f != "fuzz.toml"}
+        return status, stderr.getvalue(), seconds, files
 
 
 def outcome(text: str) -> tuple[str, float, str]:
