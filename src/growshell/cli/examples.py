@@ -1,23 +1,17 @@
-"""``growshell examples [NAME ...] [--all] [--out DIR]``: the bundled example cases."""
+"""``growshell examples [NAME ...] [--all] [--out DIR] [--force]``: the bundled example cases."""
 
 from __future__ import annotations
 
 import argparse
 import os
 import sys
-from importlib import resources
 from pathlib import Path
 
+from growshell.api import bundled_examples
 from growshell.errors import GrowshellError
 from growshell.io.atomic import OutputExistsError, write_new_file
 
-
-def bundled_examples() -> dict[str, str]:
-    """Bundled case files: name -> TOML text, sorted by name."""
-    folder = resources.files("growshell") / "examples"
-    found = {p.name[: -len(".toml")]: p.read_text(encoding="utf-8")
-             for p in folder.iterdir() if p.name.endswith(".toml")}
-    return dict(sorted(found.items()))
+__all__ = ["add_args", "run", "bundled_examples"]
 
 
 def _title(text: str) -> str:

@@ -1,0 +1,37 @@
+"""Options shared by the subcommands that write an output directory (contract 1).
+
+``--out DIR`` must name a directory of its own; an existing non-empty one is refused
+unless it is an earlier output of the same command or ``--force`` is given, and even with
+``--force`` a directory holding the case file, the current directory or a parent of
+either is never removed (:func:`growshell.io.atomic_output_dir`).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+OUT_RULES = ("refused if it exists and is not empty, unless it is an earlier output of this "
+             "command or --force is given; written completely or not at all")
+
+
+def add_output_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", required=True, type=Path, metavar="DIR",
+                        help=f"output directory ({OUT_RULES})")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an existing output directory (never one holding the case file "
+                             "or the current directory)")
+
+
+def check_output(args: argparse.Namespace, *, command: str, protect: list) -> Path:
+    """``args.out``, refused at once (before the work) where contract 1 forbids writing it.
+
+    Raises :class:`~growshell.io.OutputExistsError` naming ``--out``.
+    """
+    from growshell.io import OutputExistsError, check_output_dir
+
+    try:
+        check_output_dir(args.out, command=command, force=args.force, protect=protect)
+    except OutputExistsError as error:
+        raise OutputExistsError(f"--out {error}") from None
+    return Path(args.out)
