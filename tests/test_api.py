@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import subprocess
 import sys
 
@@ -14,12 +13,6 @@ import growshell as gs
 from growshell import api
 from growshell.errors import GrowshellError
 
-#: public names whose defining class comes with another helper's branch (contract 3)
-PENDING = {"Design": "growshell.growth.design.Design (growth helper)",
-           "Simulation": "growshell.fem.problem.Simulation (FEM helper)",
-           "SimulationSettings": "growshell.settings (FEM helper)"}
-
-
 def test_dir_lists_the_public_names():
     assert {"load_case", "load_example", "design", "simulate", "Design", "Simulation", "SimulationSettings",
             "GrowshellError"} <= set(dir(gs))
@@ -28,13 +21,7 @@ def test_dir_lists_the_public_names():
 
 @pytest.mark.parametrize("name", sorted(set(gs.__all__) - {"__version__"}))
 def test_every_public_name_resolves(name):
-    try:
-        value = getattr(gs, name)
-    except (AttributeError, ImportError):
-        if name in PENDING:
-            pytest.skip(f"{name}: {PENDING[name]} not merged yet")
-        raise
-    assert value is not None
+    assert getattr(gs, name) is not None
 
 
 def test_import_growshell_is_light():
@@ -108,8 +95,6 @@ def test_simulate_designs_a_case_and_passes_the_settings(monkeypatch):
     assert seen["problem"].thickness == case.thickness
 
 
-@pytest.mark.skipif(importlib.util.find_spec("growshell.settings") is None,
-                    reason="growshell.settings (FEM helper, contract 3) not merged yet")
 def test_unknown_simulation_setting_names_its_key(monkeypatch):
     monkeypatch.setattr(api, "require_fem", lambda: None)
     design = gs.design(gs.load_example("sweet-melon"), grid=(9, 5))

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, event, given, reject, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from growshell.cli.main import main
@@ -34,8 +34,9 @@ ROOT = Path(__file__).resolve().parents[1]
 #: seconds one design run may take (grid 9 x 9, no figures)
 SECONDS = 20.0
 
-#: examples in CI (deterministic: derandomize=True)
-EXAMPLES = 200
+#: examples of the default suite and of CI's slow step (deterministic: derandomize=True)
+EXAMPLES = 50
+EXAMPLES_SLOW = 300
 
 NUMBERS = ["0", "1", "2", "4", "0.5", "-1", "1e-300", "1e300", "123456789012345678901234567890", "pi",
            "2**64", "(-1)", "1/3"]
@@ -174,37 +175,21 @@ def _case(target: str, theta2: str = "[0.0, 4.0]") -> str:
             f'position = {_toml_list(CYLINDER)}\n[target]\nposition = [{target}]\n[shell]\nthickness = 0.02\n')
 
 
-#: Crashes of design code, and errors naming no field, that the fuzzing found (growth/ and
-#: geometry/ are the growth helper's area):
-#: signature in stderr -> (where, minimal case files).  Each case file is a strict xfail below,
-#: which fails (XPASS) once the crash is fixed: then delete its entry.  The property test
-#: rejects only the runs that end in a listed crash (exit 1), and lets a listed error line
-#: pass without naming a field; hypothesis.event counts both.
-KNOWN_DEFECTS = {
-    "LinAlgError: Singular matrix": (
-        "geometry/surface.py:shape_operator, via geometry/validation.py:curvature_line_defect, on a target "
-        "singular at some (the cone's apex) or all points; ends as the boundary's last-resort line, which "
-        "names no field; required: target.position and the theta values where it is singular",
-        [_case('"theta2*cos(theta1)", "theta2*sin(theta1)", "theta2"'),          # the issue's cone
-         _case('"4*cos(theta1)", "4*sin(theta1)", "1"')]),                       # x,2 = 0 everywhere
-    "TypeError: loop of ufunc does not support argument 0 of type int": (
-        "geometry/surface.py:evaluate: a lambdified formula holding an integer beyond int64 inside a function "
-        "that sympy left unevaluated (asinh(2**64), tanh(10**20)) reaches NumPy as a Python int: exit 1",
-        [_case('"4*cos(theta1)", "4*sin(theta1)", "theta2 + asinh(2**64)"'),
-         _case('"4*cos(theta1)", "4*sin(theta1)", "theta2*tanh(10**20)"')]),
-    "NameError: name 'DiracDelta' is not defined": (
-        "geometry/surface.py:evaluate: sqrt(theta2**2) is Abs(theta2) for real symbols; its second "
-        "derivative holds DiracDelta, which lambdify cannot translate to NumPy: exit 1 (also where Abs is smooth)",
-        [_case('"sqrt(theta2**2)*cos(theta1)", "sqrt(theta2**2)*sin(theta1)", "theta2"', theta2="[1.0, 4.0]")]),
-    "self-check 'metric' failed: {'order0': inf": (
-        "growth/design.py:_require_passed: a domain of width 1e300 passes validation, the residuals overflow "
-        "and the error names no field (after a false pole warning); required: domain.theta2 too large",
-        [_case('"sqrt(theta2+1)*cos(theta1)", "sqrt(theta2+1)*sin(theta1)", "theta2"', theta2="[0, 1e300]")]),
-    "ValueError: All components of the initial state `y0` must be finite": (
-        "geometry/curvature_lines.py:integrate: the same unchecked domain of width 1e300, general case: the seed "
-        "of the curvature-line integration is not finite: exit 1; required: domain.theta1 too large",
-        [_case('"2*cos(theta1 + theta2)", "2*sin(theta1 + theta2)", "theta2"', theta2="[0.5, 3.0]").replace(
-            'theta1 = [0.0, "pi"]', "theta1 = [-4, 1e300]")]),
+#: Case files on which the fuzzing once found a crash or an error naming no field; each must
+#: now end in a complete output or one error line naming a field of the case file.
+FORMER_CRASHES = {
+    "cone apex (LinAlgError in shape_operator)": _case('"theta2*cos(theta1)", "theta2*sin(theta1)", "theta2"'),
+    "x,2 = 0 everywhere (LinAlgError)": _case('"4*cos(theta1)", "4*sin(theta1)", "1"'),
+    "integer beyond int64 in asinh (TypeError in NumPy)": _case(
+        '"4*cos(theta1)", "4*sin(theta1)", "theta2 + asinh(2**64)"'),
+    "integer beyond int64 in tanh": _case('"4*cos(theta1)", "4*sin(theta1)", "theta2*tanh(10**20)"'),
+    "sqrt(theta2**2): DiracDelta in the derivatives of Abs (NameError)": _case(
+        '"sqrt(theta2**2)*cos(theta1)", "sqrt(theta2**2)*sin(theta1)", "theta2"', theta2="[1.0, 4.0]"),
+    "a domain of width 1e300 (self-check overflow)": _case(
+        '"sqrt(theta2+1)*cos(theta1)", "sqrt(theta2+1)*sin(theta1)", "theta2"', theta2="[0, 1e300]"),
+    "a domain of width 1e300, general case (non-finite seed)": _case(
+        '"2*cos(theta1 + theta2)", "2*sin(theta1 + theta2)", "theta2"', theta2="[0.5, 3.0]").replace(
+        'theta1 = [0.0, "pi"]', "theta1 = [-4, 1e300]"),
 }
 
 #: what an error line says after ``<case file>: ``: a field of the case file (or the TOML syntax)
@@ -212,33 +197,44 @@ FIELD = re.compile(r"(domain|reference|target|shell|change_of_variables|simulati
                    r"case file ")
 
 
-def known_crash(err: str) -> str | None:
-    return next((signature for signature in KNOWN_DEFECTS if signature in err), None)
-
-
-@pytest.mark.parametrize("text", [pytest.param(text, id=f"{signature.split(':')[0]}-{k}", marks=pytest.mark.xfail(
-    strict=True, raises=AssertionError, reason=f"known defect, growth helper's area: {where}"))
-    for signature, (where, texts) in KNOWN_DEFECTS.items() for k, text in enumerate(texts)])
-def test_known_crash_is_fixed(text):
+@pytest.mark.parametrize("text", list(FORMER_CRASHES.values()), ids=list(FORMER_CRASHES))
+def test_former_crash_is_an_output_or_a_field_error(text):
     result, seconds, err = outcome(text)
-    assert result == "ok" or (result == "error" and FIELD.search(err) and not known_crash(err)), err
+    assert result == "ok" or (result == "error" and FIELD.search(err)), f"{result}: {err}"
+
+
+def test_designs_with_big_integers_and_abs_are_exact():
+    """``asinh(2**64)`` is a constant shift and ``sqrt(theta2**2)`` is ``theta2`` on [1, 4]: both design."""
+    assert outcome(FORMER_CRASHES["integer beyond int64 in asinh (TypeError in NumPy)"])[0] == "ok"
+    assert outcome(FORMER_CRASHES["sqrt(theta2**2): DiracDelta in the derivatives of Abs (NameError)"])[0] == "ok"
 
 
 # ------------------------------------------------------------------------------- the property
-@settings(derandomize=True, max_examples=EXAMPLES, deadline=None, database=None,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-@given(case_files())
-def test_random_case_is_a_complete_output_or_one_error_line(text):
+def check_random_case(text: str) -> None:
+    """A complete output or one error line naming a field, within :data:`SECONDS`."""
     result, seconds, err = outcome(text)
-    signature = known_crash(err)
-    if signature is not None:
-        event(f"known defect: {signature}")
-        if result.startswith("FAILED"):
-            reject()  # a listed crash (exit 1): its strict xfail above keeps it visible
     assert not result.startswith("FAILED"), f"{result}\n--- case file\n{text}--- stderr\n{err}"
-    assert result == "ok" or signature or FIELD.search(err), f"the error names no field of the case file: {err}"
+    assert result == "ok" or FIELD.search(err), f"the error names no field of the case file: {err}"
     assert seconds < SECONDS, f"{seconds:.1f} s\n{text}"
     event(result)
+
+
+FUZZ = dict(derandomize=True, deadline=None, database=None,
+            suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+@settings(max_examples=EXAMPLES, **FUZZ)
+@given(case_files())
+def test_random_case_is_a_complete_output_or_one_error_line(text):
+    check_random_case(text)
+
+
+@pytest.mark.slow
+@settings(max_examples=EXAMPLES_SLOW, **FUZZ)
+@given(case_files())
+def test_many_random_cases(text):
+    """The same property on more examples (CI's slow step; ``benchmarks/fuzz_cases.py N`` for more)."""
+    check_random_case(text)
 
 
 def test_readme_lists_the_design_outputs():

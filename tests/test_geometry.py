@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy
-from sympy import cos, sin
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 

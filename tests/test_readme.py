@@ -124,11 +124,6 @@ def _missing_piece(statement: str) -> str | None:
     """What the statement needs that this installation lacks, or None."""
     if "simulate(" in statement and not HAVE_NGSOLVE:
         return "gs.simulate needs NGSolve (growshell[fem])"
-    design_class = getattr(importlib.import_module("growshell.growth.design"), "Design", None)
-    if ("design.save(" in statement or "Design.read(" in statement) and not hasattr(design_class, "read"):
-        return "Design.save / Design.read come with the growth helper's branch (contract 3), not merged yet"
-    if "sim.save(" in statement and not hasattr(getattr(growshell, "Simulation", None), "save"):
-        return "Simulation.save comes with the FEM helper's branch (contract 3), not merged yet"
     return None
 
 

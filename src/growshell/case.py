@@ -43,14 +43,15 @@ from __future__ import annotations
 import os
 import re
 import tomllib
-from dataclasses import dataclass, field, fields, replace
-from typing import Any, Callable, NoReturn
+from dataclasses import dataclass, field, replace
+from typing import Any, NoReturn
 
 import sympy
 
 from growshell.errors import CaseFileError, GrowshellError
 from growshell.expressions import THETA, parse_constant, parse_formula
 from growshell.settings import CASE_KEYS, SettingError, SimulationSettings
+from growshell.tolerances import TOL
 
 __all__ = ["Domain", "ChangeOfVariables", "SimulationSettings", "Case", "load_case", "parse_case"]
 
@@ -178,6 +179,8 @@ class _Reader:
             parse_constant(v, f"{field}[{i}]", self.source) for i, v in enumerate(value))
         if not lo < hi:
             self.fail(f"{field}: reversed or empty interval [{lo!r}, {hi!r}]")
+        if max(abs(lo), abs(hi)) > TOL.max_parameter:
+            self.fail(f"{field}: expected bounds of magnitude at most {TOL.max_parameter:g}, found [{lo:g}, {hi:g}]")
         return (lo, hi), (lo_exact, hi_exact)
 
     def position(self, value: Any, field: str) -> tuple[sympy.Expr, sympy.Expr, sympy.Expr]:

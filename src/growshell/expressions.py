@@ -342,3 +342,32 @@ def parse_constant(value: str | int | float, field: str,
     node = _parse(value, field, (), source)
     approx = node.expr.evalf(20)   # more accurate than the float arithmetic of node.value
     return (float(approx) if approx.is_Float else node.value), node.expr
+
+
+#: Integers beyond this size are evaluated as floats (NumPy has no ufuncs for Python ints).
+_LARGEST_EXACT_INT = 2 ** 53
+
+
+def _dirac_delta(x, *order):
+    """The numeric DiracDelta: zero where its argument is not zero, NaN where it is (a crease)."""
+    import numpy as np
+
+    x = np.asarray(x, dtype=float)
+    return np.where(x == 0, np.nan, 0.0)
+
+
+def numeric_function(symbols: Sequence[sympy.Symbol], exprs, cse: bool = False) -> Callable:
+    """``sympy.lambdify(symbols, exprs, "numpy")`` for growshell's formulas, the one numeric boundary.
+
+    Two things that a whitelisted formula can hold and NumPy cannot evaluate are prepared
+    first: integers beyond 2**53 inside functions that SymPy leaves unevaluated
+    (``asinh(2**64)``) become floats, and ``DiracDelta`` (the derivatives of ``Abs``, e.g. of
+    ``sqrt(theta2**2)``) is zero away from its root and NaN on it, where the surface has a crease.
+    """
+    def prepare(expr):
+        expr = sympy.sympify(expr)
+        big = {n: sympy.Float(n) for n in expr.atoms(sympy.Integer) if abs(int(n)) > _LARGEST_EXACT_INT}
+        return expr.xreplace(big) if big else expr
+
+    prepared = [prepare(e) for e in exprs] if isinstance(exprs, (list, tuple)) else prepare(exprs)
+    return sympy.lambdify(symbols, prepared, modules=[{"DiracDelta": _dirac_delta}, "numpy"], cse=cse)

@@ -33,6 +33,9 @@ class Tolerances:
     finite_range : float
         Largest admissible size of tangent vectors (and smallest of their nonzero sizes is
         its inverse): beyond it the fundamental forms overflow or underflow in floating point.
+    max_parameter : float
+        Largest admissible magnitude of a domain bound (theta1, theta2): parameters are
+        coordinates of a shell, and far beyond this their grids and series lose all digits.
     """
 
     regular: float = 1e-10
@@ -43,6 +46,7 @@ class Tolerances:
     thin_shell: float = 0.1
     pole_tangent_plane: float = 1e-6
     finite_range: float = 1e100
+    max_parameter: float = 1e6
 
 
 TOL = Tolerances()

@@ -15,8 +15,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from growshell.cli.options import add_output_args, check_output
 from growshell.cli.progress import progress_renderer
 from growshell.errors import GrowshellError
@@ -46,63 +44,13 @@ def _check_same_geometry(designed_case, case, directory: Path) -> None:
                                  "(run growshell design again)")
 
 
-@dataclasses.dataclass(frozen=True)
-class _TabulatedDesign:
-    """TODO(merge): stands in for ``Design.read`` (growth helper's branch): the tables of growth.npz."""
-
-    case: object
-    theta1: np.ndarray
-    theta2: np.ndarray
-    G0: np.ndarray
-    G1: np.ndarray
-
-
-def _read_growth_npz(directory: Path, case) -> _TabulatedDesign:
-    path = directory / "growth.npz"
-    if not path.is_file():
-        raise GrowshellError(f"--design {directory}: no growth.npz (expected the output of 'growshell design')")
-    try:
-        with np.load(path) as data:
-            table = [np.asarray(data[k], float) for k in ("theta1", "theta2", "G0", "G1")]
-    except (OSError, KeyError, ValueError) as exc:
-        raise GrowshellError(f"--design {path}: not a growth table ({exc})") from None
-    t1, t2 = table[0], table[1]
-    (a1, b1), (a2, b2) = case.domain.theta1, case.domain.theta2
-    tol = 1e-9 * max(1.0, abs(b1 - a1), abs(b2 - a2))
-    if max(abs(t1[0] - a1), abs(t1[-1] - b1), abs(t2[0] - a2), abs(t2[-1] - b2)) > tol:
-        raise GrowshellError(f"--design {path}: grid [{t1[0]:g}, {t1[-1]:g}] x [{t2[0]:g}, {t2[-1]:g}] does not "
-                             f"cover the case domain [{a1:g}, {b1:g}] x [{a2:g}, {b2:g}]")
-    return _TabulatedDesign(case, *table)
-
-
 def read_design(directory: Path, case):
     """The design saved in ``directory``, simulated with the settings of ``case``."""
-    from growshell.growth import design as growth_design
+    from growshell.growth.design import Design
 
-    design_class = getattr(growth_design, "Design", None)
-    if design_class is None or not hasattr(design_class, "read"):
-        return _read_growth_npz(directory, case)  # TODO(merge): Design.read replaces this
-    saved = design_class.read(directory)
+    saved = Design.read(directory)
     _check_same_geometry(saved.case, case, directory)
     return dataclasses.replace(saved, case=case)
-
-
-def save_simulation(sim, out: Path, *, force: bool, protect: list) -> Path:
-    """``sim.save(out, force=...)`` (contract 3; ``protect`` checked before the work)."""
-    if hasattr(sim, "save"):
-        return sim.save(out, force=force)
-    # TODO(merge): Simulation.save comes with the FEM helper's branch; then only the line above stays
-    from growshell.fem import write_outputs
-    from growshell.io import atomic_output_dir
-
-    with atomic_output_dir(out, command="simulate", force=force, protect=protect) as tmp:
-        write_outputs(sim, tmp)
-    return out
-
-
-def _shape_error_rms(sim) -> float:
-    shape_error = getattr(sim, "shape_error", None)
-    return float(shape_error.rms) if hasattr(shape_error, "rms") else float(sim.rms_error)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -124,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if progress is not None:
             progress.close()
-    save_simulation(sim, out, force=args.force, protect=protect)
+    sim.save(out, force=args.force, protect=protect)
     log.info("%s: shape error RMS %.2e (of the bounding-box diagonal); wrote %s in %.1f s", case.name,
-             _shape_error_rms(sim), out, time.perf_counter() - start)
+             sim.shape_error.rms, out, time.perf_counter() - start)
     return 0

@@ -14,6 +14,7 @@ import numpy as np
 import sympy
 
 from growshell.errors import ExpressionError
+from growshell.expressions import numeric_function
 from growshell.fem.symbols import COORDINATE_OF
 
 __all__ = ["sympy_to_cf", "matrix_to_cf", "coordinate_cfs", "TableInterpolant", "lambdify_matrix"]
@@ -198,7 +199,7 @@ def lambdify_matrix(matrix, names=("theta1", "theta2", "Z")):
     M = sympy.Matrix(matrix)
     by_name = {s.name: s for s in M.free_symbols}
     syms = [by_name.get(n, sympy.Symbol(n)) for n in names]
-    comps = [[sympy.lambdify(syms, M[i, j], modules="numpy") for j in range(M.cols)] for i in range(M.rows)]
+    comps = [[numeric_function(syms, M[i, j]) for j in range(M.cols)] for i in range(M.rows)]
 
     def evaluate(t1, t2, Zv):
         t1, t2, Zv = np.broadcast_arrays(np.asarray(t1, float), np.asarray(t2, float), np.asarray(Zv, float))

@@ -11,7 +11,6 @@ splines.
 
 from __future__ import annotations
 
-import itertools
 import logging
 import math
 import os
@@ -242,12 +241,10 @@ class ShellModel:
         self.mass_full.AssembleLinearization(zero)
         self._mass_c_values = self.mass_c.mat.AsVector().FV().NumPy().copy()
         if self.Q is not None:
-            uq, pq = self.fes.TrialFunction(), None
             p_t = self.Q.TrialFunction()
             q_t = self.Q.TestFunction()
             self.mass_p = ngs.BilinearForm(self.Q, symmetric=True)
             self.mass_p += detM * p_t * q_t * dx
-            del uq, pq
         self.compile_time = time.perf_counter() - t0
         self._dens = dens
 

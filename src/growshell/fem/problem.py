@@ -192,16 +192,17 @@ class Simulation:
     def max_error(self) -> float:
         return self.shape_error.max
 
-    def save(self, directory, *, force: bool = False) -> Path:
+    def save(self, directory, *, force: bool = False, protect=()) -> Path:
         """Write every output (:func:`growshell.fem.outputs.write_outputs`) into ``directory``,
         atomically (:func:`growshell.io.atomic_output_dir`, command ``"simulate"``): an existing
         non-empty directory is replaced only when it is an earlier ``simulate`` output, or with
-        ``force`` (never the cwd, a parent of it, ...).  Returns ``directory``."""
+        ``force`` (never the cwd, a parent of it, or a directory holding one of the ``protect``
+        paths, e.g. the case file).  Returns ``directory``."""
         from growshell.fem.outputs import write_outputs
         from growshell.io import atomic_output_dir
 
         directory = Path(directory)
-        with atomic_output_dir(directory, command="simulate", force=force) as tmp:
+        with atomic_output_dir(directory, command="simulate", force=force, protect=protect) as tmp:
             write_outputs(self, tmp)
         return directory
 

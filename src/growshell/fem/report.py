@@ -12,7 +12,6 @@ import logging
 import math
 import time
 
-import numpy as np
 
 from growshell.fem.problem import ShapeError, Simulation
 from growshell.fem.shape_error import mirror_error, self_contact, shape_error

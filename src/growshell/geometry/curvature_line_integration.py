@@ -97,10 +97,10 @@ def transversality(v, E, G, W, tau: int):
 def derivative_evaluator(surface):
     """Fused vectorised ``(t1, t2) -> (g1, g2, r11, r12, r22)``, each S + (3,), of a
     :class:`~growshell.geometry.ParametricSurface` (one common-subexpression lambdify)."""
-    import sympy
+    from growshell.expressions import numeric_function
 
     derivs = (*surface.tangents, *surface.second_derivatives)
-    function = sympy.lambdify(surface.symbols, [c for d in derivs for c in d], modules="numpy", cse=True)
+    function = numeric_function(surface.symbols, [c for d in derivs for c in d], cse=True)
 
     def evaluate(t1, t2):
         t1, t2 = np.broadcast_arrays(np.asarray(t1, float), np.asarray(t2, float))

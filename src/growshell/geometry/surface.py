@@ -28,7 +28,7 @@ from functools import cached_property
 import numpy as np
 import sympy
 
-from growshell.expressions import THETA
+from growshell.expressions import THETA, numeric_function
 from growshell.geometry.simplification import simplify_within
 
 __all__ = ["ParametricSurface", "SurfaceSample", "inverse_2x2"]
@@ -36,7 +36,7 @@ __all__ = ["ParametricSurface", "SurfaceSample", "inverse_2x2"]
 
 def _lambdify_vector(components, symbols):
     """Vectorised NumPy function of ``(t1, t2)`` returning an array ``(..., len(components))``."""
-    functions = [sympy.lambdify(symbols, c, modules="numpy") for c in components]
+    functions = [numeric_function(symbols, c) for c in components]
 
     def evaluate(t1, t2):
         t1, t2 = np.broadcast_arrays(np.asarray(t1, dtype=float), np.asarray(t2, dtype=float))

@@ -172,17 +172,18 @@ class Design:
         """The design's warnings (also in ``checks["warnings"]`` and the log)."""
         return list(self.checks.get("warnings", []))
 
-    def save(self, directory: str | os.PathLike, *, figures: bool = True, force: bool = False) -> Path:
+    def save(self, directory: str | os.PathLike, *, figures: bool = True, force: bool = False,
+             protect=()) -> Path:
         """Write the design into ``directory`` (all files or none); return its path.
 
         An existing ``directory`` is replaced only when it is an earlier design output, or
-        with ``force``, and never when it holds the case file or the current directory
-        (see :func:`growshell.io.atomic_output_dir`).
+        with ``force``, and never when it holds the case file, one of the ``protect`` paths or
+        the current directory (see :func:`growshell.io.atomic_output_dir`).
         """
         from growshell.io import atomic_output_dir
         from growshell.io.design_output import write_design
 
-        protect = [self.case.source] if os.path.exists(self.case.source) else []
+        protect = [*([self.case.source] if os.path.exists(self.case.source) else []), *protect]
         with atomic_output_dir(directory, command="design", force=force, protect=protect) as tmp:
             write_design(self, tmp, figures=figures)
         return Path(directory)

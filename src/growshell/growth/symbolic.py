@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import sympy
 
-from growshell.expressions import THETA
+from growshell.expressions import THETA, numeric_function
 from growshell.geometry.simplification import simplify_within
 
 __all__ = ["refine_on_domain", "simplify_growth_function", "lambdify_scalar", "evaluate_with_limits"]
@@ -19,7 +19,7 @@ __all__ = ["refine_on_domain", "simplify_growth_function", "lambdify_scalar", "e
 
 def lambdify_scalar(expr: sympy.Expr, symbols=THETA):
     """Vectorised NumPy function of ``expr`` broadcasting constants to the input shape."""
-    function = sympy.lambdify(symbols, expr, modules="numpy")
+    function = numeric_function(symbols, expr)
 
     def evaluate(*args):
         args = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in args))
