@@ -1,4 +1,4 @@
-"""The Python API facade (growshell.api, contract 3): names, loading, design, simulate's wiring."""
+"""The Python API facade (growshell.api, README 'Python API'): names, loading, design, simulate's wiring."""
 
 from __future__ import annotations
 

@@ -294,7 +294,7 @@ def test_missing_subcommand_is_a_usage_error(capsys):
 # ------------------------------------------------------------------------------- progress
 from growshell.cli import progress as progress_module  # noqa: E402
 
-#: fake events of a compressible-start run (contract 4): 3 growth steps, the transfer with two
+#: fake events of a compressible-start run (simulate_growth's progress events): 3 growth steps, the transfer with two
 #: Newton iterations, 2 thickness steps, the final solve with three Newton iterations
 EVENTS = ([(s, {"phase": "growth", "step": k, "newton": 4, "value": s}) for k, s in enumerate((0.2, 0.6, 1.0), 1)]
           + [(1.0, {"phase": "transfer", "step": 3})]

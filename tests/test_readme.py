@@ -168,7 +168,7 @@ def test_readme_snippet_runs_whole(tmp_path, monkeypatch):
     if stopped:
         pytest.skip(stopped)
     sim = ns["sim"]
-    # 6 x 3 x 1 Q3 (docs/benchmarks.md, mesh refinement: RMS 1.95e-3 at this mesh)
-    assert sim.passed is True and sim.shape_error.rms < 5e-3
+    # 10 x 5 x 1 Q4 (docs/benchmarks.md, mesh refinement: RMS 8.75e-5 at this mesh)
+    assert sim.passed is True and sim.shape_error.rms < 2e-4
     assert ns["_stdout"].split()[0] == "True"
     assert (tmp_path / "runs" / "melon-fem" / "simulation.json").is_file()

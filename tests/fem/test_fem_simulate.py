@@ -159,7 +159,7 @@ def test_outputs(tmp_path):
     steps = [(s, i) for s, i in seen if "newton_iteration" not in i]
     assert steps and steps[-1][0] == 1.0 and steps[-1][1]["phase"] == "final" and steps[-1][1]["done"]
     assert all(0 < s <= 1 for s, _ in seen)
-    # contract 4: the final Newton solve reports each iteration, its correction shrinking
+    # the progress events: the final Newton solve reports each iteration, its correction shrinking
     final_its = [i for _, i in seen if i.get("phase") == "final" and "newton_iteration" in i]
     assert [i["newton_iteration"] for i in final_its] == list(range(1, len(final_its) + 1))
     assert final_its[-1]["correction"] < 1e-9

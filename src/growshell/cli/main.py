@@ -62,7 +62,7 @@ def one_line(message: str) -> str:
 
 
 def with_case_prefix(message: str, case: str | None) -> str:
-    """``"<case>: message"`` unless ``message`` already starts with it (contract 5)."""
+    """``"<case>: message"`` unless ``message`` already starts with it (library errors that do not know the file)."""
     if case is None or message.startswith(f"{case}: "):
         return message
     return f"{case}: {message}"

@@ -1,4 +1,4 @@
-"""Options shared by the subcommands that write an output directory (contract 1).
+"""Options shared by the subcommands that write an output directory (the rules of :mod:`growshell.io.atomic`).
 
 ``--out DIR`` must name a directory of its own; an existing non-empty one is refused
 unless it is an earlier output of the same command or ``--force`` is given, and even with
@@ -24,7 +24,7 @@ def add_output_args(parser: argparse.ArgumentParser) -> None:
 
 
 def check_output(args: argparse.Namespace, *, command: str, protect: list) -> Path:
-    """``args.out``, refused at once (before the work) where contract 1 forbids writing it.
+    """``args.out``, refused at once (before the work) where :mod:`growshell.io.atomic` forbids writing it.
 
     Raises :class:`~growshell.io.OutputExistsError` naming ``--out``.
     """

@@ -1,4 +1,4 @@
-"""Render the simulation's progress events (contract 4) on stderr.
+"""Render the simulation's progress events (:func:`growshell.fem.simulate_growth`) on stderr.
 
 The solver calls ``progress(s, info)``: after each accepted load step (``info["phase"]``,
 ``info["step"]``, ``info["newton"]``, ``info["value"]``), before and after the final solve

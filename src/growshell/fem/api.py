@@ -112,7 +112,7 @@ def simulate_growth(problem: GrowthProblem, settings: SimulationSettings | None 
     settings : SimulationSettings, optional
         Defaults: :data:`growshell.settings.DEFAULTS`.
     progress : callable, optional
-        ``progress(s, info)`` (contract 4): after each accepted step ``info["phase"]`` is
+        ``progress(s, info)`` (the progress events): after each accepted step ``info["phase"]`` is
         ``"growth"`` (load parameter ``s``, ``info["value"]``), ``"transfer"`` (to the final
         mesh, at its start), ``"thickness"`` (continuation at ``s = 1``, its factor in
         ``info["value"]``), then ``"final"`` before (``info["done"]`` False) and after the

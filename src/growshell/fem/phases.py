@@ -92,7 +92,7 @@ class Run:
             self.progress(s, info)
 
     def newton_progress(self, phase):
-        """The per-iteration progress callback of a long Newton solve (contract 4)."""
+        """The per-iteration progress callback of a long Newton solve (see :func:`growshell.fem.simulate_growth`)."""
         if self.progress is None:
             return None
         return lambda k, c, dE: self.progress(1.0, {"phase": phase, "newton_iteration": k, "correction": c,

@@ -207,6 +207,8 @@ class Design:
             cover the case's domain.
         """
         directory = Path(directory)
+        if not (directory / GROWTH_FILE).is_file():
+            raise GrowshellError(f"{directory / GROWTH_FILE}: no such file (expected the output of 'growshell design')")
         case = _read_case(directory / CASE_FILE) if case is None else case
         table = read_growth_npz(directory / GROWTH_FILE, case)
         summary = _read_summary(directory / SUMMARY_FILE)

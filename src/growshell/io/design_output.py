@@ -23,7 +23,6 @@ from __future__ import annotations
 import json
 import logging
 import platform
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -164,6 +163,7 @@ def case_toml(case) -> str:
     """The text of a case file for ``case``: its own text where that parses to ``case``
     (comments kept), else one written from its fields (a case changed after parsing)."""
     from growshell.case import parse_case
+    from growshell.settings import CASE_KEYS
 
     if case.text and parse_case(case.text, case.source) == case:
         return case.text
@@ -177,8 +177,8 @@ def case_toml(case) -> str:
         lines += [f"{k} = {_toml_value(getattr(case.change_of_variables, k))}" for k in ("eta1", "eta2")]
     if case.simulation is not None:
         lines += ["", "[simulation]"]
-        lines += [f"{f.name} = {_toml_value(getattr(case.simulation, f.name))}" for f in fields(case.simulation)
-                  if getattr(case.simulation, f.name) is not None]
+        lines += [f"{key} = {_toml_value(getattr(case.simulation, key))}" for key in CASE_KEYS
+                  if key in case.simulation.given]
     return "\n".join(lines) + "\n"
 
 
