@@ -14,7 +14,8 @@ from growshell.expressions import THETA2 as t2
 from growshell.geometry import ParametricSurface
 from growshell.geometry.curvature_line_integration import Chebyshev, Fourier, fundamentals, principal_frame
 from growshell.growth.checks import metric_check
-from growshell.growth.change_of_variables import check_coordinates, detect_periodic, numeric_coordinates
+from growshell.geometry.surface import closed_directions
+from growshell.growth.change_of_variables import check_coordinates, numeric_coordinates
 from growshell.growth.general import _parts, first_order
 
 pi, cos, sin = sympy.pi, sympy.cos, sympy.sin
@@ -32,7 +33,7 @@ def design_numeric(position, bounds, n=41, resolution=None, reference=CYLINDER):
     target = ParametricSurface(position)
     T1, T2 = grid(bounds, n)
     ref, tgt = reference.evaluate(T1, T2), target.evaluate(T1, T2)
-    coords = numeric_coordinates(target, tgt, bounds, detect_periodic(ref, tgt), resolution)
+    coords = numeric_coordinates(target, tgt, bounds, closed_directions(ref, tgt), resolution)
     eta, J, si, parts = _parts(reference, coords, ref, tgt, T1, T2)
     report = check_coordinates(coords, tgt, eta, J)
     G0, G1 = first_order(parts)

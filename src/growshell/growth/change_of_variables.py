@@ -90,7 +90,7 @@ from growshell.growth.symbolic import lambdify_scalar
 from growshell.tolerances import TOL
 
 __all__ = ["AnalyticCoordinates", "CurvatureLineCoordinates", "numeric_coordinates", "check_coordinates",
-           "target_in_eta", "detect_periodic"]
+           "target_in_eta"]
 
 log = logging.getLogger(__name__)
 
@@ -314,21 +314,6 @@ class CurvatureLineCoordinates:
                 "evaluations": int(self.evaluations)}
 
 
-def detect_periodic(*samples, rtol: float = 1e-9) -> tuple[bool, bool]:
-    """Whether each theta direction closes up: position and tangents equal at both ends."""
-    out = []
-    for axis in (0, 1):
-        closed = True
-        for s in samples:
-            size = float(np.ptp(s.r.reshape(-1, 3), axis=0).max()) or 1.0
-            for name in ("r", "g1", "g2"):
-                a, b = np.take(getattr(s, name), 0, axis), np.take(getattr(s, name), -1, axis)
-                scale = size if name == "r" else max(float(np.abs(getattr(s, name)).max()), 1e-300)
-                closed &= bool(np.all(np.abs(a - b) <= rtol * scale))
-        out.append(closed)
-    return tuple(out)
-
-
 def _umbilic_message(gap, kappa, sample, scale) -> str:
     k = np.unravel_index(np.nanargmin(gap), gap.shape)
     if np.nanmax(gap) < TOL.umbilic:
@@ -369,7 +354,7 @@ def numeric_coordinates(target, sample, bounds, periodic=(False, False), resolut
         The target on the design grid (umbilic check, choice of families and seeds).
     bounds : ((a1, b1), (a2, b2))
     periodic : (bool, bool)
-        Closed theta directions (:func:`detect_periodic`).
+        Closed theta directions (:func:`growshell.geometry.surface.closed_directions`).
     resolution : None or (n_t, n_xi)
         Fixed nodes along the leaves and leaves per family; None refines automatically.
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from growshell.geometry import SurfaceSample
-from growshell.growth.change_of_variables import detect_periodic
+from growshell.geometry.surface import closed_directions
 from growshell.growth.tensor_algebra import frobenius, masked_max, transpose
 
 __all__ = ["metric_check", "stress_free_check", "growth_positivity", "inside_out_fraction"]
@@ -161,7 +161,7 @@ def inside_out_fraction(ref: SurfaceSample, tgt: SurfaceSample, mask: np.ndarray
     with the shell on the reference's side, which is what a growth path from the reference
     reaches.  Near 1 for such a design, 0 for a tube grown without turning over.
     """
-    if ref.r.shape[0] < 3 or not detect_periodic(ref, tgt)[0]:
+    if ref.r.shape[0] < 3 or not closed_directions(ref, tgt)[0]:
         return None
     flipped = _loop_side(ref) * _loop_side(tgt) < 0
     keep = np.ones(flipped.shape, bool) if mask is None else np.array(mask, bool)

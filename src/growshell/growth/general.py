@@ -43,13 +43,13 @@ import numpy as np
 
 from growshell.errors import ChangeOfVariablesError, ShellTooThickError
 from growshell.geometry import SurfaceSample
+from growshell.geometry.surface import closed_directions
 from growshell.geometry.validation import check_regular, check_thickness, curvature_scale, numeric_failures_as
 from growshell.growth import checks
 from growshell.growth.base_surfaces import BaseSurfaces, sample_surfaces
 from growshell.growth.change_of_variables import (
     AnalyticCoordinates,
     check_coordinates,
-    detect_periodic,
     numeric_coordinates,
     target_in_eta,
 )
@@ -351,7 +351,7 @@ def _excursion_warnings(coords, validity: dict) -> list[str]:
 def _design_general(case, base: BaseSurfaces, timings: dict, net_info: dict, resolution, strict) -> Design:
     ref, tgt = base.ref, base.tgt
     T1, T2 = ref.theta1, ref.theta2
-    periodic = detect_periodic(ref, tgt)
+    periodic = closed_directions(ref, tgt)
     start = time.perf_counter()
     with numeric_failures_as("change_of_variables" if case.change_of_variables is not None else "target.position"):
         coords = _coordinates(case, base, periodic, resolution)
