@@ -6,21 +6,12 @@ import json
 
 import pytest
 
+from growshell.api import bundled_examples
 from growshell.cli.main import main
 from growshell.errors import GrowshellError
 from growshell.io import MARKER, OutputExistsError, atomic_output_dir, check_output_dir, write_new_file
 
-MELON = """name = "melon"
-[domain]
-theta1 = [0.0, "pi"]
-theta2 = [0.0, 4.0]
-[reference]
-position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
-[target]
-position = ["4*cos(2*theta1)*cos(9*pi/40*(theta2-2))", "4*sin(2*theta1)*cos(9*pi/40*(theta2-2))", "-4*cos(pi/40*(9*theta2+2))"]
-[shell]
-thickness = 0.02
-"""
+MELON = bundled_examples()["sweet-melon"]
 
 
 # --------------------------------------------------------------------------- the context manager
