@@ -124,7 +124,8 @@ def design_outputs() -> set[str]:
     section = text.split("## Outputs of `growshell design`", 1)[1].split("\n## ", 1)[0]
     names = set()
     for row in re.findall(r"^\| (.*) \|$", section, flags=re.M):
-        for name in re.findall(r"`([\w./]+\.\w+)`", row):
+        first_column = row.split(" | ", 1)[0]
+        for name in re.findall(r"`([\w./]+\.\w+)`", first_column):
             if "_ij" in name:
                 names |= {name.replace("ij", f"{i}{j}") for i in "123" for j in "123"}
             elif not name.endswith(".png"):
