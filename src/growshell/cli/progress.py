@@ -23,7 +23,7 @@ from typing import Callable, TextIO
 log = logging.getLogger("growshell.cli.progress")
 
 PHASES = {"growth": "growth", "transfer": "transfer to the final mesh", "thickness": "thickness continuation",
-          "material": "material continuation", "final": "final solve"}
+          "final": "final solve"}
 
 
 def phase_label(phase: str) -> str:
@@ -41,8 +41,6 @@ def step_text(s: float, info: dict) -> str:
         text = f"s = {s:.3f}"
     elif phase == "thickness" and value is not None:
         text = f"thickness factor {value:.3g}"
-    elif phase == "material" and value is not None:
-        text = f"t = {value:.2f}"
     elif phase == "final":
         text = "done" if info.get("done", True) else "started"
     else:

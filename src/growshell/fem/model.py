@@ -451,8 +451,6 @@ class ShellModel:
             log.debug("factorisation failed: %s", exc)
             self._factor = None
             return None, math.nan
-        self._inv = inv
-        self._inv_shift = shift
         d = self._apply_inverse(inv, g)
         dc = self.new_vector()
         dc.data = d
@@ -471,26 +469,6 @@ class ShellModel:
         d.data += self.a.harmonic_extension * d
         d.data += self.a.inner_solve * rhs
         return d
-
-    def solve_last(self, g):
-        """``-(H + shift D)^-1 g`` with the last factorisation (None if there is none)."""
-        inv = getattr(self, "_inv", None)
-        if inv is None:
-            return None
-        return self._apply_inverse(inv, g)
-
-    def load_derivative(self, x, s: float, ds: float = 1e-4):
-        """``d g / d s`` at ``x`` by a central difference in the load parameter."""
-        s0 = self.s
-        self.set_growth(s + ds)
-        gp = self.gradient(x)
-        self.set_growth(max(0.0, s - ds) if s - ds >= 0 else s)
-        gm = self.gradient(x)
-        h = ds + (ds if s - ds >= 0 else 0.0)
-        self.set_growth(s0)
-        out = self.new_vector()
-        out.data = (1.0 / h) * (gp - gm)
-        return out
 
     @property
     def free_mask(self) -> np.ndarray:
