@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
 from growshell.api import bundled_examples
 from growshell.errors import GrowshellError
-from growshell.io.atomic import OutputExistsError, write_new_file
+from growshell.io.atomic import check_new_file, write_new_file
 
 __all__ = ["add_args", "run", "bundled_examples"]
 
@@ -17,14 +16,6 @@ __all__ = ["add_args", "run", "bundled_examples"]
 def _title(text: str) -> str:
     first = text.splitlines()[0] if text else ""
     return first.lstrip("# ").split(" (")[0]
-
-
-def _holds(path: Path, text: str) -> bool:
-    """Whether ``path`` is a file holding exactly ``text`` (a case file growshell wrote)."""
-    try:
-        return path.is_file() and path.read_text(encoding="utf-8") == text
-    except (OSError, UnicodeDecodeError):
-        return False
 
 
 def add_args(parser: argparse.ArgumentParser) -> None:
@@ -48,9 +39,7 @@ def run(args: argparse.Namespace) -> int:
         raise GrowshellError(f"examples: unknown example {unknown[0]!r} (available: {', '.join(examples)})")
     targets = {name: args.out / f"{name}.toml" for name in names}
     for name, path in targets.items():  # refuse before writing anything
-        if os.path.lexists(path) and not (args.force and path.is_file()) and not _holds(path, examples[name]):
-            raise OutputExistsError(f"examples: {path} exists and differs from the bundled example "
-                                    f"(use --force to overwrite)")
+        check_new_file(path, examples[name], force=args.force, what="the bundled example")
     for name, path in targets.items():
         write_new_file(path, examples[name], force=args.force)
         print(path, file=sys.stdout)

@@ -3,7 +3,7 @@
 Pure functions on numpy arrays; nothing here depends on the geometry or growth modules.
 """
 
-from growshell.io.atomic import MARKER, OutputExistsError, atomic_output_dir, check_output_dir, write_new_file
+from growshell.io.atomic import MARKER, OutputExistsError, atomic_output_dir, check_new_file, check_output_dir, write_new_file
 from growshell.io.tables import (
     GROWTH_COLUMNS,
     TableFormatError,
@@ -20,6 +20,7 @@ __all__ = [
     "OutputExistsError",
     "TableFormatError",
     "atomic_output_dir",
+    "check_new_file",
     "check_output_dir",
     "read_growth_table",
     "write_grid_tables",

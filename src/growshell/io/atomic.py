@@ -169,17 +169,37 @@ def _is_own_output(directory: Path, command: str) -> bool:
     return same and set(present) <= written
 
 
-def write_new_file(path: str | os.PathLike, text: str, *, force: bool = False) -> Path:
-    """Write ``text`` to ``path`` atomically; an existing different file only with ``force``.
+def check_new_file(path: str | os.PathLike, text: str, *, force: bool = False,
+                   what: str = "the text to write") -> bool:
+    """Whether ``path`` must be written to hold ``text``; raise where that may not be done.
 
-    A file that already holds exactly ``text`` counts as growshell's own and is left as it is.
+    A missing path is written; a file already holding exactly ``text`` counts as
+    growshell's own and is left as it is (False); another file is replaced only with
+    ``force``, and anything but a file never.
+
+    Raises
+    ------
+    OutputExistsError
+        ``path`` exists and differs from ``what`` (and ``force`` is off, or it is no file).
     """
     path = Path(path)
-    if os.path.lexists(path):
-        if path.is_file() and not path.is_symlink() and path.read_text(encoding="utf-8", errors="replace") == text:
-            return path
-        if not force or not path.is_file():
-            raise OutputExistsError(f"{path}: exists (use --force to overwrite)")
+    if not os.path.lexists(path):
+        return True
+    try:
+        if path.is_file() and path.read_text(encoding="utf-8") == text:
+            return False
+    except (OSError, UnicodeDecodeError):
+        pass
+    if force and path.is_file():
+        return True
+    raise OutputExistsError(f"{path} exists and differs from {what} (use --force to overwrite)")
+
+
+def write_new_file(path: str | os.PathLike, text: str, *, force: bool = False) -> Path:
+    """Write ``text`` to ``path`` atomically where :func:`check_new_file` allows it."""
+    path = Path(path)
+    if not check_new_file(path, text, force=force):
+        return path
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.parent / f".{path.name}.tmp-{secrets.token_hex(4)}"
     try:
