@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, field, fields, replace
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, NamedTuple
 
 from growshell.errors import GrowshellError
 
@@ -57,26 +57,34 @@ def _real(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _int_in(lo, hi=None) -> tuple[str, Callable[[Any], bool]]:
+class _Check(NamedTuple):
+    """What a setting must be: in words, as a predicate, and the type it is stored as."""
+
+    expected: str
+    ok: Callable[[Any], bool]
+    convert: Callable[[Any], Any] = lambda v: v
+
+
+def _int_in(lo, hi=None) -> _Check:
     text = f"an integer in {lo}..{hi}" if hi is not None else f"an integer >= {lo}"
-    return text, lambda v: _integer(v) and v >= lo and (hi is None or v <= hi)
+    return _Check(text, lambda v: _integer(v) and v >= lo and (hi is None or v <= hi), int)
 
 
-def _number(text: str, ok: Callable[[float], bool]) -> tuple[str, Callable[[Any], bool]]:
-    return text, lambda v: _real(v) and ok(v)
+def _number(text: str, ok: Callable[[float], bool]) -> _Check:
+    return _Check(text, lambda v: _real(v) and ok(v), float)
 
 
-def _one_of(*choices) -> tuple[str, Callable[[Any], bool]]:
-    return f"one of {', '.join(map(repr, choices))}", lambda v: v in choices
+def _one_of(*choices) -> _Check:
+    return _Check(f"one of {', '.join(map(repr, choices))}", lambda v: v in choices)
 
 
-_BOOL = ("true or false", lambda v: isinstance(v, bool))
+_BOOL = _Check("true or false", lambda v: isinstance(v, bool))
 _POSITIVE = _number("a positive number", lambda x: x > 0)
 _RATIO = _number("a number in (-1, 0.5)", lambda x: -1 < x < 0.5)
 _FRACTION = _number("a number in (0, 1)", lambda x: 0 < x < 1)
 
-#: field -> (what is expected, predicate); ``None`` is admitted for the fields whose default is None.
-_CHECKS: dict[str, tuple[str, Callable[[Any], bool]]] = {
+#: field -> its check; ``None`` is admitted for the fields whose default is None.
+_CHECKS: dict[str, _Check] = {
     "order": _int_in(1, 10), "path_order": _int_in(1, 10), "youngs_modulus": _POSITIVE,
     "poisson_ratio": _RATIO, "initial_poisson_ratio": _RATIO, "incompressible": _BOOL,
     "path": _one_of(*PATHS), "load": _one_of(*LOADS), "max_steps": _int_in(1),
@@ -169,16 +177,13 @@ class SimulationSettings:
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, _check_elements(name, value))
-        for name, (expected, ok) in _CHECKS.items():
+        for name, check in _CHECKS.items():
             value = getattr(self, name)
             if value is None and _DEFAULT_NONE.get(name):
                 continue
-            if not ok(value):
-                raise SettingError(name, expected, value)
-            if expected.startswith("a number") or expected.startswith("a positive number"):
-                object.__setattr__(self, name, float(value))
-            elif expected.startswith("an integer"):
-                object.__setattr__(self, name, int(value))
+            if not check.ok(value):
+                raise SettingError(name, check.expected, value)
+            object.__setattr__(self, name, check.convert(value))
         if self.incompressible and self.final_formulation == "displacement":
             raise SettingError("final_formulation", "\"mixed\" for an incompressible material",
                                self.final_formulation)
