@@ -226,6 +226,18 @@ def test_design_read_with_a_case_checks_its_domain(saved_design, tmp_path):
         Design.read(directory, case=other)
 
 
+def test_design_read_with_a_case_of_another_target_is_refused(saved_design):
+    from growshell.case import parse_case
+    from growshell.growth.result import Design
+
+    result, directory = saved_design
+    text = result.case.text
+    other = parse_case(text.replace("thickness = 0.02", "thickness = 0.04"), source="thicker.toml")
+    with pytest.raises(GrowshellError, match=r": designed for another thickness than thicker.toml \(run growshell "
+                                             r"design again\)$"):
+        Design.read(directory, case=other)
+
+
 def test_design_save_refuses_a_foreign_directory(saved_design, tmp_path):
     foreign = tmp_path / "thesis"
     foreign.mkdir()

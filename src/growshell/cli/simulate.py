@@ -9,7 +9,6 @@ into ``--out`` (completely or not at all).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import logging
 import sys
 import time
@@ -17,7 +16,6 @@ from pathlib import Path
 
 from growshell.cli.options import add_output_args, check_output
 from growshell.cli.progress import progress_renderer
-from growshell.errors import GrowshellError
 
 log = logging.getLogger("growshell.cli.simulate")
 
@@ -33,26 +31,6 @@ def add_args(parser: argparse.ArgumentParser) -> None:
                         help="no progress bar or progress lines (warnings and the result still shown)")
 
 
-#: the parts of a case that decide its growth tensor; a reused design must agree on them
-DESIGN_FIELDS = ("domain", "reference", "target", "thickness", "change_of_variables")
-
-
-def _check_same_geometry(designed_case, case, directory: Path) -> None:
-    for name in DESIGN_FIELDS:
-        if getattr(designed_case, name) != getattr(case, name):
-            raise GrowshellError(f"--design {directory}: designed for another {name} than this case file "
-                                 "(run growshell design again)")
-
-
-def read_design(directory: Path, case):
-    """The design saved in ``directory``, simulated with the settings of ``case``."""
-    from growshell.growth.design import Design
-
-    saved = Design.read(directory)
-    _check_same_geometry(saved.case, case, directory)
-    return dataclasses.replace(saved, case=case)
-
-
 def run(args: argparse.Namespace) -> int:
     from growshell import api
 
@@ -62,7 +40,9 @@ def run(args: argparse.Namespace) -> int:
     case = api.load_case(args.case)
     api.require_fem()
     if args.design is not None:
-        design = read_design(Path(args.design), case)
+        from growshell.growth.design import Design
+
+        design = Design.read(args.design, case=case)  # the design of this case, its settings
         log.info("%s: growth from %s", case.name, args.design)
     else:
         design = api.design(case, grid=tuple(args.grid))

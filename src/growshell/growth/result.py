@@ -198,19 +198,22 @@ class Design:
             A :meth:`save` (or ``growshell design``) output.
         case : Case, optional
             Use this case instead of the directory's ``case.toml`` (``growshell simulate
-            CASE --design DIR``); the grid must still cover its domain.
+            CASE --design DIR``: its settings apply); it must have the saved case's surfaces,
+            thickness and change of variables, and the grid must cover its domain.
 
         Raises
         ------
         GrowshellError
-            One line naming the file that is missing or unreadable, or whose grid does not
-            cover the case's domain.
+            One line naming the file that is missing or unreadable, whose grid does not
+            cover the case's domain, or the part of ``case`` the design was not made for.
         """
         directory = Path(directory)
         if not (directory / GROWTH_FILE).is_file():
             raise GrowshellError(f"{directory / GROWTH_FILE}: no such file (expected the output of 'growshell design')")
-        case = _read_case(directory / CASE_FILE) if case is None else case
+        saved = _read_case(directory / CASE_FILE)
+        case = saved if case is None else case
         table = read_growth_npz(directory / GROWTH_FILE, case)
+        _require_same_growth(saved, case, directory)
         summary = _read_summary(directory / SUMMARY_FILE)
         reference, target = ParametricSurface(case.reference), ParametricSurface(case.target)
         T1, T2 = np.meshgrid(table["theta1"], table["theta2"], indexing="ij")
@@ -223,6 +226,17 @@ class Design:
 
 GrowthDesign = Design
 """The former name of :class:`Design`."""
+
+
+#: the parts of a case that decide its growth tensor: a design read for another case must agree on them
+DESIGN_FIELDS = ("domain", "reference", "target", "thickness", "change_of_variables")
+
+
+def _require_same_growth(saved: Case, case: Case, directory: Path) -> None:
+    for name in DESIGN_FIELDS:
+        if getattr(saved, name) != getattr(case, name):
+            raise GrowshellError(f"{directory}: designed for another {name} than {case.source} "
+                                 "(run growshell design again)")
 
 
 def _read_case(path: Path) -> Case:
