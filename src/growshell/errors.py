@@ -9,6 +9,14 @@ and the field, e.g. ``case.toml: target.position[2]: unknown symbol 'theta3'``.
 from __future__ import annotations
 
 
+def with_source(message: str, source: str | None) -> str:
+    """``"<source>: message"`` unless ``message`` already starts with it (or there is no source):
+    errors raised where the case file is not known get its name once, where it is."""
+    if source is None or message.startswith(f"{source}: "):
+        return message
+    return f"{source}: {message}"
+
+
 class GrowshellError(ValueError):
     """Base class of all errors growshell reports to users."""
 

@@ -15,7 +15,7 @@ import sys
 import warnings
 
 from growshell import __version__
-from growshell.errors import GrowshellError
+from growshell.errors import GrowshellError, with_source
 
 #: subcommand -> (module, one-line help)
 SUBCOMMANDS = {
@@ -61,13 +61,6 @@ def one_line(message: str) -> str:
     return "; ".join(line.strip() for line in str(message).splitlines() if line.strip())
 
 
-def with_case_prefix(message: str, case: str | None) -> str:
-    """``"<case>: message"`` unless ``message`` already starts with it (library errors that do not know the file)."""
-    if case is None or message.startswith(f"{case}: "):
-        return message
-    return f"{case}: {message}"
-
-
 def user_error_message(error: BaseException, case: str | None) -> str | None:
     """The one-line message of an error caused by the user's data, or None for a bug.
 
@@ -82,7 +75,7 @@ def user_error_message(error: BaseException, case: str | None) -> str | None:
                    "check the formulas and the domain for singular or huge values")
     else:
         return None
-    return with_case_prefix(one_line(message), case)
+    return with_source(one_line(message), case)
 
 
 def configure_logging(args: argparse.Namespace) -> None:

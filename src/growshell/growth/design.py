@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from growshell.case import Case
-from growshell.errors import GrowshellError, ShellTooThickError
+from growshell.errors import GrowshellError, ShellTooThickError, with_source
 from growshell.geometry import SurfaceSample
 from growshell.geometry.validation import curvature_line_defect, numeric_failures_as
 from growshell.growth import checks, validity
@@ -59,9 +59,10 @@ def design(case: Case, grid: tuple[int, int] = (101, 101)) -> Design:
         with np.errstate(all="ignore"):  # every result is checked for finite values; no RuntimeWarning noise
             return _design(case, grid)
     except GrowshellError as error:
-        if str(error).startswith(f"{case.source}: "):
+        message = with_source(str(error), case.source)
+        if message == str(error):
             raise
-        raise type(error)(f"{case.source}: {error}") from error
+        raise type(error)(message) from error
 
 
 def _design(case: Case, grid: tuple[int, int]) -> Design:
