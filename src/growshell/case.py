@@ -124,6 +124,8 @@ _TABLES = {"domain": ("theta1", "theta2"), "reference": ("position",),
            "change_of_variables": ("eta1", "eta2"),
            "simulation": CASE_KEYS}
 _OPTIONAL = ("change_of_variables", "simulation")
+
+
 def _show(value: Any) -> str:
     """A TOML value as a user wrote it, short and on one line."""
     if isinstance(value, bool):

@@ -46,9 +46,8 @@ class Stage:
 
     @classmethod
     def copy_of(cls, s, model, x, phase) -> "Stage":
-        vec = x.CreateVector()
-        vec.data = x
-        return cls(float(s), model, vec, phase, model.thickness_factor, getattr(model, "lam_value", None))
+        return cls(float(s), model, x.CreateVector(copy=True), phase, model.thickness_factor,
+                   getattr(model, "lam_value", None))
 
 
 @dataclass

@@ -12,7 +12,6 @@ import logging
 import math
 import time
 
-
 from growshell.fem.problem import ShapeError, Simulation
 from growshell.fem.shape_error import mirror_error, self_contact, shape_error
 
@@ -146,8 +145,7 @@ def postprocess(run) -> Simulation:
 
     t0 = time.perf_counter()
     model, xf = run.model, run.x
-    x_final = xf.CreateVector()
-    x_final.data = xf
+    x_final = xf.CreateVector(copy=True)
     base = base_sample(model, xf, run.reference_fn, run.target_fn)
     measures = final_measures(model, xf)  # (leaves xf in model.gfu)
     measures["distortion"] = distortion(model)

@@ -218,8 +218,7 @@ def solve_state(model, x, tol: float, maxit: int, shift_unit: float, length: flo
             res.iterations, res.factorizations = total_its, total_f
             return res
         # multiplier change ||p* - p_k|| (weighted by det M)
-        dp = model.new_vector()
-        dp.data = x
+        dp = x.CreateVector(copy=True)
         xp = dp[model.prange]
         xp.data -= model.gf_pk.vec
         change = math.sqrt(max(0.0, model.ngs.InnerProduct(xp, model.mass_p.mat * xp))) / pscale
@@ -308,9 +307,7 @@ def grow(model, x, control, scales: Scales, *, rho=None, glog: GrowthLog | None 
     s, ds = 0.0, control.initial_step
     x_prev = ds_prev = last = snapped_at = None
     x_save = model.new_vector()
-    v0 = model.new_vector()
-    v0.data = x
-    history = [(s, v0)]
+    history = [(s, x.CreateVector(copy=True))]
     while s < 1.0 - 1e-14:
         if glog.tried >= control.max_steps:
             raise ConvergenceError(
@@ -338,12 +335,9 @@ def grow(model, x, control, scales: Scales, *, rho=None, glog: GrowthLog | None 
             glog.steps += 1
             glog.s_history.append(s_try)
             glog.its_history.append(res.iterations)
-            x_prev = model.new_vector()
-            x_prev.data = x_save
+            x_prev = x_save.CreateVector(copy=True)
             ds_prev, s = step, s_try
-            v = model.new_vector()
-            v.data = x
-            history = (history + [(s, v)])[-3:]
+            history = (history + [(s, x.CreateVector(copy=True))])[-3:]
             if on_step is not None:
                 on_step(s, x, res.iterations)
             ds = _next_step(step, res.iterations, control.max_step)
@@ -361,9 +355,7 @@ def grow(model, x, control, scales: Scales, *, rho=None, glog: GrowthLog | None 
                 raise ConvergenceError(f"{phase} step failed at s = {s_try:.4g} (reached s = {s:.4g}; "
                                        f"no snap-through found): {res.reason}, residual {res.residual:.3e}")
             s, x_prev, ds = s_jump, None, control.initial_step
-            v = model.new_vector()
-            v.data = x
-            history = [(s, v)]
+            history = [(s, x.CreateVector(copy=True))]
             if on_step is not None:
                 on_step(s, x, res.iterations)
             continue
