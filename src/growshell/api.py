@@ -118,6 +118,9 @@ def simulate(case_or_design, *, progress=None, **settings):
 
     grown = design(case_or_design) if isinstance(case_or_design, (Case, str, os.PathLike)) else case_or_design
     case = grown.case
+    from growshell.growth.history import history_of
+
     chosen = fem.settings_from_case(case.simulation, **settings)
-    problem = fem.problem_from_design(case, grown)
+    history = history_of(case, chosen.path)
+    problem = fem.problem_from_design(case, grown, history=history)
     return fem.simulate_growth(problem, chosen, progress=progress)

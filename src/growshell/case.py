@@ -16,6 +16,9 @@ only; the geometry and growth modules check regularity, curvature lines, thinnes
     position = ["...", "...", "..."]
     [shell]
     thickness = 0.02                       # 2h, a positive number or constant
+    [growth_path]                          # optional: the targets x_s of a growth history,
+    position = ["...", "...", "..."]       # in theta1, theta2 and s; x_0 = reference (up to a
+                                           # rigid motion), x_1 = target; selects path = "designed"
     [change_of_variables]                  # optional: eta1, eta2 in theta1, theta2
     eta1 = "asinh(2*theta1)/pi + theta2"
     eta2 = "-asinh(2*theta1)/pi + theta2"
@@ -25,7 +28,7 @@ only; the geometry and growth modules check regularity, curvature lines, thinnes
     youngs_modulus = 906512.0              # > 0; tolerance = 1e-8 in (0, 1)
     poisson_ratio = 0.4995                 # in (-1, 0.5); so is initial_poisson_ratio
     incompressible = false
-    path = "compressible-start"            # or "direct", "from-target"
+    path = "compressible-start"            # or "direct", "from-target", "designed", "blend"
     path_order = 3                         # of the growth path; load = "linear" or "stretch"
     path_thickness_factor = 5.0            # compressible-start: >= 1
     shape_tolerance = 5e-4                 # verdict: largest RMS shape error / bbox diagonal
@@ -49,7 +52,7 @@ from typing import Any, NoReturn
 import sympy
 
 from growshell.errors import CaseFileError, GrowshellError
-from growshell.expressions import THETA, parse_constant, parse_formula
+from growshell.expressions import S, THETA, THETA1, THETA2, parse_constant, parse_formula
 from growshell.settings import CASE_KEYS, SettingError, SimulationSettings
 from growshell.tolerances import TOL
 
@@ -102,6 +105,10 @@ class Case:
         The thickness ``2h`` (positive).
     change_of_variables : ChangeOfVariables or None
     simulation : SimulationSettings or None
+        With a ``[growth_path]`` and no ``path`` key, ``path = "designed"``.
+    growth_path : tuple of 3 sympy.Expr or None
+        The targets ``x_s(theta1, theta2)`` of a growth history in THETA1, THETA2 and
+        :data:`growshell.expressions.S` (checked by :mod:`growshell.growth.history`).
     text : str
         The TOML source the case was parsed from (set by :func:`parse_case`; saved as
         ``case.toml`` beside a design, so that ``Design.read`` gets the case back).  Not
@@ -116,14 +123,15 @@ class Case:
     thickness: float
     change_of_variables: ChangeOfVariables | None = None
     simulation: SimulationSettings | None = None
+    growth_path: tuple[sympy.Expr, sympy.Expr, sympy.Expr] | None = None
     text: str = field(default="", compare=False, repr=False)
 
 
 _TABLES = {"domain": ("theta1", "theta2"), "reference": ("position",),
            "target": ("position",), "shell": ("thickness",),
-           "change_of_variables": ("eta1", "eta2"),
+           "change_of_variables": ("eta1", "eta2"), "growth_path": ("position",),
            "simulation": CASE_KEYS}
-_OPTIONAL = ("change_of_variables", "simulation")
+_OPTIONAL = ("change_of_variables", "growth_path", "simulation")
 
 
 def _show(value: Any) -> str:
@@ -185,11 +193,24 @@ class _Reader:
             self.fail(f"{field}: expected bounds of magnitude at most {TOL.max_parameter:g}, found [{lo:g}, {hi:g}]")
         return (lo, hi), (lo_exact, hi_exact)
 
-    def position(self, value: Any, field: str) -> tuple[sympy.Expr, sympy.Expr, sympy.Expr]:
+    def position(self, value: Any, field: str, symbols=THETA) -> tuple[sympy.Expr, sympy.Expr, sympy.Expr]:
         if not isinstance(value, list) or len(value) != 3:
             self.fail(f"{field}: expected a list of 3 formulas [x, y, z], found {_show(value)}")
-        return tuple(parse_formula(v, f"{field}[{i}]", THETA, self.source)
+        return tuple(parse_formula(v, f"{field}[{i}]", symbols, self.source)
                      for i, v in enumerate(value))
+
+    def growth_path(self, table: dict | None, sim: SimulationSettings | None):
+        """The ``[growth_path]`` positions, and the settings with the path it selects."""
+        path = None if sim is None or "path" not in sim.given else sim.path
+        if table is None:
+            if path == "designed":
+                self.fail("simulation.path: \"designed\" needs a [growth_path] table with position = "
+                          "[x, y, z] in theta1, theta2 and s")
+            return None, sim
+        position = self.position(table["position"], "growth_path.position", (THETA1, THETA2, S))
+        if path is None:
+            sim = replace(sim or SimulationSettings(), path="designed")
+        return position, sim
 
     def positive(self, value: Any, field: str) -> float:
         number = None
@@ -227,9 +248,10 @@ class _Reader:
         if cov is not None:
             cov = ChangeOfVariables(*(parse_formula(
                 cov[k], f"change_of_variables.{k}", THETA, self.source) for k in ("eta1", "eta2")))
+        sim = None if sim is None else self.simulation(sim)
+        history, sim = self.growth_path(self.table(doc, "growth_path"), sim)
         return Case(name, self.source, Domain(t1, t2, t1x, t2x), reference, target, thickness,
-                    change_of_variables=cov,
-                    simulation=None if sim is None else self.simulation(sim))
+                    change_of_variables=cov, simulation=sim, growth_path=history)
 
 
 def parse_case(text: str, source: str = "<string>") -> Case:

@@ -29,6 +29,8 @@ THETA2 = sympy.Symbol("theta2", real=True)
 THETA = (THETA1, THETA2)
 #: The thickness coordinate of the shell, ``X = s + Z n``, ``0 <= Z <= 2h`` (``Eq:2``).
 Z = sympy.Symbol("Z", real=True)
+#: The parameter of a growth history ``x_s(theta1, theta2)``, ``0 <= s <= 1`` (``[growth_path]``).
+S = sympy.Symbol("s", real=True)
 
 MAX_LENGTH = 2000       #: characters of one formula
 MAX_NODES = 400         #: expression nodes of one formula

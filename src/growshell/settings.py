@@ -17,7 +17,7 @@ from typing import Any, Callable, Mapping, NamedTuple
 
 from growshell.errors import GrowshellError
 
-__all__ = ["SimulationSettings", "SettingError", "settings_from_case", "DEFAULTS", "PATHS", "LOADS",
+__all__ = ["SimulationSettings", "SettingError", "settings_from_case", "DEFAULTS", "PATHS", "HISTORY_PATHS", "LOADS",
            "CASE_KEYS"]
 
 #: Load paths: ``"compressible-start"`` grows with a compressible law (Poisson ratio
@@ -26,7 +26,12 @@ __all__ = ["SimulationSettings", "SettingError", "settings_from_case", "DEFAULTS
 #: path: it starts at full growth from the designed target shell ``x + Z n_t`` and solves for
 #: the equilibrium nearby (is the target a stress-free equilibrium of the design, and how far
 #: from it does the shell settle?), which says nothing about the state the growth reaches.
-PATHS = ("compressible-start", "direct", "from-target")
+#: ``"designed"`` follows the case's growth history ``[growth_path]`` (each load step grows the
+#: shell into the designed stress-free x_s + Z n_s, which is also the step's predictor);
+#: ``"blend"`` the same for the straight blend ``(1 - s) s(theta) + s x(theta)`` where it is regular.
+PATHS = ("compressible-start", "direct", "from-target", "designed", "blend")
+#: The paths that follow a growth history.
+HISTORY_PATHS = ("designed", "blend")
 
 #: Load ramps of the growth: ``"linear"`` ramps ``G_s = I + s (G - I)`` (the paper's);
 #: ``"stretch"`` ramps ``U_s = I + s (U - I)`` with ``U = sqrt(G^T G)``: the same end state

@@ -42,9 +42,11 @@ __all__ = ["simulate_growth", "resolve_on_mesh", "problem_from_design", "choose_
 log = logging.getLogger(__name__)
 
 
-def problem_from_design(case, design, prefer_symbolic: bool = True) -> GrowthProblem:
+def problem_from_design(case, design, prefer_symbolic: bool = True, history=None) -> GrowthProblem:
     """A :class:`GrowthProblem` from a ``growshell.case.Case`` and a growth design
-    (symbolic ``G0 + Z G1`` when the design has it, else its tables)."""
+    (symbolic ``G0 + Z G1`` when the design has it, else its tables) and, for the paths
+    ``"designed"`` and ``"blend"``, its checked growth history
+    (:func:`growshell.growth.history.history_of`)."""
     dom = case.domain
     sym = None
     if prefer_symbolic:
@@ -57,7 +59,8 @@ def problem_from_design(case, design, prefer_symbolic: bool = True) -> GrowthPro
         table = (np.asarray(design.theta1), np.asarray(design.theta2), np.asarray(design.G0), np.asarray(design.G1))
     return GrowthProblem(reference=case.reference, target=case.target,
                          domain=(tuple(dom.theta1), tuple(dom.theta2)), thickness=case.thickness,
-                         growth_symbolic=sym, growth_table=table, name=getattr(case, "name", "shell"))
+                         growth_symbolic=sym, growth_table=table, name=getattr(case, "name", "shell"),
+                         history=history)
 
 
 def _new_run(problem: GrowthProblem, settings: SimulationSettings, the_plan, progress, restart=None):

@@ -352,12 +352,33 @@ class ShellModel:
         """The tensor ramped by the load: ``G`` itself, or its right stretch ``U``."""
         return right_stretch(G) if self.load == "stretch" else G
 
+    #: A designed growth history: ``G(s)`` at the integration points (a
+    #: :class:`growshell.growth.history.StepGrowth`), or None for the ramp.
+    history = None
+
+    def set_history(self, step_growth) -> None:
+        """Grow along a designed history: ``G_s = step_growth(s)`` for 0 < s < 1 (the design at s = 1)."""
+        if self.thickness_factor != 1.0:
+            raise ValueError("a designed growth history runs at the real thickness")
+        self.history = step_growth
+        self.s = None
+
+    def path_tensor(self, s: float):
+        """``M_s = G_s gradX`` at the integration points: the history's ``G_s`` where one is
+        set (0 < s < 1), else the ramp ``I + s (G - I)`` (``U_s`` for the stretch load)."""
+        if self.history is not None and 0.0 < s < 1.0:
+            G = self.history(s)
+            if not np.all(np.isfinite(G)):
+                raise GrowshellError(f"the growth of the history is not finite at s = {s:.6g}")
+            return self.path_growth(G) @ self.gradX_ip
+        return self.gradX_ip + s * (self.MG_ip - self.gradX_ip)
+
     def set_growth(self, s: float) -> None:
-        """Apply ``G_s = I + s (G - I)`` (``U_s`` for the stretch load; updates ``M_s^-1``, ``det M_s``)."""
+        """Apply the growth of load step ``s`` (:meth:`path_tensor`; updates ``M_s^-1``, ``det M_s``)."""
         s = float(s)
         if self.s == s:
             return
-        Ms = self.gradX_ip + s * (self.MG_ip - self.gradX_ip)
+        Ms = self.path_tensor(s)
         det = np.linalg.det(Ms)
         if np.min(det) <= 0:
             raise GrowshellError(f"det(G_s gradX) <= 0 at s = {s:.4g}: the growth path is singular")

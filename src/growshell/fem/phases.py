@@ -5,6 +5,8 @@ state vector, logs, timings, recorded stages) and moves it on:
 
 - ``"growth"``: the reference shell (s = 0) grown to s = 1 on the growth-path model
   (:func:`grow_from_reference`);
+- ``"designed"``: the same along a designed growth history, each step's designed shell the
+  predictor (:func:`growshell.fem.designed_path.grow_along_history`);
 - ``"target"``: the target shell ``x + Z n_t`` at s = 1 as the start (:func:`start_at_target`);
 - ``"restart"``: an earlier grown state as the start (:func:`start_from_state`);
 - ``"transfer"``: the grown state carried over to the final mesh (:func:`transfer_to_final_mesh`);
@@ -75,6 +77,7 @@ class Run:
     path_end: dict | None = None     # shape error at the end of the growth path
     final: Any = None                # NewtonResult of the final solve
     stages: list = field(default_factory=list)
+    history_steps: list = field(default_factory=list)  # designed path: s, newton, distortion, shape error to x_s
     logs: dict = field(default_factory=lambda: {k: GrowthLog() for k in ("growth", "transfer", "thickness")})
     timings: dict = field(default_factory=dict)
 
@@ -251,9 +254,16 @@ def final_solve(run: Run) -> None:
     run.record(1.0, "final")
 
 
+def _grow_along_history(run: Run) -> None:
+    from growshell.fem.designed_path import grow_along_history
+
+    grow_along_history(run)
+
+
 #: Phase name -> unit (see :data:`growshell.fem.simulation_plan.PHASE_SEQUENCES`).
 PHASES: dict[str, Callable[[Run], None]] = {
     "growth": grow_from_reference,
+    "designed": _grow_along_history,
     "target": start_at_target,
     "restart": start_from_state,
     "transfer": transfer_to_final_mesh,

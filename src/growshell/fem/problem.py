@@ -41,6 +41,8 @@ class GrowthProblem:
         ``G = G0 + Z G1``; interpolated by bicubic splines.
     name : str
         Used in messages and figure titles.
+    history : growshell.growth.history.GrowthHistory or None
+        The growth history of the paths ``"designed"`` and ``"blend"``.
     """
 
     reference: tuple
@@ -50,6 +52,7 @@ class GrowthProblem:
     growth_symbolic: Any = None
     growth_table: tuple | None = None
     name: str = "shell"
+    history: Any = None
 
     def __post_init__(self):
         if len(self.reference) != 3 or len(self.target) != 3:

@@ -116,6 +116,24 @@ def _steps(run) -> dict:
     }
 
 
+def _history(run) -> dict | None:
+    """The growth history of a designed path and its record per converged step."""
+    history = run.problem.history
+    if history is None or run.plan.path != "designed":
+        return None
+    steps = run.history_steps
+    worst = max(steps, key=lambda st: st["distortion"] if math.isfinite(st["distortion"]) else -1, default=None)
+    return {**history.as_dict(), "steps": steps,
+            "max_distortion": None if worst is None else worst["distortion"],
+            "max_distortion_at_s": None if worst is None else worst["s"],
+            "max_shape_error_rms": max((st["shape_error_rms"] for st in steps), default=None),
+            "newton_per_step_mean": (sum(st["newton"] for st in steps) / len(steps)) if steps else None,
+            "definitions": {"distortion": "mean (I1(A) - 3 - 2 ln J(A)) / 2 over the grown volume, A the elastic "
+                                          "deformation of the converged step (0: stress-free)",
+                            "shape_error_rms": "RMS distance of the step's base surface to x_s after the best rigid "
+                                               "motion, of the target's bounding-box diagonal"}}
+
+
 def _final(run) -> dict:
     res = run.final
     out = {"newton_iterations": res.iterations, "converged": bool(res.converged),
@@ -182,10 +200,12 @@ def postprocess(run) -> Simulation:
                  "path_order": run.plan.growth.order, "growth_path_elements": list(run.plan.growth.elements),
                  "path_dofs": int(run.start_model.fes.ndof)},
         "material": _material(run),
-        "growth": {"kind": run.growth.kind, "load": run.plan.load, "ramp": ramp_text(run.plan.load)},
+        "growth": {"kind": run.growth.kind, "load": run.plan.load,
+                   "ramp": "the design of each x_s of the growth history" if _history(run) else ramp_text(run.plan.load)},
         "thickness": run.problem.thickness,
         "supports": model.support_info,
         **_steps(run),
+        "growth_history": _history(run),
         "final": _final(run),
         "shape_error": {**shape_dict, "points": int(len(base["simulated"])), "nodes": int(nodes.sum()),
                         "alignment": "best rigid motion (Kabsch) of the simulated base surface onto the target"},

@@ -11,13 +11,13 @@ entry in that table and one phase function.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from growshell.fem.mesh import auto_elements
 from growshell.geometry.surface import ParametricSurface, closed_directions
-from growshell.settings import SimulationSettings
+from growshell.settings import HISTORY_PATHS, SimulationSettings
 
 __all__ = ["StepControl", "Discretisation", "SimulationPlan", "PHASE_SEQUENCES", "NEARLY_INCOMPRESSIBLE",
            "plan", "is_closed_in_theta1"]
@@ -26,15 +26,23 @@ __all__ = ["StepControl", "Discretisation", "SimulationPlan", "PHASE_SEQUENCES",
 #: displacement form locks mildly at nu = 0.4995 with one element through the thickness.
 NEARLY_INCOMPRESSIBLE = 0.45
 
+#: First load step of a designed history: its steps start next to the solution.
+DESIGNED_INITIAL_STEP = 0.1
+#: Newton tolerance of the steps of a designed history: each converged step is the next
+#: step's start, so a loosely solved step hands its error on (and the next step pays for it).
+DESIGNED_STEP_TOLERANCE = 1e-6
+
 #: Phases of each path, in order.  The start phase makes the first equilibrium state
 #: (``"growth"``: the reference shell grown from s = 0 to 1; ``"target"``: the target shell at
 #: s = 1; ``"restart"``: an earlier grown state); ``"transfer"`` carries the grown state to the
 #: final mesh, ``"thickness"`` brings a thicker path shell back to 2h, ``"final"`` solves the
-#: fully grown state to the final tolerance.  ``"resolve"`` is internal (mesh studies).
+#: fully grown state to the final tolerance; ``"designed"`` grows along a growth history (paths
+#: ``"designed"`` and ``"blend"``) on the final discretisation.  ``"resolve"`` is internal (mesh studies).
 PHASE_SEQUENCES = {
     "compressible-start": ("growth", "transfer", "thickness", "final"),
     "direct": ("growth", "final"),
     "from-target": ("target", "final"),
+    "designed": ("designed", "final"),
     "resolve": ("restart", "final"),
 }
 
@@ -157,6 +165,11 @@ def plan(problem, settings: SimulationSettings, restart: Discretisation | None =
         path, growth = "resolve", restart
     elif settings.path == "from-target":  # no growth path: the final discretisation from the start
         path, growth = "from-target", final
+    elif settings.path in HISTORY_PATHS:
+        # each step starts next to its designed stress-free shell, reached by any isotropic law: the
+        # compressible law keeps the Newton model of the soft thin shell accurate (no volumetric stiffness)
+        path = "designed"
+        growth = Discretisation(tuple(elements), order, "displacement", settings.initial_poisson_ratio)
     elif settings.path == "direct":
         path, growth = "direct", Discretisation(_path_elements(settings, elements), path_order, final_form, nu)
     else:
@@ -170,10 +183,15 @@ def plan(problem, settings: SimulationSettings, restart: Discretisation | None =
     if thickness <= 1.0:
         skip.add("thickness")
     end_tolerance = settings.tolerance if same else min(settings.step_tolerance, 1e-6)
+    control = StepControl.from_settings(settings, end_tolerance)
+    if path == "designed":
+        control = replace(
+            control, initial_step=settings.initial_step if "initial_step" in settings.given else DESIGNED_INITIAL_STEP,
+            step_tolerance=settings.step_tolerance if "step_tolerance" in settings.given else DESIGNED_STEP_TOLERANCE)
     return SimulationPlan(
         path=path, phases=tuple(p for p in PHASE_SEQUENCES[path] if p not in skip), periodic=periodic,
         growth=growth, final=final, same_discretisation=same, thickness_factor=float(thickness),
-        control=StepControl.from_settings(settings, end_tolerance), final_tolerance=settings.tolerance,
+        control=control, final_tolerance=settings.tolerance,
         final_augmented=final_form == "mixed" and (settings.incompressible or settings.final_augmented),
         load=settings.load)
 

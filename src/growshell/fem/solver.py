@@ -289,13 +289,15 @@ def _snap_through(model, x, s, control, scales, rho, glog, x_save, phase):
 
 
 def grow(model, x, control, scales: Scales, *, rho=None, glog: GrowthLog | None = None,
-         phase: str = "growth", on_step=None) -> GrowthLog:
+         phase: str = "growth", on_step=None, predictor=None) -> GrowthLog:
     """Follow the growth path ``s = 0 -> 1`` from the equilibrium ``x`` (in place) with the
     model's material; ``rho``: augmented-Lagrangian penalty of the mixed formulation.
 
     Load steps ``G_s = I + s (G - I)`` with a predictor (:func:`_predict`), adaptive step
     sizes, cut-backs and jumps over limit points.  ``on_step(s, x, newton)`` after each
-    accepted step.
+    accepted step.  ``predictor(x, s, s_try)``, where given, moves ``x`` from the state at
+    ``s`` to the predicted state at ``s_try`` (a designed history's next stress-free shape)
+    and returns True; False falls back to the extrapolation.
 
     Raises
     ------
@@ -318,7 +320,8 @@ def grow(model, x, control, scales: Scales, *, rho=None, glog: GrowthLog | None 
             s_try = 1.0
         step = s_try - s
         x_save.data = x
-        _predict(x, s_try, history, x_prev, step, ds_prev, control.predictor_order)
+        if predictor is None or not predictor(x, s, s_try):
+            _predict(x, s_try, history, x_prev, step, ds_prev, control.predictor_order)
         model.set_growth(s_try)
         glog.tried += 1
         tol = control.final_tolerance if s_try >= 1.0 else control.step_tolerance

@@ -175,7 +175,9 @@ def case_toml(case) -> str:
     if case.change_of_variables is not None:
         lines += ["", "[change_of_variables]"]
         lines += [f"{k} = {_toml_value(getattr(case.change_of_variables, k))}" for k in ("eta1", "eta2")]
-    if case.simulation is not None:
+    if case.growth_path is not None:
+        lines += ["", "[growth_path]", f"position = {_toml_value(case.growth_path)}"]
+    if case.simulation is not None and (case.simulation.given or case.growth_path is None):
         lines += ["", "[simulation]"]
         lines += [f"{key} = {_toml_value(getattr(case.simulation, key))}" for key in CASE_KEYS
                   if key in case.simulation.given]

@@ -1,0 +1,232 @@
+"""Growth along a designed history (``path = "designed"`` or ``"blend"``; NGSolve).
+
+Every load step s grows the shell by the design of the member ``x_s``
+(:class:`growshell.growth.history.StepGrowth`), so the equilibrium of the step is close to
+the known stress-free shell ``x_s + Z n_s``.  :class:`DesignedPredictor` moves the state of
+step s to step s' by the change of that designed shell, turned with the state (the supports
+only remove rigid motions, so the grown shell sits turned against the design), plus the
+small rigid motion that keeps the support components where they were: Newton starts next to
+the solution and needs few iterations.  :func:`grow_along_history` is the phase unit; it
+records, for each converged step, the distortion (zero for a stress-free state) and the
+shape error to ``x_s``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+
+from growshell.errors import GrowshellError
+
+__all__ = ["DesignedShapes", "DesignedPredictor", "grow_along_history"]
+
+log = logging.getLogger(__name__)
+
+#: The designed shell at s = 1 where the target's own normal is undefined (a pole): x_s at 1 - 1e-9.
+END_OFFSET = 1e-9
+
+
+class DesignedShapes:
+    """``x~_s + Z n~_s - X`` (the designed shell of step s, moved so that ``x~_0 = s(theta)``)
+    as displacements of ``model.V``; s is an NGSolve Parameter, the formula compiled once."""
+
+    def __init__(self, model, history):
+        import ngsolve as ngs
+
+        from growshell.fem.coefficients import coordinate_cfs, matrix_to_cf
+        from growshell.fem.reference import reference_map
+
+        self.model = model
+        self.param = ngs.Parameter(0.5)
+        shell = reference_map(history.aligned_position).X
+        cf = matrix_to_cf(shell - model.refmap.X, {**coordinate_cfs(), "s": self.param})
+        self.cf = ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3)))
+        self.gf = ngs.GridFunction(model.V)
+
+    def displacement(self, s: float):
+        """A new vector of ``model.V`` (None where the shell cannot be evaluated).
+
+        Where the target has a pole (the apple's, closing at s = 1) its normal is undefined
+        there; the shell of s = 1 is then taken as the limit, at ``1 - END_OFFSET``.
+        """
+        for value in ((s, 1.0 - END_OFFSET) if s == 1.0 else (s,)):
+            if value == 0.0:
+                self.gf.vec[:] = 0.0
+            else:
+                self.param.Set(float(value))
+                self.gf.Set(self.cf)
+            if np.all(np.isfinite(self.gf.vec.FV().NumPy())):
+                return self.gf.vec.CreateVector(copy=True)
+        return None
+
+
+def _rotation_onto(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The rotation R of the least-squares rigid motion ``x ~ R y + c`` (Kabsch)."""
+    U, _, Vt = np.linalg.svd((y - y.mean(0)).T @ (x - x.mean(0)))
+    d = np.sign(np.linalg.det(U @ Vt)) or 1.0
+    return (U @ np.diag([1.0, 1.0, d]) @ Vt).T
+
+
+class DesignedPredictor:
+    """``predictor(x, s, s_new)`` of :func:`growshell.fem.solver.grow` for a designed history."""
+
+    def __init__(self, model, shapes: DesignedShapes, samples: int = 13):
+        import ngsolve as ngs
+
+        self.ngs, self.model, self.shapes = ngs, model, shapes
+        box = model.box
+        T1, T2 = np.meshgrid(np.linspace(box.t1[0], box.t1[-1], samples),
+                             np.linspace(box.t2[0], box.t2[-1], samples), indexing="ij")
+        self.points = (T1.ravel(), T2.ravel(), np.zeros(T1.size))
+        X = model.refmap.numeric_position()
+        self.X_points = X(*self.points)
+        info = model.support_info
+        self.support_theta = np.array(info["theta"], float)
+        self.support_X = X(self.support_theta[:, 0], self.support_theta[:, 1], np.zeros(3))
+        self.support_rows = [(v, k) for v, comps in enumerate(info["components"]) for k in comps]
+        self.support_dofs = np.array(info["dofs"], int)
+        self.X_h = ngs.GridFunction(model.V)          # the reference position in the FE space
+        self.X_h.Set(self._reference_cf())
+        self.work = [ngs.GridFunction(model.V) for _ in range(3)]
+        self.cache: tuple | None = None
+
+    def _reference_cf(self):
+        from growshell.fem.coefficients import matrix_to_cf
+
+        cf = matrix_to_cf(self.model.refmap.X)
+        return self.ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3)))
+
+    def _design(self, s: float):
+        if self.cache is not None and self.cache[0] == s:
+            return self.cache[1]
+        vec = self.shapes.displacement(s)
+        self.cache = (s, vec)
+        return vec
+
+    def _evaluate(self, vec, t1, t2, z) -> np.ndarray:
+        from growshell.fem.postprocess import evaluate
+
+        g = self.work[1]
+        g.vec.data = vec
+        return evaluate(self.model, g, t1, t2, z)
+
+    def _support_motion(self, u_old, u_new) -> tuple[np.ndarray, np.ndarray] | None:
+        """The rigid motion ``(Q, c)`` that puts the held components of the support vertices
+        of the state ``u_new`` back where ``u_old`` has them (Newton on the rotation vector and
+        the translation; None when there is no such motion)."""
+        theta = self.support_theta
+        zeros = np.zeros(len(theta))
+        p = self.support_X + self._evaluate(u_new, theta[:, 0], theta[:, 1], zeros)
+        goal = self.support_X + self._evaluate(u_old, theta[:, 0], theta[:, 1], zeros)
+        rows = self.support_rows
+
+        def residual(v):
+            moved = p @ _rotation_matrix(v[:3]).T + v[3:]
+            return np.array([moved[i, k] - goal[i, k] for i, k in rows])
+
+        v = np.zeros(6)
+        scale = float(np.abs(p).max()) or 1.0
+        for _ in range(30):
+            r = residual(v)
+            if np.abs(r).max() <= 1e-13 * scale:
+                return _rotation_matrix(v[:3]), v[3:]
+            J = np.empty((len(rows), 6))
+            for j in range(6):
+                dv = np.zeros(6)
+                dv[j] = 1e-7
+                J[:, j] = (residual(v + dv) - residual(v - dv)) / 2e-7
+            v = v - np.linalg.lstsq(J, r, rcond=None)[0]
+        return None
+
+    def __call__(self, x, s: float, s_new: float) -> bool:
+        ngs, model = self.ngs, self.model
+        old, new = self._design(s), self.shapes.displacement(s_new)
+        if old is None or new is None:
+            return False
+        model.gfu.vec.data = x
+        u_old = model.u.vec.CreateVector(copy=True)
+        phi = self.X_points + self._evaluate(u_old, *self.points)
+        designed = self.X_points + self._evaluate(old, *self.points)
+        R = _rotation_onto(designed, phi)
+        step, moved = self.work[0], self.work[2]
+        step.vec.data = new - old
+        moved.Set(_matrix_cf(ngs, R) * step)           # exact: an FE function times a constant matrix
+        u_new = u_old.CreateVector(copy=True)
+        u_new.data += moved.vec
+        motion = self._support_motion(u_old, u_new)
+        if motion is None:
+            return False
+        Q, c = motion
+        moved.vec.data = u_new
+        step.Set(_matrix_cf(ngs, Q) * (self.X_h + moved) + ngs.CoefficientFunction(tuple(c)))
+        u_new.data = step.vec - self.X_h.vec
+        u_new.FV().NumPy()[self.support_dofs] = u_old.FV().NumPy()[self.support_dofs]
+        if not np.all(np.isfinite(u_new.FV().NumPy())):
+            return False
+        model.u.vec.data = u_new
+        x.data = model.gfu.vec
+        self.cache = (s_new, new)
+        return True
+
+
+def _matrix_cf(ngs, A: np.ndarray):
+    return ngs.CoefficientFunction(tuple(float(v) for v in np.asarray(A).ravel()), dims=(3, 3))
+
+
+def _rotation_matrix(w: np.ndarray) -> np.ndarray:
+    """The rotation by the angle ``|w|`` about ``w`` (Rodrigues)."""
+    angle = float(np.linalg.norm(w))
+    if angle == 0.0:
+        return np.eye(3)
+    k = w / angle
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * (K @ K)
+
+
+def grow_along_history(run) -> None:
+    """The phase ``"designed"``: grow the reference shell along ``run.problem.history``."""
+    from growshell.fem.phases import build_model
+    from growshell.fem.postprocess import distortion
+    from growshell.fem.report import FAR, shape_error_of
+    from growshell.fem.solver import grow
+    from growshell.growth.history import StepGrowth
+
+    history = run.problem.history
+    if history is None:
+        raise GrowshellError(f"simulation.path = \"{run.settings.path}\": the problem has no growth history")
+    t0 = time.perf_counter()
+    disc = run.plan.growth
+    run.model = run.start_model = model = build_model(run, disc)
+    model.set_history(StepGrowth(history, run.problem.reference, *model.ip.T))
+    run.x = x = model.gfu.vec
+    model.set_growth(0.0)
+    model.set_material(run.lam(disc), None)
+    predictor = DesignedPredictor(model, DesignedShapes(model, history))
+    run.timings["setup_path"] = time.perf_counter() - t0
+    run.record(0.0, "path")
+    glog = run.logs["growth"]
+    family = history.family
+
+    def on_step(s, _x, newton):
+        run.record(s, "path")
+        members = run.target_fn if s >= 1.0 else family.positions(s)
+        err = shape_error_of(model, x, run.reference_fn, members)
+        run.history_steps.append({"s": round(float(s), 6), "newton": int(newton), "distortion": distortion(model),
+                                  "shape_error_rms": err["rms"], "shape_error_max": err["max"]})
+        run.report(s, {"phase": "growth", "step": glog.steps, "newton": newton, "value": s})
+
+    t0 = time.perf_counter()
+    grow(model, x, run.plan.control, run.scales, rho=None, glog=glog, phase="growth", on_step=on_step,
+         predictor=predictor)
+    run.timings["path"] = time.perf_counter() - t0
+    steps = run.history_steps
+    log.info("designed growth path: s = 1 in %d load steps, %d Newton iterations (%.2f per step), max distortion "
+             "%.2e, %.1f s", glog.steps, glog.newton, glog.newton / max(1, glog.steps),
+             max((st["distortion"] for st in steps), default=math.nan), run.timings["path"])
+    run.path_end = shape_error_of(model, x, run.reference_fn, run.target_fn)
+    if run.path_end["rms"] > FAR:
+        log.warning("%s: the designed growth path ended far from the target (RMS %.2e at s = 1)",
+                    run.problem.name, run.path_end["rms"])

@@ -1,0 +1,78 @@
+"""Growth along designed histories (``path = "designed"``, ``"blend"``) in the FE simulation."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+ngsolve = pytest.importorskip("ngsolve")
+
+import growshell  # noqa: E402
+from growshell.case import parse_case  # noqa: E402
+from growshell.settings import settings_from_case  # noqa: E402
+
+FAST = dict(elements=(4, 2, 1), order=3, compile="plain", tolerance=1e-9, threads=1)
+
+UNIFORM = """name = "uniform"
+[domain]
+theta1 = [0.0, "pi/2"]
+theta2 = [0.0, 2.0]
+[reference]
+position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
+[target]
+position = ["4.6*cos(theta1)", "4.6*sin(theta1)", "1.15*theta2"]
+[shell]
+thickness = 0.02
+[growth_path]
+position = ["(1 + 0.15*s)*4*cos(theta1)", "(1 + 0.15*s)*4*sin(theta1)", "(1 + 0.15*s)*theta2"]
+"""
+
+
+def test_a_uniform_growth_family_reproduces_the_scaled_shell_at_every_step():
+    """x_s = (1 + 0.15 s) s(theta): every converged step is that shell (up to the Q3 interpolation
+    of the cylinder), stress-free, reached from the designed predictor in a few Newton
+    iterations; simulation.json records the history per step."""
+    sim = growshell.simulate(parse_case(UNIFORM, "uniform.toml"), **FAST)
+    summary = sim.summary
+    history = summary["growth_history"]
+    assert summary["path_used"] == "designed" and summary["path"]["phases"] == ["designed", "final"]
+    assert history["kind"] == "designed" and history["growth_per_step"].startswith("Eq:GT1")
+    assert len(history["steps"]) == summary["steps"]["accepted"] >= 4
+    for step in history["steps"]:
+        assert step["shape_error_rms"] < 1e-4 and step["distortion"] < 1e-9
+        assert step["newton"] <= 3
+    assert history["max_distortion"] < 1e-9 and history["newton_per_step_mean"] <= 3
+    assert sim.shape_error.rms < 1e-4 and summary["passed"]
+    json.dumps(summary)  # JSON-ready
+
+
+def test_the_blend_path_is_refused_with_the_s_where_it_breaks():
+    from growshell.errors import GrowshellError
+
+    case = growshell.load_example("apple")
+    with pytest.raises(GrowshellError, match=r'^.*apple\.toml: simulation\.path = "blend": the member x_s at '
+                                             r's = 0\.0959'):
+        growshell.simulate(case, path="blend", **FAST)
+
+
+def test_the_ramp_stays_the_path_of_a_case_without_history():
+    case = growshell.load_example("pumpkin-tendril-outside")
+    assert case.growth_path is None and settings_from_case(case.simulation).path == "compressible-start"
+
+
+@pytest.mark.slow
+def test_a_coarse_designed_apple_reaches_the_apple_not_the_hourglass():
+    """The ramp grows the cylinder into an hourglass (RMS 0.18 of the bbox diagonal); along the
+    ellipse family of the bundled case it grows into the apple."""
+    case = growshell.load_example("apple")
+    assert case.growth_path is not None
+    sim = growshell.simulate(case, elements=(7, 12, 1), order=3, threads=2)
+    summary = sim.summary
+    assert summary["final"]["converged"]
+    assert sim.shape_error.rms < 5e-3                  # the hourglass: 0.18
+    assert sim.shape_error.mirror_rms > 10 * sim.shape_error.rms
+    steps = summary["growth_history"]["steps"]
+    assert max(st["shape_error_rms"] for st in steps[:-1]) < 1e-3  # each step on its designed shape
+    assert np.isfinite(summary["growth_history"]["max_distortion"])
