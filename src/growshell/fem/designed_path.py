@@ -37,11 +37,11 @@ class DesignedShapes:
         import ngsolve as ngs
 
         from growshell.fem.coefficients import coordinate_cfs, matrix_to_cf
-        from growshell.fem.reference import reference_map
+        from growshell.growth.history import shell_map
 
         self.model = model
         self.param = ngs.Parameter(0.5)
-        shell = reference_map(history.aligned_position).X
+        shell = shell_map(history.aligned_position)
         cf = matrix_to_cf(shell - model.refmap.X, {**coordinate_cfs(), "s": self.param})
         self.cf = ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3)))
         self.gf = ngs.GridFunction(model.V)

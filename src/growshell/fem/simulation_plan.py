@@ -169,7 +169,8 @@ def plan(problem, settings: SimulationSettings, restart: Discretisation | None =
         # each step starts next to its designed stress-free shell, reached by any isotropic law: the
         # compressible law keeps the Newton model of the soft thin shell accurate (no volumetric stiffness)
         path = "designed"
-        growth = Discretisation(tuple(elements), order, "displacement", settings.initial_poisson_ratio)
+        growth = Discretisation(tuple(elements), settings.path_order or order, "displacement",
+                                settings.initial_poisson_ratio)
     elif settings.path == "direct":
         path, growth = "direct", Discretisation(_path_elements(settings, elements), path_order, final_form, nu)
     else:

@@ -279,6 +279,23 @@ def _history_of(case, path: str | None) -> GrowthHistory | None:
     return history
 
 
+def _raw_forms(r: sympy.Matrix):
+    """``E, G, L, N``, the tangents and the unit normal of ``r(theta1, theta2)``, unsimplified."""
+    g1, g2 = r.diff(THETA1), r.diff(THETA2)
+    a = g1.cross(g2)
+    norm = sympy.sqrt(a.dot(a))
+    n = a / norm
+    return (g1.dot(g1), g2.dot(g2), r.diff(THETA1, 2).dot(a) / norm, r.diff(THETA2, 2).dot(a) / norm, g1, g2, n)
+
+
+def shell_map(position) -> sympy.Matrix:
+    """``x(theta) + Z n(theta)`` of a base surface (possibly holding s), unsimplified."""
+    from growshell.expressions import Z
+
+    r = sympy.Matrix(position)
+    return r + Z * _raw_forms(r)[-1]
+
+
 def stretch_at(family: SurfaceFamily, reference: SurfaceSample, s: float) -> tuple[np.ndarray, np.ndarray]:
     """``(G0, G1)`` of the member ``x_s`` at the points of ``reference``
     (:func:`growshell.growth.metric_design.stretch_growth`)."""
@@ -303,19 +320,17 @@ class StepGrowth:
         self._ref_sample = None if history.special else self.reference.evaluate(self.t1, self.t2)
 
     def _compile_special(self):
+        """``Eq:GT1`` of the member x_s (``Eq:GF1``, ``Eq:GF3`` with its E, G, L, N), one compiled
+        function of (theta1, theta2, Z, s); the expressions are left unsimplified (common
+        subexpressions shared), so that compiling takes no symbolic simplification."""
         from growshell.expressions import Z
-        from growshell.growth.special import GrowthFunctions, growth_tensor_special_symbolic
 
-        member = ParametricSurface(tuple(self.history.position))
-        E_r, _, G_r = self.reference.first_fundamental_form
-        L_r, _, N_r = self.reference.second_fundamental_form
-        E, _, G = member.first_fundamental_form
-        L, _, N = member.second_fundamental_form
-        functions = GrowthFunctions(lambda1_0=sympy.sqrt(E), lambda1_1=(L_r / E_r - L / E) * sympy.sqrt(E),
-                                    lambda2_0=sympy.sqrt(G), lambda2_1=(N_r / G_r - N / G) * sympy.sqrt(G))
-        G0, G1 = growth_tensor_special_symbolic(self.reference, functions)
-        tensor = G0 + Z * G1
-        return numeric_function((THETA1, THETA2, Z, S), [tensor[i, j] for i in range(3) for j in range(3)])
+        E_r, G_r, L_r, N_r, g1, g2, n = _raw_forms(self.reference.r)
+        E, G, L, N, *_ = _raw_forms(sympy.Matrix(self.history.position))
+        lam1 = (sympy.sqrt(E) + Z * (L_r / E_r - L / E) * sympy.sqrt(E)) / sympy.sqrt(E_r)
+        lam2 = (sympy.sqrt(G) + Z * (N_r / G_r - N / G) * sympy.sqrt(G)) / sympy.sqrt(G_r)
+        tensor = lam1 * g1 * g1.T / E_r + lam2 * g2 * g2.T / G_r + n * n.T
+        return numeric_function((THETA1, THETA2, Z, S), [tensor[i, j] for i in range(3) for j in range(3)], cse=True)
 
     def __call__(self, s: float) -> np.ndarray:
         s = float(s)
