@@ -221,7 +221,16 @@ def test_inside_out_fraction_of_the_paper_examples(paper_design):
         assert fraction is None and not warned
     else:
         assert fraction == pytest.approx(expected, abs=0.03)
-        assert warned == (expected > 0)
+        # a designed growth history ([growth_path], the bundled apple's) turns the shell over
+        # where the target needs it: no warning then
+        assert warned == (expected > 0 and result.case.growth_path is None)
+
+
+def test_the_apple_without_its_history_is_warned_that_it_turns_inside_out():
+    text = example("apple").split("[growth_path]")[0]
+    result = design(parse_case(text, source="apple.toml"), grid=(41, 41))
+    assert result.checks["growth_history"]["blend"] == "singular"
+    assert any("turned inside out" in w for w in result.checks["warnings"])
 
 
 def test_inside_out_fraction_of_an_everted_cylinder():

@@ -80,6 +80,24 @@ def _design(case: Case, grid: tuple[int, int]) -> Design:
         return _design_special(case, base, timings, net_info)
 
 
+def growth_history_offer(case: Case) -> dict:
+    """What the simulation can grow along: the case's ``[growth_path]``, else whether the straight
+    blend of reference and target is a regular history (``path = "blend"``) or where it breaks."""
+    from growshell.growth.history import history_of
+
+    if case.growth_path is not None:
+        return {"growth_path": "given ([growth_path], checked by simulate)"}
+    try:
+        history_of(case, "blend")
+    except GrowshellError as error:
+        reason = str(error).split('simulation.path = "blend": ', 1)[-1]
+        log.info("%s: the straight blend of reference and target is no growth history: %s", case.name, reason)
+        return {"blend": "singular", "reason": reason}
+    log.info("%s: the straight blend of reference and target is a regular growth history: "
+             "simulation.path = \"blend\" grows along it", case.name)
+    return {"blend": "regular", "offer": "simulation.path = \"blend\""}
+
+
 def _design_special(case: Case, base: BaseSurfaces, timings: dict, net_info: dict) -> Design:
     """The closed form ``Eq:GT1`` and its checks (``Eq:CA0``, ``Eq:CA1``, the metric check)."""
     ref, tgt, regular = base.ref, base.tgt, base.regular
@@ -111,9 +129,11 @@ def _design_special(case: Case, base: BaseSurfaces, timings: dict, net_info: dic
         "metric": validity.verdict({"order0": metric["order0"], "order1": metric["order1"]}),
         "stress_free": validity.verdict({"C0_minus_I": stress["c0"], "C1": stress["c1"]}),
         "validity": margins,
+        "growth_history": growth_history_offer(case),
     }
     validity.record_warnings(case.name, result_checks,
-                             validity.design_warnings(margins, base.theta1, base.theta2, base.poles, case.thickness))
+                             validity.design_warnings(margins, base.theta1, base.theta2, base.poles, case.thickness,
+                                                      history=case.growth_path is not None))
     fields = {name: values[name] for name in ("lambda1_0", "lambda1_1", "lambda2_0", "lambda2_1")}
     validity.require_passed(result_checks)
     return Design(

@@ -136,13 +136,19 @@ def _inside_out_warning(flipped: float | None) -> list[str]:
     return [text]
 
 
-def design_warnings(validity: dict, theta1, theta2, poles: np.ndarray, thickness: float) -> list[str]:
-    """Conditions worth a user's attention that do not invalidate the design."""
+def design_warnings(validity: dict, theta1, theta2, poles: np.ndarray, thickness: float,
+                    history: bool = False) -> list[str]:
+    """Conditions worth a user's attention that do not invalidate the design.
+
+    ``history``: the case designs its growth history (``[growth_path]``), which turns the shell
+    inside out where the target needs it: the inside-out fraction is then no warning."""
     out = _pole_warnings(theta1, theta2, poles) + _thick_shell_warning(validity, thickness)
     if validity["min_thickness_factor_target"] <= 0:
         out.append("the target shell x + Z n_t folds over itself within Z <= 2h "
                    f"(min 1 - kappa_t Z = {validity['min_thickness_factor_target']:.3g}): "
                    "the target is more curved than the shell is thin somewhere")
+    if history:
+        return out
     return out + _inside_out_warning(validity.get("inside_out_fraction"))
 
 
