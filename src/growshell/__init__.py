@@ -30,6 +30,8 @@ _LAZY = {
     "Case": "growshell.case",
     "Design": "growshell.growth.design",
     "GrowthDesign": "growshell.growth.design",
+    "history_of": "growshell.growth.history",
+    "GrowthHistory": "growshell.growth.history",
     "Simulation": "growshell.fem.problem",
     "SimulationSettings": "growshell.settings",
     "ParametricSurface": "growshell.geometry.surface",

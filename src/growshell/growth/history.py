@@ -37,15 +37,11 @@ from growshell.geometry import ParametricSurface, SurfaceSample
 from growshell.geometry.simplification import simplify_within
 from growshell.geometry.validation import numeric_failures_as
 from growshell.growth.metric_design import stretch_growth
-from growshell.tolerances import TOL
 
 __all__ = ["GrowthHistory", "RigidMotion", "SurfaceFamily", "history_of", "blend_position"]
 
 log = logging.getLogger(__name__)
 
-#: Samples of s and of each theta direction for the checks of a history.
-S_SAMPLES = 201
-THETA_SAMPLES = 41
 #: Largest misfit (of the reference's bounding-box diagonal) of x_0 to the moved reference
 #: and of x_1 to the target on the check grid.
 ENDPOINT_TOLERANCE = 1e-9
@@ -192,7 +188,7 @@ class GrowthHistory:
                 "checks": self.checks}
 
 
-def _theta_grid(domain, n: int = THETA_SAMPLES):
+def _theta_grid(domain, n: int = 41):
     (a1, b1), (a2, b2) = domain
     return np.meshgrid(np.linspace(a1, b1, n), np.linspace(a2, b2, n), indexing="ij")
 
