@@ -78,3 +78,14 @@ def test_a_coarse_designed_apple_reaches_the_apple_not_the_hourglass():
     steps = summary["growth_history"]["steps"]
     assert max(st["shape_error_rms"] for st in steps if st["s"] <= 0.9) < 5e-3
     assert np.isfinite(summary["growth_history"]["max_distortion"])
+
+
+def test_the_stages_of_a_designed_path_are_stress_free():
+    """The recorded stages (PVD, growth_stages.png) carry the history's growth G_s, not the ramp's."""
+    sim = growshell.simulate(parse_case(UNIFORM, "uniform.toml"), **FAST)
+    inner = [st for st in sim.stages if 0 < st["s"] < 1]
+    assert inner
+    for stage in inner:
+        assert np.nanmax(stage["von_mises"]) < 1e-3 * sim.summary["material"]["shear_modulus"]
+        k = 1 + 0.15 * stage["s"]
+        assert np.allclose(np.linalg.det(stage["growth"]), k ** 2, rtol=1e-3)  # in-plane growth, G n = n

@@ -88,7 +88,13 @@ def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: in
     # the stage's growth and stress are undefined: NaN there (blank in ParaView)
     undefined = ~np.all(np.isfinite(G), axis=(1, 2))
     G[undefined] = np.eye(3)
-    Gs = np.eye(3) + s * (model.path_growth(G) - np.eye(3))
+    history = getattr(model, "history", None)
+    if history is not None and 0.0 < s < 1.0:  # a designed history: the design of x_s
+        with np.errstate(invalid="ignore", divide="ignore"):
+            Gs = model.path_growth(np.nan_to_num(history.at_points(T1, T2, Zc)(s), nan=0.0))
+        Gs[undefined] = np.eye(3)
+    else:
+        Gs = np.eye(3) + s * (model.path_growth(G) - np.eye(3))
     Ms = Gs @ gX
     det_m = np.linalg.det(Ms)
     undefined |= ~(det_m > 1e-12 * np.median(np.abs(det_m)))

@@ -328,6 +328,14 @@ class StepGrowth:
         tensor = lam1 * g1 * g1.T / E_r + lam2 * g2 * g2.T / G_r + n * n.T
         return numeric_function((THETA1, THETA2, Z, S), [tensor[i, j] for i in range(3) for j in range(3)], cse=True)
 
+    def at_points(self, theta1, theta2, Zv) -> "StepGrowth":
+        """The same growth at other points (the compiled functions shared)."""
+        other = object.__new__(StepGrowth)
+        other.history, other.reference, other._symbolic = self.history, self.reference, self._symbolic
+        other.t1, other.t2, other.Z = (np.asarray(a, float).ravel() for a in (theta1, theta2, Zv))
+        other._ref_sample = None if self._symbolic is not None else self.reference.evaluate(other.t1, other.t2)
+        return other
+
     def __call__(self, s: float) -> np.ndarray:
         s = float(s)
         n = self.t1.size
