@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from growshell.errors import GrowshellError
+from growshell.geometry.rigid_motion import kabsch
 
 __all__ = ["DesignedShapes", "DesignedPredictor", "grow_along_history"]
 
@@ -61,13 +62,6 @@ class DesignedShapes:
             if np.all(np.isfinite(self.gf.vec.FV().NumPy())):
                 return self.gf.vec.CreateVector(copy=True)
         return None
-
-
-def _rotation_onto(y: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """The rotation R of the least-squares rigid motion ``x ~ R y + c`` (Kabsch)."""
-    U, _, Vt = np.linalg.svd((y - y.mean(0)).T @ (x - x.mean(0)))
-    d = np.sign(np.linalg.det(U @ Vt)) or 1.0
-    return (U @ np.diag([1.0, 1.0, d]) @ Vt).T
 
 
 class DesignedPredictor:
@@ -150,7 +144,7 @@ class DesignedPredictor:
         u_old = model.u.vec.CreateVector(copy=True)
         phi = self.X_points + self._evaluate(u_old, *self.points)
         designed = self.X_points + self._evaluate(old, *self.points)
-        R = _rotation_onto(designed, phi)
+        R = kabsch(designed, phi)[0]               # the state turned against the design
         step, moved = self.work[0], self.work[2]
         step.vec.data = new - old
         moved.Set(_matrix_cf(ngs, R) * step)           # exact: an FE function times a constant matrix

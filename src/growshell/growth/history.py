@@ -34,6 +34,7 @@ import sympy
 from growshell.errors import DegenerateSurfaceError, GrowshellError, with_source
 from growshell.expressions import S, THETA1, THETA2, numeric_function
 from growshell.geometry import ParametricSurface, SurfaceSample
+from growshell.geometry.rigid_motion import kabsch
 from growshell.geometry.simplification import simplify_within
 from growshell.geometry.validation import numeric_failures_as
 from growshell.growth.metric_design import stretch_growth
@@ -77,15 +78,6 @@ class RigidMotion:
     def as_dict(self) -> dict:
         return {"rotation": self.rotation.tolist(), "translation": self.translation.tolist(),
                 "angle_degrees": self.angle_degrees, "description": self.describe()}
-
-
-def _fit_rigid_motion(y: np.ndarray, x: np.ndarray) -> RigidMotion:
-    """The proper rigid motion ``x ~ R y + c`` of least squares (Kabsch), points (N, 3)."""
-    yc, xc = y.mean(axis=0), x.mean(axis=0)
-    U, _, Vt = np.linalg.svd((y - yc).T @ (x - xc))
-    d = np.sign(np.linalg.det(U @ Vt)) or 1.0
-    R = (U @ np.diag([1.0, 1.0, d]) @ Vt).T
-    return RigidMotion(R, xc - R @ yc)
 
 
 class SurfaceFamily:
@@ -204,7 +196,7 @@ def _check_start(field, start, reference, domain) -> tuple[RigidMotion, dict]:
         x = ParametricSurface(tuple(start)).evaluate(T1, T2).r.reshape(-1, 3)
     if not np.all(np.isfinite(x)):
         raise DegenerateSurfaceError(f"{field}: x_s at s = 0 is not finite on the domain")
-    motion = _fit_rigid_motion(y, x)
+    motion = RigidMotion(*kabsch(y, x))
     scale = float(np.linalg.norm(y.max(axis=0) - y.min(axis=0))) or 1.0
     miss = np.linalg.norm(x - (y @ motion.rotation.T + motion.translation), axis=-1) / scale
     if miss.max() > ENDPOINT_TOLERANCE:
