@@ -184,6 +184,7 @@ def postprocess(run) -> Simulation:
     run.timings["postprocess"] = time.perf_counter() - t0
     converged = bool(run.final.converged)
     shape_dict = {k: v for k, v in vars(shape).items() if k != "tolerance"}
+    history = _history(run)
     summary = {
         "name": run.problem.name,
         "passed": bool(converged and shape.passed),
@@ -201,11 +202,11 @@ def postprocess(run) -> Simulation:
                  "path_dofs": int(run.start_model.fes.ndof)},
         "material": _material(run),
         "growth": {"kind": run.growth.kind, "load": run.plan.load,
-                   "ramp": "the design of each x_s of the growth history" if _history(run) else ramp_text(run.plan.load)},
+                   "ramp": "the design of each x_s of the growth history" if history else ramp_text(run.plan.load)},
         "thickness": run.problem.thickness,
         "supports": model.support_info,
         **_steps(run),
-        "growth_history": _history(run),
+        "growth_history": history,
         "final": _final(run),
         "shape_error": {**shape_dict, "points": int(len(base["simulated"])), "nodes": int(nodes.sum()),
                         "alignment": "best rigid motion (Kabsch) of the simulated base surface onto the target"},

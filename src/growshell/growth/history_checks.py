@@ -14,7 +14,7 @@ import numpy as np
 
 from growshell.errors import DegenerateSurfaceError, GrowshellError, ShellTooThickError
 from growshell.geometry import SurfaceSample
-from growshell.geometry.validation import curvature_line_defect, numeric_failures_as
+from growshell.geometry.validation import _where, curvature_line_defect, numeric_failures_as
 from growshell.growth.metric_design import stretch_growth
 from growshell.tolerances import TOL
 
@@ -28,10 +28,6 @@ STRETCH_EVERY = 5        #: growth stretches on every 5th sample of s
 def member_samples(n: int = S_SAMPLES) -> np.ndarray:
     """The s of the checks: ``k / n`` for ``k < n`` and ``1 - 1 / (4 n)``."""
     return np.append(np.arange(n) / n, 1.0 - 0.25 / n)
-
-
-def _where(sample: SurfaceSample, index) -> str:
-    return f"theta = ({sample.theta1[index]:.6g}, {sample.theta2[index]:.6g})"
 
 
 def _singular(sample: SurfaceSample) -> np.ndarray:
