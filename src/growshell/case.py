@@ -52,6 +52,7 @@ from typing import Any, NoReturn
 import sympy
 
 from growshell.errors import CaseFileError, GrowshellError
+from growshell.mesh_case import is_mesh_case, parse_mesh_case
 from growshell.expressions import S, THETA, THETA1, THETA2, parse_constant, parse_formula
 from growshell.settings import CASE_KEYS, SettingError, SimulationSettings
 from growshell.tolerances import TOL
@@ -230,7 +231,9 @@ class _Reader:
         except GrowshellError as exc:
             self.fail(str(exc))
 
-    def case(self, doc: dict) -> Case:
+    def case(self, doc: dict, base: str = "."):
+        if is_mesh_case(doc):
+            return parse_mesh_case(doc, self, base)
         for key in doc:
             if key != "name" and key not in _TABLES:
                 what = f"table [{key}]" if isinstance(doc[key], dict) else f"key {key!r}"
@@ -249,12 +252,14 @@ class _Reader:
             cov = ChangeOfVariables(*(parse_formula(
                 cov[k], f"change_of_variables.{k}", THETA, self.source) for k in ("eta1", "eta2")))
         sim = None if sim is None else self.simulation(sim)
+        if sim is not None and "layers" in sim.given:
+            self.fail("simulation.layers: only for mesh cases (a formula case has elements = [n1, n2, layers])")
         history, sim = self.growth_path(self.table(doc, "growth_path"), sim)
         return Case(name, self.source, Domain(t1, t2, t1x, t2x), reference, target, thickness,
                     change_of_variables=cov, simulation=sim, growth_path=history)
 
 
-def parse_case(text: str, source: str = "<string>") -> Case:
+def parse_case(text: str, source: str = "<string>", base: str | None = None):
     """Parse the text of a case file.
 
     Parameters
@@ -263,10 +268,14 @@ def parse_case(text: str, source: str = "<string>") -> Case:
         TOML text following the schema of this module.
     source : str, optional
         Where the text comes from, the prefix of every message.
+    base : str, optional
+        The directory the mesh files of a mesh case are relative to (default: the
+        directory of ``source``, the current one for ``"<string>"``).
 
     Returns
     -------
-    Case
+    Case or growshell.mesh_case.MeshCase
+        A :class:`~growshell.mesh_case.MeshCase` when ``[target]`` has a ``mesh``.
 
     Raises
     ------
@@ -283,7 +292,9 @@ def parse_case(text: str, source: str = "<string>") -> Case:
         doc = tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:
         reader.fail(f"TOML syntax error: {exc}")
-    return replace(reader.case(doc), text=text)
+    if base is None:
+        base = os.path.dirname(source) if source != "<string>" else "."
+    return replace(reader.case(doc, base or "."), text=text)
 
 
 def load_case(path: str | os.PathLike) -> Case:

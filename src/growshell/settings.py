@@ -42,7 +42,7 @@ LOADS = ("linear", "stretch")
 #: The keys of the ``[simulation]`` table of a case file.
 CASE_KEYS = ("elements", "order", "youngs_modulus", "poisson_ratio", "incompressible", "path",
              "initial_poisson_ratio", "max_steps", "tolerance", "path_order", "path_thickness_factor", "load",
-             "shape_tolerance")
+             "shape_tolerance", "layers")
 
 
 class SettingError(GrowshellError):
@@ -92,7 +92,7 @@ _FRACTION = _number("a number in (0, 1)", lambda x: 0 < x < 1)
 _CHECKS: dict[str, _Check] = {
     "order": _int_in(1, 10), "path_order": _int_in(1, 10), "youngs_modulus": _POSITIVE,
     "poisson_ratio": _RATIO, "initial_poisson_ratio": _RATIO, "incompressible": _BOOL,
-    "path": _one_of(*PATHS), "load": _one_of(*LOADS), "max_steps": _int_in(1),
+    "layers": _int_in(1, 16), "path": _one_of(*PATHS), "load": _one_of(*LOADS), "max_steps": _int_in(1),
     "tolerance": _FRACTION, "step_tolerance": _FRACTION, "shape_tolerance": _POSITIVE,
     "path_thickness_factor": _number("a number >= 1", lambda x: x >= 1),
     "pressure_order": _int_in(0, 10), "penalty_factor": _POSITIVE, "threads": _int_in(1),
@@ -159,6 +159,7 @@ class SimulationSettings:
     path_thickness_factor: float = 5.0  # compressible-start: grow a c times thicker shell first (1: off)
     load: str = "linear"                # "linear" (G_s = I + s (G - I)) or "stretch" (U_s, U = sqrt(G^T G))
     shape_tolerance: float = 5e-4       # verdict: largest RMS shape error (of the bbox diagonal)
+    layers: int = 1                     # mesh cases: prism layers through the thickness
     # --- not in the case file ---
     step_tolerance: float = 3e-4        # convergence of intermediate load steps (relative)
     pressure_order: int | None = None   # mixed formulation: order of the pressure (None: order - 2)

@@ -25,7 +25,7 @@ import numpy as np
 
 from growshell.geometry import SurfaceSample
 
-__all__ = ["shell_jacobians", "metric_expansion", "stretch_growth"]
+__all__ = ["shell_jacobians", "metric_of_jacobians", "metric_expansion", "stretch_of_metric", "stretch_growth"]
 
 
 def shell_jacobians(sample: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
@@ -36,10 +36,9 @@ def shell_jacobians(sample: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
     return J0, J1
 
 
-def metric_expansion(reference: SurfaceSample, target: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
-    """``(C0, C1)``: the target shell metric in Cartesian reference components to O(Z)."""
-    X0, X1 = shell_jacobians(reference)
-    x0, x1 = shell_jacobians(target)
+def metric_of_jacobians(X0, X1, x0, x1) -> tuple[np.ndarray, np.ndarray]:
+    """``(C0, C1)`` from the shell Jacobians ``J_X = X0 + Z X1`` and ``J_x = x0 + Z x1``
+    (each ``(..., 3, 3)``): ``C(Z) = J_X^-T J_x^T J_x J_X^-1 = C0 + Z C1 + O(Z^2)``."""
     B0 = np.linalg.inv(X0)
     B1 = -B0 @ X1 @ B0                      # d/dZ of J_X^-1
     A0 = np.swapaxes(x0, -1, -2) @ x0
@@ -51,12 +50,16 @@ def metric_expansion(reference: SurfaceSample, target: SurfaceSample) -> tuple[n
     return 0.5 * (C0 + np.swapaxes(C0, -1, -2)), 0.5 * (C1 + np.swapaxes(C1, -1, -2))
 
 
-def stretch_growth(reference: SurfaceSample, target: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
-    """Cartesian ``(G0, G1)`` of the symmetric growth ``G = U0 + Z U1`` (module docstring).
+def metric_expansion(reference: SurfaceSample, target: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
+    """``(C0, C1)``: the target shell metric in Cartesian reference components to O(Z)."""
+    return metric_of_jacobians(*shell_jacobians(reference), *shell_jacobians(target))
+
+
+def stretch_of_metric(C0: np.ndarray, C1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The symmetric ``(U0, U1)`` with ``U0^2 = C0`` and ``U0 U1 + U1 U0 = C1`` (module docstring).
 
     NaN where ``C0`` is not positive definite (a singular target).
     """
-    C0, C1 = metric_expansion(reference, target)
     w, V = np.linalg.eigh(C0)
     root = np.sqrt(np.where(w > 0, w, np.nan))
     VT = np.swapaxes(V, -1, -2)
@@ -64,3 +67,11 @@ def stretch_growth(reference: SurfaceSample, target: SurfaceSample) -> tuple[np.
     C1e = VT @ C1 @ V
     U1 = V @ (C1e / (root[..., :, None] + root[..., None, :])) @ VT
     return U0, U1
+
+
+def stretch_growth(reference: SurfaceSample, target: SurfaceSample) -> tuple[np.ndarray, np.ndarray]:
+    """Cartesian ``(G0, G1)`` of the symmetric growth ``G = U0 + Z U1`` (module docstring).
+
+    NaN where ``C0`` is not positive definite (a singular target).
+    """
+    return stretch_of_metric(*metric_expansion(reference, target))

@@ -1,0 +1,145 @@
+"""Self-checks of a mesh design: metric identity, discrete curvature, thin shell, positivity.
+
+- ``metric``: ``G^T G`` against the metric ``C(Z)`` of the target shell pulled back into the
+  reference frame (``Eq:CA0``, ``Eq:CA1``): Z^0 and Z^1 against the design's ``(C0, C1)``, and
+  Z^1 independently against the derivative at Z = 0 of the exact discrete ``C(Z)`` by central
+  differences (``order1_finite_difference``, to 1e-5); ``remainder_2h`` is the O(Z^2) part the first-order design leaves at Z = 2h.
+- ``curvature``: how consistent the target's discrete curvature is (the Gauss-Codazzi
+  compatibility of its fundamental forms): the asymmetry of ``b_ab = -x,a . n,b`` per face
+  (zero for a smooth normal field) and the Gaussian curvature of the shape operators against
+  the angle defects (libigl) over the two-ring of each interior vertex.
+- ``thin_shell``: ``det(J0 + Z J1) / det J0 > 0`` (the discrete ``1 - kappa Z > 0``) at every
+  face corner for Z = 2h, in the reference and the target.  Failing it is an error.
+- ``positivity``: ``G0 + Z G1`` positive definite at Z = 0 and 2h.  Failing it is an error.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from growshell.errors import GrowshellError, ShellTooThickError
+from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians
+
+__all__ = ["metric_identity", "curvature_consistency", "thin_shell_margin", "growth_positivity",
+           "CORNERS", "METRIC_TOLERANCE"]
+
+#: barycentric coordinates of the three corners of a face
+CORNERS = ((0.0, 0.0), (1.0, 0.0), (0.0, 1.0))
+#: largest admissible relative metric residual (Z^0 and Z^1)
+METRIC_TOLERANCE = 1e-8
+
+
+def _rel(a, b) -> np.ndarray:
+    return np.linalg.norm(a - b, axis=(-2, -1)) / np.maximum(1.0, np.linalg.norm(b, axis=(-2, -1)))
+
+
+def _shell_metric(X0, X1, x0, x1, Z: float) -> np.ndarray:
+    JX = X0 + Z * X1
+    Jx = x0 + Z * x1
+    B = np.linalg.inv(JX)
+    return np.swapaxes(B, -1, -2) @ np.swapaxes(Jx, -1, -2) @ Jx @ B
+
+
+def metric_identity(reference: TriangleMesh, target: TriangleMesh, G0, G1, C0, C1, thickness: float) -> dict:
+    """Residuals of ``G^T G = C + O(Z^2)`` per face (max over faces, relative); ``thickness`` is 2h."""
+    X0, X1 = face_jacobians(reference)
+    x0, x1 = face_jacobians(target)
+    GT0 = np.swapaxes(G0, -1, -2)
+    order0 = _rel(GT0 @ G0, C0)
+    order1 = _rel(GT0 @ G1 + np.swapaxes(G1, -1, -2) @ G0, C1)
+    d = 1e-4 * thickness
+    dC = (_shell_metric(X0, X1, x0, x1, d) - _shell_metric(X0, X1, x0, x1, -d)) / (2 * d)
+    independent = _rel(GT0 @ G1 + np.swapaxes(G1, -1, -2) @ G0, dC)
+    G2h = G0 + thickness * G1
+    remainder = _rel(np.swapaxes(G2h, -1, -2) @ G2h, _shell_metric(X0, X1, x0, x1, thickness))
+    worst = int(np.argmax(np.maximum(order0, order1)))
+    passed = bool(max(order0.max(), order1.max()) < METRIC_TOLERANCE and independent.max() < 1e3 * METRIC_TOLERANCE)
+    return {"order0": float(order0.max()), "order1": float(order1.max()),
+            "order1_finite_difference": float(independent.max()), "remainder_2h_max": float(remainder.max()),
+            "remainder_2h_median": float(np.median(remainder)), "worst_face": worst,
+            "tolerance": METRIC_TOLERANCE, "passed": passed}
+
+
+def _second_form(mesh: TriangleMesh):
+    J0, J1 = face_jacobians(mesh)
+    P = J0[..., :2]
+    a = np.swapaxes(P, -1, -2) @ P
+    b = -np.swapaxes(P, -1, -2) @ J1[..., :2]
+    return a, b
+
+
+def _two_rings(mesh: TriangleMesh):
+    """Sparse 0/1 matrix: vertex j within two edges of vertex i."""
+    from scipy import sparse
+
+    F = mesh.faces
+    rows = np.concatenate([F[:, 0], F[:, 1], F[:, 2], F[:, 1], F[:, 2], F[:, 0]])
+    cols = np.concatenate([F[:, 1], F[:, 2], F[:, 0], F[:, 0], F[:, 1], F[:, 2]])
+    n = mesh.n_vertices
+    ring = sparse.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n)).tocsr() + sparse.identity(n, format="csr")
+    two = ring @ ring
+    two.data[:] = 1.0
+    return two
+
+
+def curvature_consistency(mesh: TriangleMesh) -> dict:
+    """The discrete curvature's consistency (module docstring), JSON-ready."""
+    import igl
+
+    a, b = _second_form(mesh)
+    sym = 0.5 * (b + np.swapaxes(b, -1, -2))
+    scale = np.linalg.norm(sym, axis=(-2, -1))
+    asym = np.abs(b[:, 0, 1] - b[:, 1, 0]) / np.maximum(scale, 1e-300)
+    K_face = np.linalg.det(sym) / np.linalg.det(a)
+    defect = igl.gaussian_curvature(mesh.vertices, mesh.faces)
+    area_v = np.bincount(mesh.faces.ravel(), weights=np.repeat(mesh.face_areas / 3, 3), minlength=mesh.n_vertices)
+    K_vertex = np.bincount(mesh.faces.ravel(), weights=np.repeat(K_face * mesh.face_areas / 3, 3),
+                           minlength=mesh.n_vertices)
+    # compared over two-ring patches of interior vertices: the angle defect converges only weakly
+    patch = _two_rings(mesh)
+    inside = np.ones(mesh.n_vertices)
+    inside[mesh.boundary_vertices] = 0.0
+    interior = np.flatnonzero(patch @ (1.0 - inside) == 0)
+    K_scale = max(float(np.max(np.abs(K_face))), 1.0 / mesh.diagonal ** 2)
+    gauss = (np.abs(patch @ defect - patch @ K_vertex)[interior] / (K_scale * (patch @ area_v)[interior])
+             if interior.size else np.zeros(1))
+    curved = scale > 1e-9 * np.max(scale) if np.max(scale) > 0 else np.zeros_like(scale, bool)
+    return {"second_form_asymmetry_median": float(np.median(asym[curved])) if curved.any() else 0.0,
+            "second_form_asymmetry_max": float(np.max(asym[curved])) if curved.any() else 0.0,
+            "gauss_defect_median": float(np.median(gauss)), "gauss_defect_p99": float(np.percentile(gauss, 99)),
+            "max_abs_gaussian_curvature": float(np.max(np.abs(K_face))),
+            "max_abs_curvature": float(np.max(np.abs(np.linalg.eigvalsh(np.linalg.solve(a, sym))))),
+            "note": "gauss_defect: |angle defects - integral of det(shape operator)| / (max|K| area) over the "
+                    "two-ring of each interior vertex; asymmetry: |b12 - b21| / |b| per face"}
+
+
+def thin_shell_margin(mesh: TriangleMesh, thickness: float, role: str) -> dict:
+    """Smallest ``det(J0 + 2h J1) / det J0`` over the face corners; ShellTooThickError if <= 0."""
+    worst, where = np.inf, (0, 0)
+    for k, corner in enumerate(CORNERS):
+        J0, J1 = face_jacobians(mesh, corner)
+        ratio = np.linalg.det(J0 + thickness * J1) / np.linalg.det(J0)
+        f = int(np.argmin(ratio))
+        if ratio[f] < worst:
+            worst, where = float(ratio[f]), (f, int(mesh.faces[f, k]))
+    if not worst > 0:
+        raise ShellTooThickError(
+            f"{mesh.source}: face {where[0]} (vertex {where[1]}): the {role} shell of thickness {thickness:g} "
+            f"folds over (1 - kappa Z = {worst:.3g} <= 0 at Z = 2h): the shell is too thick for its curvature "
+            "or the mesh's normals turn too fast")
+    return {"min_ratio": worst, "face": where[0], "vertex": where[1]}
+
+
+def growth_positivity(G0, G1, thickness: float) -> dict:
+    """Smallest eigenvalue of the symmetric growth at Z = 0 and 2h; GrowshellError if <= 0."""
+    low = []
+    for Z in (0.0, thickness):
+        G = G0 + Z * G1
+        w = np.linalg.eigvalsh(0.5 * (G + np.swapaxes(G, -1, -2)))
+        low.append(w[..., 0])
+    low = np.minimum(*low)
+    f = int(np.nanargmin(np.where(np.isfinite(low), low, -np.inf)))
+    if not low[f] > 0:
+        raise GrowshellError(f"face {f}: the growth tensor is not positive definite through the thickness "
+                             f"(smallest stretch {low[f]:.3g}): the target is singular there or the shell too thick")
+    return {"min_stretch": float(np.min(low)), "face": f}

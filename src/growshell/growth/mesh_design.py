@@ -1,0 +1,188 @@
+"""The growth tensor of a mesh case: ``G = U0 + Z U1`` per face and per vertex.
+
+The reference net of a mesh is neither orthogonal nor a net of curvature lines, so the design
+is built from the fundamental forms of both shells in the same (mesh) coordinates: on each
+face, in its barycentric coordinates, the Jacobians ``J_X = J0 + Z J1`` of the reference shell
+and ``J_x`` of the target shell (:func:`growshell.geometry.triangle_mesh.face_jacobians`) give
+the target shell metric pulled back into the reference frame,
+``C(Z) = J_X^-T J_x^T J_x J_X^-1 = C0 + Z C1 + O(Z^2)``, and the symmetric stretch
+``U0 = sqrt(C0)``, ``U0 U1 + U1 U0 = C1`` (:func:`growshell.growth.metric_design.stretch_of_metric`,
+the Sylvester equation of the O(Z) term) has ``G^T G = C + O(Z^2)`` (``Eq:CA0``, ``Eq:CA1``).
+``G n = n`` up to the interpolation of the vertex normals.  On an orthogonal net of curvature
+lines this is ``Eq:GT1``; in general it has the ``G^T G`` of ``Eq:GT2``.
+
+``G0`` is exact per face for the piecewise-linear correspondence of the meshes; ``G1`` is as
+good as the discrete curvature (the vertex normals).  Face values are taken at the centroid;
+vertex values average ``C0, C1`` of the vertex's corners (angle weights) before the root.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians
+from growshell.growth.mesh_checks import (CORNERS, curvature_consistency, growth_positivity, metric_identity,
+                                          thin_shell_margin)
+from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
+
+__all__ = ["MeshDesign", "design_mesh", "mesh_growth", "principal_stretches"]
+
+log = logging.getLogger(__name__)
+
+
+def mesh_growth(reference: TriangleMesh, target: TriangleMesh) -> dict:
+    """``C0, C1, G0, G1`` per face (centroid) and ``G0, G1`` per vertex (module docstring)."""
+    X0, X1 = face_jacobians(reference)
+    x0, x1 = face_jacobians(target)
+    C0, C1 = metric_of_jacobians(X0, X1, x0, x1)
+    G0, G1 = stretch_of_metric(C0, C1)
+    nv = reference.n_vertices
+    weights = reference.corner_weights()
+    C0v, C1v = np.zeros((nv, 3, 3)), np.zeros((nv, 3, 3))
+    for k, corner in enumerate(CORNERS):
+        c0, c1 = metric_of_jacobians(*face_jacobians(reference, corner), *face_jacobians(target, corner))
+        w = weights[:, k, None, None]
+        np.add.at(C0v, reference.faces[:, k], w * c0)
+        np.add.at(C1v, reference.faces[:, k], w * c1)
+    G0v, G1v = stretch_of_metric(C0v, C1v)
+    return {"C0": C0, "C1": C1, "G0_faces": G0, "G1_faces": G1, "G0_vertices": G0v, "G1_vertices": G1v}
+
+
+def principal_stretches(G0: np.ndarray, normals: np.ndarray) -> dict:
+    """In-plane principal growth stretches ``lambda1 >= lambda2`` of ``G0`` and their unit directions,
+    and the thickness stretch (the eigenvector closest to the reference normal)."""
+    w, V = np.linalg.eigh(0.5 * (G0 + np.swapaxes(G0, -1, -2)))
+    along = np.abs(np.einsum("...ik,...i->...k", V, normals))
+    k3 = np.argmax(along, axis=-1)
+    idx = np.arange(len(w))
+    rest = np.array([[j for j in range(3) if j != k] for k in range(3)])[k3]
+    i1 = np.where(w[idx, rest[:, 0]] >= w[idx, rest[:, 1]], rest[:, 0], rest[:, 1])
+    i2 = np.where(i1 == rest[:, 0], rest[:, 1], rest[:, 0])
+    return {"lambda1": w[idx, i1], "lambda2": w[idx, i2], "lambda3": w[idx, k3],
+            "direction1": V[idx, :, i1], "direction2": V[idx, :, i2]}
+
+
+@dataclass
+class MeshDesign:
+    """The growth tensor of a mesh case with its checks.
+
+    Attributes
+    ----------
+    case : growshell.mesh_case.MeshCase
+    reference, target : TriangleMesh
+        Same vertices (order) and faces.
+    G0_faces, G1_faces : (nf, 3, 3)
+        ``G = G0 + Z G1`` at the face centroids, Cartesian, G maps reference vectors to grown ones.
+    G0_vertices, G1_vertices : (nv, 3, 3)
+        The same at the vertices.
+    checks : dict
+        ``metric``, ``curvature`` (target and reference), ``thin_shell``, ``positivity``,
+        ``growth_range``, ``warnings`` (JSON-ready).
+    timings : dict
+    """
+
+    case: object
+    reference: TriangleMesh
+    target: TriangleMesh
+    G0_faces: np.ndarray
+    G1_faces: np.ndarray
+    G0_vertices: np.ndarray
+    G1_vertices: np.ndarray
+    checks: dict
+    timings: dict = field(default_factory=dict)
+    scheme: str = "mesh"
+
+    @property
+    def passed(self) -> bool:
+        return all(c.get("passed", True) for c in self.checks.values() if isinstance(c, dict))
+
+    @property
+    def warnings(self) -> list[str]:
+        return list(self.checks.get("warnings", []))
+
+    def G_faces_at(self, Z: float) -> np.ndarray:
+        return self.G0_faces + Z * self.G1_faces
+
+    def principal(self, where: str = "faces") -> dict:
+        """:func:`principal_stretches` of ``G0`` per face or per vertex."""
+        if where == "faces":
+            return principal_stretches(self.G0_faces, self.reference.face_normals)
+        return principal_stretches(self.G0_vertices, self.reference.normals)
+
+    def save(self, directory, *, figures: bool = True, force: bool = False, protect=()) -> Path:
+        """Write the design's files into ``directory`` (all or none; :mod:`growshell.io.mesh_design_output`)."""
+        import os
+
+        from growshell.io import atomic_output_dir
+        from growshell.io.mesh_design_output import write_mesh_design
+
+        protect = [*([self.case.source] if os.path.exists(self.case.source) else []), *protect]
+        with atomic_output_dir(directory, command="design", force=force, protect=protect) as tmp:
+            write_mesh_design(self, tmp, figures=figures)
+        return Path(directory)
+
+    @classmethod
+    def read(cls, directory, *, case=None) -> "MeshDesign":
+        """The mesh design saved in ``directory`` (:func:`growshell.io.mesh_design_output.read_mesh_design`)."""
+        from growshell.io.mesh_design_output import read_mesh_design
+
+        return read_mesh_design(directory, case=case)
+
+
+def _growth_range(design_parts: dict, reference: TriangleMesh, case) -> dict:
+    p = principal_stretches(design_parts["G0_faces"], reference.face_normals)
+    out = {"lambda1_max": float(np.max(p["lambda1"])), "lambda2_min": float(np.min(p["lambda2"])),
+           "area_growth_min": float(np.min(p["lambda1"] * p["lambda2"])),
+           "area_growth_max": float(np.max(p["lambda1"] * p["lambda2"])),
+           "anisotropy_max": float(np.max(p["lambda1"] / p["lambda2"]))}
+    if case.reference_kind == "flatten":
+        out["flatten"] = {"method": case.flatten, "scale": case.scale}
+    return out
+
+
+def _warnings(checks: dict) -> list[str]:
+    out = []
+    curv = checks["curvature"]["target"]
+    if curv["second_form_asymmetry_median"] > 0.2:
+        out.append(f"the target's discrete curvature is inconsistent (median asymmetry of its second fundamental "
+                   f"form {curv['second_form_asymmetry_median']:.2f}): a noisy or coarse mesh; G1 follows it")
+    if checks["metric"]["remainder_2h_max"] > 0.05:
+        out.append(f"the first-order design leaves {checks['metric']['remainder_2h_max']:.1%} of the metric at "
+                   "Z = 2h (a thick shell for its curvature)")
+    return out
+
+
+def design_mesh(case) -> MeshDesign:
+    """The checked growth design of a :class:`growshell.mesh_case.MeshCase`."""
+    t0 = time.perf_counter()
+    reference, target = case.meshes()
+    t_read = time.perf_counter() - t0
+    log.info("%s: %d vertices, %d faces (reference: %s)", case.name, target.n_vertices, target.n_faces,
+             case.reference_kind)
+    t1 = time.perf_counter()
+    thin = {"reference": thin_shell_margin(reference, case.thickness, "reference"),
+            "target": thin_shell_margin(target, case.thickness, "target")}
+    parts = mesh_growth(reference, target)
+    t_design = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    checks = {
+        "metric": metric_identity(reference, target, parts["G0_faces"], parts["G1_faces"], parts["C0"],
+                                  parts["C1"], case.thickness),
+        "curvature": {"target": curvature_consistency(target), "reference": curvature_consistency(reference)},
+        "thin_shell": thin,
+        "positivity": growth_positivity(parts["G0_faces"], parts["G1_faces"], case.thickness),
+        "growth_range": _growth_range(parts, reference, case),
+    }
+    growth_positivity(parts["G0_vertices"], parts["G1_vertices"], case.thickness)
+    checks["warnings"] = _warnings(checks)
+    for message in checks["warnings"]:
+        log.warning("%s: %s", case.name, message)
+    timings = {"read_meshes": t_read, "design": t_design, "checks": time.perf_counter() - t2}
+    return MeshDesign(case=case, reference=reference, target=target, G0_faces=parts["G0_faces"],
+                      G1_faces=parts["G1_faces"], G0_vertices=parts["G0_vertices"],
+                      G1_vertices=parts["G1_vertices"], checks=checks, timings=timings)

@@ -1,0 +1,289 @@
+"""Mesh cases: a target (and a reference) given as triangle meshes instead of formulas.
+
+A case file whose ``[target]`` has a ``mesh`` is a mesh case (no ``[domain]``; the keys are
+a contract with users):
+
+.. code-block:: toml
+
+    name = "face"
+    [reference]                    # one of three:
+    mesh = "plate.obj"             #   a mesh with the target's vertices (order) and faces
+    # flatten = "lscm"             #   a flat plate made from the target ("lscm", "arap",
+    # scale = 1.0                  #   "harmonic"); area scale**2 x the target's
+    # position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]   # a formula s(theta1, theta2)
+    [target]
+    mesh = "face.obj"              # OBJ, PLY, STL, OFF or VTU; paths relative to the case file
+    # theta = "theta.csv"          # formula reference: (theta1, theta2) per vertex (default:
+    #                              # the OBJ's texture coordinates vt)
+    [shell]
+    thickness = 0.02
+    [simulation]                   # as for formula cases; layers = 1 (prisms through the
+    layers = 1                     # thickness) instead of elements
+
+:meth:`MeshCase.meshes` reads and checks both meshes
+(:class:`growshell.geometry.triangle_mesh.TriangleMesh`), every failure one line naming the
+file and the first offending face or vertex.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from growshell.errors import CaseFileError, GrowshellError
+from growshell.geometry.triangle_mesh import MeshError, TriangleMesh, same_connectivity
+from growshell.settings import SimulationSettings
+
+__all__ = ["MeshCase", "is_mesh_case", "REFERENCE_KINDS"]
+
+#: The ways of giving the reference of a mesh case.
+REFERENCE_KINDS = ("mesh", "flatten", "position")
+_REFERENCE_KEYS = ("mesh", "flatten", "scale", "position")
+_TARGET_KEYS = ("mesh", "theta")
+_TABLES = ("reference", "target", "shell", "simulation")
+
+
+def is_mesh_case(doc: dict) -> bool:
+    """Whether a parsed case document describes a mesh case (``[target] mesh``)."""
+    return isinstance(doc.get("target"), dict) and "mesh" in doc["target"]
+
+
+@dataclass(frozen=True)
+class MeshCase:
+    """One mesh case file.
+
+    Attributes
+    ----------
+    name, source : str
+    reference_kind : str
+        ``"mesh"``, ``"flatten"`` or ``"position"`` (:data:`REFERENCE_KINDS`).
+    reference_mesh : str or None
+        The reference mesh file (as written, relative to ``base``).
+    flatten : str or None
+        ``"lscm"``, ``"arap"`` or ``"harmonic"``.
+    scale : float
+        Flattening: the plate's area is ``scale**2`` times the target's.
+    reference : tuple of 3 sympy.Expr or None
+        A formula reference ``s(theta1, theta2)``.
+    target_mesh : str
+    theta : str or None
+        A CSV of (theta1, theta2) per target vertex for a formula reference (None: the OBJ's vt).
+    thickness : float
+    simulation : SimulationSettings or None
+    base : str
+        The directory paths are relative to (the case file's).
+    text : str
+        The TOML source.
+    """
+
+    name: str
+    source: str
+    reference_kind: str
+    target_mesh: str
+    thickness: float
+    reference_mesh: str | None = None
+    flatten: str | None = None
+    scale: float = 1.0
+    reference: tuple | None = None
+    theta: str | None = None
+    simulation: SimulationSettings | None = None
+    base: str = "."
+    text: str = field(default="", compare=False, repr=False)
+    growth_path = None
+
+    def path(self, name: str) -> Path:
+        return Path(self.base) / name
+
+    def shown(self, name: str) -> str:
+        """A file of the case as messages name it."""
+        return os.fspath(self.path(name)) if self.base not in ("", ".") else name
+
+    def meshes(self) -> tuple[TriangleMesh, TriangleMesh]:
+        """The checked ``(reference, target)`` meshes, with the same vertices and faces."""
+        from growshell.io.mesh_files import read_mesh_file
+
+        data = read_mesh_file(self.path(self.target_mesh), self.shown(self.target_mesh))
+        target = TriangleMesh(data.vertices, data.faces, source=data.path, uv=data.uv)
+        if self.reference_kind == "mesh":
+            rdata = read_mesh_file(self.path(self.reference_mesh), self.shown(self.reference_mesh))
+            reference = TriangleMesh(rdata.vertices, rdata.faces, source=rdata.path)
+        elif self.reference_kind == "flatten":
+            from growshell.geometry.flatten import flatten
+
+            reference = flatten(target, self.flatten, self.scale)
+        else:
+            reference = self._formula_reference(target, data)
+        same_connectivity(reference, target)
+        _check_orientation(reference, target)
+        return reference, target
+
+    def _theta(self, target: TriangleMesh, data) -> np.ndarray:
+        if self.theta is not None:
+            shown = self.shown(self.theta)
+            try:
+                values = np.loadtxt(self.path(self.theta), delimiter=",", ndmin=2,
+                                    skiprows=_header_rows(self.path(self.theta)))
+            except (OSError, ValueError) as exc:
+                raise MeshError(f"{shown}: cannot read (theta1, theta2) per vertex: {str(exc).splitlines()[0]}") from None
+            if values.shape != (target.n_vertices, 2):
+                raise MeshError(f"{shown}: expected {target.n_vertices} rows of theta1,theta2 (one per vertex of "
+                                f"{target.source}), found shape {values.shape}")
+            return values
+        if data.uv is None or np.any(~np.isfinite(data.uv)):
+            raise MeshError(f"{target.source}: a formula reference needs (theta1, theta2) per vertex: the OBJ "
+                            "texture coordinates (vt) or [target] theta = \"file.csv\"")
+        return data.uv
+
+    def _formula_reference(self, target: TriangleMesh, data) -> TriangleMesh:
+        from growshell.geometry.surface import ParametricSurface
+
+        theta = self._theta(target, data)
+        bad = np.flatnonzero(~np.all(np.isfinite(theta), axis=1))
+        if bad.size:
+            raise MeshError(f"{target.source}: vertex {bad[0]}: non-finite theta {theta[bad[0]].tolist()}")
+        sample = ParametricSurface(self.reference).evaluate(theta[:, 0], theta[:, 1])
+        P, n = np.asarray(sample.r, float), np.asarray(sample.n, float)
+        bad = np.flatnonzero(~(np.all(np.isfinite(P), axis=1) & np.all(np.isfinite(n), axis=1)))
+        if bad.size:
+            raise GrowshellError(f"{self.source}: reference.position: singular or undefined at vertex {bad[0]} "
+                                 f"(theta = {theta[bad[0]].tolist()})")
+        if data.uv_corners is not None and self.theta is None:
+            _check_seams(self, P, data, target.source)
+        return TriangleMesh(P, target.faces, normals=n, source=f"{self.source}: reference.position", uv=theta)
+
+
+def _header_rows(path: Path) -> int:
+    with open(path, encoding="utf-8", errors="replace") as stream:
+        first = stream.readline()
+    try:
+        [float(v) for v in first.split(",")]
+        return 0
+    except ValueError:
+        return 1
+
+
+def _check_seams(case: MeshCase, P: np.ndarray, data, source: str) -> None:
+    """Corners of one vertex with different texture coordinates (a seam) must map to the same point."""
+    from growshell.geometry.surface import position_function
+
+    corners = data.uv_corners.reshape(-1, 2)
+    at = position_function(case.reference)(corners[:, 0], corners[:, 1]).reshape(-1, 3)
+    gap = np.linalg.norm(at - P[data.faces.ravel()], axis=1)
+    scale = np.linalg.norm(np.ptp(P, axis=0)) or 1.0
+    worst = int(np.argmax(gap))
+    if gap[worst] > 1e-6 * scale:
+        raise MeshError(f"{source}: vertex {int(data.faces.ravel()[worst])}: its texture coordinates at face "
+                        f"{worst // 3} give a reference point {gap[worst]:.3g} away from the vertex's other corners "
+                        "(a seam the reference formula does not close)")
+
+
+def _check_orientation(reference: TriangleMesh, target: TriangleMesh) -> None:
+    """Face normals that turn against their neighbours' in the target (a folded or flipped face),
+    or a reference whose vertex normals oppose its faces' winding."""
+    ref_dot = np.einsum("ij,ij->i", reference.face_normals, reference.normals[reference.faces].mean(axis=1))
+    if np.any(ref_dot <= 0):
+        f = int(np.flatnonzero(ref_dot <= 0)[0])
+        raise MeshError(f"{reference.source}: face {f}: its winding disagrees with the normal of the reference "
+                        "surface (the orientations disagree)")
+    for mesh in (reference, target):
+        dot = np.einsum("ij,ij->i", mesh.face_normals, mesh.normals[mesh.faces].mean(axis=1))
+        if np.any(dot <= 0):
+            f = int(np.flatnonzero(dot <= 0)[0])
+            raise MeshError(f"{mesh.source}: face {f} is flipped (its normal opposes the normals of its vertices)")
+
+
+class _MeshReader:
+    """Validates the document of a mesh case (the formula reader's helpers do the values)."""
+
+    def __init__(self, reader, base: str):
+        self.reader = reader
+        self.base = base
+
+    def file(self, value, field_name: str) -> str:
+        from growshell.io.mesh_files import MESH_SUFFIXES
+
+        if not isinstance(value, str) or not value.strip():
+            self.reader.fail(f"{field_name}: expected a file name, found {value!r}")
+        if field_name.endswith("mesh") and Path(value).suffix.lower() not in MESH_SUFFIXES:
+            self.reader.fail(f"{field_name}: unknown mesh format {Path(value).suffix or '(no suffix)'!r} "
+                             f"(supported: {', '.join(MESH_SUFFIXES)})")
+        return value
+
+    def keys(self, doc: dict, name: str, allowed) -> dict:
+        table = doc.get(name)
+        if not isinstance(table, dict):
+            self.reader.fail(f"missing table [{name}]" if table is None else f"{name}: expected a table")
+        for key in table:
+            if key not in allowed:
+                self.reader.fail(f"unknown key {key!r} in [{name}] of a mesh case (allowed: {', '.join(allowed)})")
+        return table
+
+    def reference(self, table: dict) -> dict:
+        given = [k for k in REFERENCE_KINDS if k in table]
+        if len(given) != 1:
+            self.reader.fail("reference: a mesh case needs exactly one of mesh = \"file\", flatten = "
+                             f"\"lscm\"|\"arap\"|\"harmonic\" or position = [x, y, z] (found {given or 'none'})")
+        kind = given[0]
+        out = {"reference_kind": kind}
+        if "scale" in table and kind != "flatten":
+            self.reader.fail("reference.scale: only with reference.flatten")
+        if kind == "mesh":
+            out["reference_mesh"] = self.file(table["mesh"], "reference.mesh")
+        elif kind == "flatten":
+            from growshell.geometry.flatten import FLATTENINGS
+
+            if table["flatten"] not in FLATTENINGS:
+                self.reader.fail(f"reference.flatten: expected one of {', '.join(map(repr, FLATTENINGS))}, "
+                                 f"found {table['flatten']!r}")
+            out["flatten"] = table["flatten"]
+            if "scale" in table:
+                out["scale"] = self.reader.positive(table["scale"], "reference.scale")
+        else:
+            out["reference"] = self.reader.position(table["position"], "reference.position")
+        return out
+
+    def case(self, doc: dict) -> MeshCase:
+        for key in doc:
+            if key != "name" and key not in _TABLES:
+                self.reader.fail(f"unknown top-level {'table [' + key + ']' if isinstance(doc[key], dict) else repr(key)} "
+                                 f"in a mesh case (allowed: name, {', '.join(f'[{t}]' for t in _TABLES)})")
+        name = self.reader.name(doc)
+        ref = self.reference(self.keys(doc, "reference", _REFERENCE_KEYS))
+        target = self.keys(doc, "target", _TARGET_KEYS)
+        theta = None
+        if "theta" in target:
+            if ref["reference_kind"] != "position":
+                self.reader.fail("target.theta: only with a formula reference (reference.position)")
+            theta = self.file(target["theta"], "target.theta")
+        shell = self.keys(doc, "shell", ("thickness",))
+        if "thickness" not in shell:
+            self.reader.fail("missing key 'thickness' in [shell]")
+        thickness = self.reader.positive(shell["thickness"], "shell.thickness")
+        sim = doc.get("simulation")
+        if sim is not None:
+            if not isinstance(sim, dict):
+                self.reader.fail("simulation: expected a table [simulation]")
+            for key in ("elements", "path_thickness_factor"):
+                if key in sim:
+                    self.reader.fail(f"simulation.{key}: not for a mesh case (the FE mesh is the prisms of the "
+                                     "reference mesh; set layers = N through the thickness)")
+            if sim.get("path") in ("designed", "blend"):
+                self.reader.fail(f"simulation.path: {sim['path']!r} is not available for a mesh case "
+                                 "(\"compressible-start\", \"direct\" or \"from-target\")")
+            sim = self.reader.simulation(sim)
+        return MeshCase(name=name, source=self.reader.source, target_mesh=self.file(target["mesh"], "target.mesh"),
+                        thickness=thickness, theta=theta, simulation=sim, base=self.base, **ref)
+
+
+def parse_mesh_case(doc: dict, reader, base: str) -> MeshCase:
+    """The :class:`MeshCase` of a parsed TOML document (``reader``: the case reader of the file)."""
+    try:
+        return _MeshReader(reader, base).case(doc)
+    except CaseFileError:
+        raise
+    except MeshError as exc:  # pragma: no cover - meshes are read later
+        raise CaseFileError(str(exc)) from None
+
