@@ -26,7 +26,7 @@ from growshell.errors import GrowshellError
 if TYPE_CHECKING:  # pragma: no cover
     from growshell.case import Case
 
-__all__ = ["bundled_examples", "load_case", "load_example", "design", "simulate"]
+__all__ = ["bundled_examples", "example_names", "load_case", "load_example", "design", "simulate", "read_design"]
 
 
 def bundled_examples() -> dict[str, str]:
@@ -44,20 +44,42 @@ def load_case(path: str | os.PathLike) -> Case:
     return _load_case(path)
 
 
-def load_example(name: str) -> Case:
-    """One of the bundled cases (``growshell examples`` lists them), e.g. ``"sweet-melon"``."""
+def example_names() -> list[str]:
+    """The names of every bundled case: formula cases and mesh cases, sorted."""
+    from growshell.mesh_examples import MESH_EXAMPLES
+
+    return sorted([*bundled_examples(), *MESH_EXAMPLES])
+
+
+def load_example(name: str, directory: str | os.PathLike | None = None) -> Case:
+    """One of the bundled cases (``growshell examples`` lists them), e.g. ``"sweet-melon"``.
+
+    A mesh example's files are written into ``directory`` (default: a new temporary
+    directory) and its case read from there.
+    """
     from growshell.case import parse_case
+    from growshell.mesh_examples import MESH_EXAMPLES, mesh_example_files
 
     examples = bundled_examples()
+    if name in MESH_EXAMPLES:
+        import tempfile
+        from pathlib import Path
+
+        folder = Path(directory) if directory is not None else Path(tempfile.mkdtemp(prefix=f"growshell-{name}-"))
+        folder.mkdir(parents=True, exist_ok=True)
+        for file_name, text in mesh_example_files(name).items():
+            (folder / file_name).write_text(text, encoding="utf-8")
+        return load_case(folder / f"{name}.toml")
     if name not in examples:
-        raise GrowshellError(f"unknown example {name!r} (available: {', '.join(examples)})")
+        raise GrowshellError(f"unknown example {name!r} (available: {', '.join(example_names())})")
     return parse_case(examples[name], source=f"{name}.toml")
 
 
 def _as_case(case) -> Case:
     from growshell.case import Case
+    from growshell.mesh_case import MeshCase
 
-    if isinstance(case, Case):
+    if isinstance(case, (Case, MeshCase)):
         return case
     if isinstance(case, (str, os.PathLike)):
         return load_case(case)
@@ -76,12 +98,38 @@ def design(case, grid: tuple[int, int] = (101, 101)):
 
     Returns
     -------
-    Design
-        ``G(theta, Z) = G0 + Z G1 + O(Z^2)`` (``Eq:GT1`` or ``Eq:GT2``) with its checks.
+    Design or MeshDesign
+        ``G(theta, Z) = G0 + Z G1 + O(Z^2)`` (``Eq:GT1`` or ``Eq:GT2``) with its checks; for a
+        mesh case (:mod:`growshell.mesh_case`) per face and vertex
+        (:class:`growshell.growth.mesh_design.MeshDesign`; ``grid`` unused).
     """
     from growshell.growth.design import design as _design
+    from growshell.mesh_case import MeshCase
 
-    return _design(_as_case(case), grid=tuple(int(n) for n in grid))
+    case = _as_case(case)
+    if isinstance(case, MeshCase):
+        from growshell.growth.mesh_design import design_mesh
+
+        return design_mesh(case)
+    return _design(case, grid=tuple(int(n) for n in grid))
+
+
+def read_design(directory: str | os.PathLike, case=None):
+    """The design saved in ``directory`` by ``growshell design`` (a formula or a mesh design);
+    ``case``: the case it is used for (its simulation settings apply)."""
+    from pathlib import Path
+
+    from growshell.growth.design import Design
+    from growshell.growth.mesh_design import MeshDesign
+    from growshell.io.mesh_design_output import MESH_GROWTH_FILE
+    from growshell.mesh_case import MeshCase
+
+    mesh_dir = (Path(directory) / MESH_GROWTH_FILE).is_file()
+    if isinstance(case, MeshCase) or (case is None and mesh_dir):
+        return MeshDesign.read(directory, case=case)
+    if mesh_dir:
+        raise GrowshellError(f"{directory}: a mesh design, not one of the formula case {case.source}")
+    return Design.read(directory, case=case)
 
 
 def require_fem() -> None:
@@ -112,12 +160,18 @@ def simulate(case_or_design, *, progress=None, **settings):
     Simulation
     """
     from growshell.case import Case
+    from growshell.mesh_case import MeshCase
 
     require_fem()
     from growshell import fem
 
-    grown = design(case_or_design) if isinstance(case_or_design, (Case, str, os.PathLike)) else case_or_design
+    grown = (design(case_or_design) if isinstance(case_or_design, (Case, MeshCase, str, os.PathLike))
+             else case_or_design)
     case = grown.case
+    if isinstance(case, MeshCase):
+        from growshell.fem.mesh_simulation import simulate_mesh
+
+        return simulate_mesh(grown, fem.settings_from_case(case.simulation, **settings), progress=progress)
     from growshell.growth.history import history_of
 
     chosen = fem.settings_from_case(case.simulation, **settings)

@@ -192,11 +192,16 @@ order = 2
             "bumpy-plate-target.obj": obj_text(bumpy, faces, header=head + "the bumpy target")}
 
 
-#: name -> the function writing its files
-MESH_EXAMPLES = {"plate-saddle": plate_saddle, "plate-cap": plate_cap, "sweet-melon-mesh": sweet_melon_mesh,
-                 "bumpy-plate": bumpy_plate}
+#: name -> (one-line title, the function making its files)
+MESH_EXAMPLES = {
+    "plate-saddle": ("Plate -> saddle, two meshes (mesh target)", plate_saddle),
+    "plate-cap": ("Plate -> spherical cap, the plate flattened from the target by LSCM (mesh target)", plate_cap),
+    "sweet-melon-mesh": ("Cylinder formula -> the sweet melon as a mesh with texture coordinates (mesh target)",
+                         sweet_melon_mesh),
+    "bumpy-plate": ("Plate -> bumpy surface, irregular noisy mesh (mesh target)", bumpy_plate),
+}
 
 
 def mesh_example_files(name: str) -> dict[str, str]:
     """``{file name: text}`` of the mesh example ``name`` (the case file first)."""
-    return MESH_EXAMPLES[name]()
+    return MESH_EXAMPLES[name][1]()

@@ -9,6 +9,7 @@ from pathlib import Path
 from growshell.api import bundled_examples
 from growshell.errors import GrowshellError
 from growshell.io.atomic import check_new_file, write_new_file
+from growshell.mesh_examples import MESH_EXAMPLES, mesh_example_files
 
 __all__ = ["add_args", "run", "bundled_examples"]
 
@@ -26,21 +27,35 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="overwrite existing case files of the same names")
 
 
+def _titles() -> dict[str, str]:
+    titles = {name: _title(text) for name, text in bundled_examples().items()}
+    titles.update({name: title for name, (title, _) in MESH_EXAMPLES.items()})
+    return dict(sorted(titles.items()))
+
+
+def _files(name: str) -> dict[str, str]:
+    """``{file name: text}`` of an example: its case file (and, for a mesh case, its meshes)."""
+    if name in MESH_EXAMPLES:
+        return mesh_example_files(name)
+    return {f"{name}.toml": bundled_examples()[name]}
+
+
 def run(args: argparse.Namespace) -> int:
-    examples = bundled_examples()
-    names = list(examples) if args.all else args.names
+    titles = _titles()
+    names = list(titles) if args.all else args.names
     if not names:
-        width = max(len(n) for n in examples)
-        for name, text in examples.items():
-            print(f"{name:<{width}}  {_title(text)}")
+        width = max(len(n) for n in titles)
+        for name, title in titles.items():
+            print(f"{name:<{width}}  {title}")
         return 0
-    unknown = [n for n in names if n not in examples]
+    unknown = [n for n in names if n not in titles]
     if unknown:
-        raise GrowshellError(f"examples: unknown example {unknown[0]!r} (available: {', '.join(examples)})")
-    targets = {name: args.out / f"{name}.toml" for name in names}
-    for name, path in targets.items():  # refuse before writing anything
-        check_new_file(path, examples[name], force=args.force, what="the bundled example")
-    for name, path in targets.items():
-        write_new_file(path, examples[name], force=args.force)
-        print(path, file=sys.stdout)
+        raise GrowshellError(f"examples: unknown example {unknown[0]!r} (available: {', '.join(titles)})")
+    targets = {args.out / file_name: text for name in names for file_name, text in _files(name).items()}
+    for path, text in targets.items():  # refuse before writing anything
+        check_new_file(path, text, force=args.force, what="the bundled example")
+    for path, text in targets.items():
+        write_new_file(path, text, force=args.force)
+        if path.suffix == ".toml":
+            print(path, file=sys.stdout)
     return 0

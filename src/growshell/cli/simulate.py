@@ -40,9 +40,7 @@ def run(args: argparse.Namespace) -> int:
     case = api.load_case(args.case)
     api.require_fem()
     if args.design is not None:
-        from growshell.growth.design import Design
-
-        design = Design.read(args.design, case=case)  # the design of this case, its settings
+        design = api.read_design(args.design, case=case)  # the design of this case, its settings
         log.info("%s: growth from %s", case.name, args.design)
     else:
         design = api.design(case, grid=tuple(args.grid))

@@ -184,6 +184,38 @@ def case_toml(case) -> str:
     return "\n".join(lines) + "\n"
 
 
+def mesh_case_toml(case) -> str:
+    """The case-file text of a :class:`growshell.mesh_case.MeshCase` (its own text where that parses to it)."""
+    from growshell.case import parse_case
+    from growshell.settings import CASE_KEYS
+
+    if case.text and parse_case(case.text, case.source, base=case.base) == case:
+        return case.text
+    lines = [f"name = {_toml_value(case.name)}", "", "[reference]"]
+    if case.reference_kind == "mesh":
+        lines.append(f"mesh = {_toml_value(case.reference_mesh)}")
+    elif case.reference_kind == "flatten":
+        lines += [f"flatten = {_toml_value(case.flatten)}", f"scale = {case.scale!r}"]
+    else:
+        lines.append(f"position = {_toml_value(case.reference)}")
+    lines += ["", "[target]", f"mesh = {_toml_value(case.target_mesh)}"]
+    if case.theta is not None:
+        lines.append(f"theta = {_toml_value(case.theta)}")
+    lines += ["", "[shell]", f"thickness = {case.thickness!r}"]
+    if case.simulation is not None and case.simulation.given:
+        lines += ["", "[simulation]"]
+        lines += [f"{key} = {_toml_value(getattr(case.simulation, key))}" for key in CASE_KEYS
+                  if key in case.simulation.given]
+    return "\n".join(lines) + "\n"
+
+
+def case_text(case) -> str:
+    """:func:`case_toml` or :func:`mesh_case_toml`, whichever kind ``case`` is."""
+    from growshell.mesh_case import MeshCase
+
+    return mesh_case_toml(case) if isinstance(case, MeshCase) else case_toml(case)
+
+
 def write_design(design, directory: Path, figures: bool = True) -> dict:
     """Write all design outputs into ``directory`` (which must exist); return the summary."""
     directory = Path(directory)
