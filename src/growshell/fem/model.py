@@ -138,16 +138,9 @@ class ShellModel:
         self.ip = np.stack(coords, axis=1)  # (N, 3): theta1, theta2, Z
         n = self.ip.shape[0]
         self.gf_gradX = ngs.GridFunction(self.ir9)
-        self.gf_gradX.Interpolate(matrix_to_cf(refmap.gradX).Reshape((9,)))
-        gradX = self.gf_gradX.vec.FV().NumPy().reshape(3, 3, n).transpose(2, 0, 1).copy()
+        gradX, G = self._reference_fields()
+        self.gf_gradX.vec.FV().NumPy()[:] = gradX.transpose(1, 2, 0).reshape(9 * n)
         self.gradX_ip = gradX
-        Gcf = growth.coefficient()
-        if Gcf is not None:
-            g = ngs.GridFunction(self.ir9)
-            g.Interpolate(Gcf.Reshape((9,)))
-            G = g.vec.FV().NumPy().reshape(3, 3, n).transpose(2, 0, 1).copy()
-        else:
-            G = growth(self.ip[:, 0], self.ip[:, 1], self.ip[:, 2])
         if not np.all(np.isfinite(G)):
             raise GrowshellError("the growth tensor is not finite at some integration points")
         self.G_ip = G
@@ -181,6 +174,23 @@ class ShellModel:
         self.counters = {"hessian": 0, "factor": 0, "energy": 0, "gradient": 0}
         log.info("model: %d elements, order %d, %s, %d dofs (%d coupling)", mesh.ne, self.order,
                  formulation, self.fes.ndof, self.freedofs.NumSet())
+
+    def _reference_fields(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(gradX, G)`` at the integration points, each ``(N, 3, 3)``: the Jacobian of the
+        reference map and the growth tensor (subclasses: other reference geometries)."""
+        ngs = self.ngs
+        n = self.ip.shape[0]
+        g = ngs.GridFunction(self.ir9)
+        g.Interpolate(matrix_to_cf(self.refmap.gradX).Reshape((9,)))
+        gradX = g.vec.FV().NumPy().reshape(3, 3, n).transpose(2, 0, 1).copy()
+        Gcf = self.growth.coefficient()
+        if Gcf is not None:
+            g = ngs.GridFunction(self.ir9)
+            g.Interpolate(Gcf.Reshape((9,)))
+            G = g.vec.FV().NumPy().reshape(3, 3, n).transpose(2, 0, 1).copy()
+        else:
+            G = self.growth(self.ip[:, 0], self.ip[:, 1], self.ip[:, 2])
+        return gradX, G
 
     # ------------------------------------------------------------------ forms
     def _weights_ip(self):
@@ -249,22 +259,29 @@ class ShellModel:
         self._dens = dens
 
     # ------------------------------------------------------------------ supports
+    def _support_nodes(self, supports) -> list[tuple[int, np.ndarray]]:
+        """``(mesh vertex number, reference position)`` of the three support vertices (i, j)."""
+        box = self.box
+        X0 = self.refmap.numeric_position()
+        return [(int(box.vertex[i, j, 0]), np.asarray(X0(box.t1[i], box.t2[j], 0.0), float)) for i, j in supports]
+
+    def _support_info(self, supports) -> dict:
+        box = self.box
+        return {"vertices": [[int(i), int(j)] for i, j in supports],
+                "theta": [[float(box.t1[i]), float(box.t2[j])] for i, j in supports]}
+
     def _constrain(self, supports):
         ngs = self.ngs
-        box = self.box
         if supports is None:
             raise ValueError("supports are required")
-        (ia, ja), (ib, jb), (ic, jc) = supports
-        X0 = self.refmap.numeric_position()
-        pts = [X0(box.t1[i], box.t2[j], 0.0) for i, j in supports]
-        a, b, c = (np.asarray(p, float) for p in pts)
+        nodes = self._support_nodes(supports)
+        a, b, c = (p for _, p in nodes)
         t = b - a
         kb = int(np.argmax(np.abs(t)))  # B slides along this axis
         nrm = np.cross(b - a, c - a)
         kc = int(np.argmax(np.abs(nrm)))  # C is held in this component
         fixed = []
-        for (i, j), comps in zip(supports, ([0, 1, 2], [k for k in range(3) if k != kb], [kc])):
-            v = int(box.vertex[i, j, 0])
+        for (v, _), comps in zip(nodes, ([0, 1, 2], [k for k in range(3) if k != kb], [kc])):
             dofs = self.fes.GetDofNrs(ngs.NodeId(ngs.VERTEX, v))
             dofs = [d for d in dofs if d >= 0]
             if len(dofs) < 3:
@@ -272,8 +289,7 @@ class ShellModel:
             for k in comps:
                 self.freedofs.Clear(dofs[k])
                 fixed.append(dofs[k])
-        return {"vertices": [[int(i), int(j)] for i, j in supports],
-                "theta": [[float(box.t1[i]), float(box.t2[j])] for i, j in supports],
+        return {**self._support_info(supports),
                 "components": [[0, 1, 2], [k for k in range(3) if k != kb], [kc]],
                 "dofs": fixed}
 

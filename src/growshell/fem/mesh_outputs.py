@@ -1,0 +1,106 @@
+"""Files of a mesh simulation (names and columns are a contract):
+
+- ``deformed_base.csv``: ``vertex,x,y,z``, the grown base surface (Z = 0) in the mesh's vertex
+  order, moved by the best rigid motion onto the target;
+- ``simulation.json``: verdict, shape error, mesh, dofs, Newton iterations, timings;
+- ``grown_base.vtu``: the grown base mesh with the target and the distance per vertex;
+- ``growth.pvd`` + ``growth_NNNN.vtu``: the prisms through the growth (ParaView; VTK wedges);
+- ``shape_error.png``: the distance to the target on the grown surface.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from growshell.io.mesh_design_output import prism_cells
+
+__all__ = ["write_mesh_outputs", "write_vertex_csv", "VERTEX_COLUMNS"]
+
+VERTEX_COLUMNS = ("vertex", "x", "y", "z")
+
+
+def write_vertex_csv(path, positions) -> Path:
+    path = Path(path)
+    P = np.asarray(positions, float)
+    table = np.column_stack([np.arange(len(P)), P])
+    with path.open("w", encoding="utf-8", newline="\n") as fh:
+        np.savetxt(fh, table, fmt=["%d", "%.15g", "%.15g", "%.15g"], delimiter=",",
+                   header=",".join(VERTEX_COLUMNS), comments="")
+    return path
+
+
+def _vtk_wedges(result) -> np.ndarray:
+    """Prism cells in VTK's wedge order (first triangle clockwise seen from the second)."""
+    d = result.design
+    cells = prism_cells(d.reference.faces, d.reference.n_vertices, result.summary["mesh"]["layers"])
+    return cells[:, [0, 2, 1, 3, 5, 4]]
+
+
+def _pvd(result, directory: Path, picks: int = 8) -> list[str]:
+    import meshio
+
+    stages = result.stages
+    idx = sorted(set(np.round(np.linspace(0, len(stages) - 1, min(picks, len(stages)))).astype(int)))
+    cells = _vtk_wedges(result)
+    R, t = result.rotation, result.translation
+    entries, files = [], []
+    for k, i in enumerate(idx):
+        s, pts = stages[i]
+        name = f"growth_{k:04d}.vtu"
+        meshio.write(directory / name, meshio.Mesh(np.asarray(pts) @ R.T + t, [("wedge", cells)]),
+                     binary=True, compression="zlib")
+        entries.append(f'    <DataSet timestep="{s:.6g}" part="0" file="{name}"/>')
+        files.append(name)
+    (directory / "growth.pvd").write_text(
+        '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
+        + "\n".join(entries) + "\n  </Collection>\n</VTKFile>\n", encoding="utf-8")
+    return ["growth.pvd", *files]
+
+
+def _figure(result, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib import cm, colors
+
+    d = result.design
+    P, F = result.base_positions, d.reference.faces
+    values = result.distance[F].mean(axis=1) / d.target.diagonal
+    fig = plt.figure(figsize=(7, 5.5))
+    ax = fig.add_subplot(1, 1, 1, projection="3d")
+    norm = colors.Normalize(vmin=0.0, vmax=float(np.max(values)) or 1.0)
+    poly = ax.plot_trisurf(P[:, 0], P[:, 1], P[:, 2], triangles=F, linewidth=0, antialiased=False)
+    poly.set_facecolor(cm.magma(norm(values)))
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    ax.set_box_aspect(np.maximum(hi - lo, 1e-3 * np.max(hi - lo)))
+    fig.colorbar(cm.ScalarMappable(norm=norm, cmap="magma"), ax=ax, shrink=0.6,
+                 label="distance to the target / bbox diagonal")
+    err = result.shape_error
+    ax.set_title(f"{d.case.name}: grown base surface\nRMS {err.rms:.2e}, max {err.max:.2e} of the bounding-box diagonal",
+                 fontsize=10)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_mesh_outputs(result, directory) -> list[str]:
+    """Write every file of a :class:`~growshell.fem.mesh_simulation.MeshSimulation` into ``directory``."""
+    import meshio
+
+    from growshell.io import write_json
+
+    directory = Path(directory)
+    d = result.design
+    write_vertex_csv(directory / "deformed_base.csv", result.base_positions)
+    meshio.write(directory / "grown_base.vtu",
+                 meshio.Mesh(result.base_positions, [("triangle", d.reference.faces)],
+                             point_data={"distance": result.distance, "target": d.target.vertices,
+                                         "relative_distance": result.distance / d.target.diagonal}),
+                 binary=True, compression="zlib")
+    files = ["deformed_base.csv", "grown_base.vtu", "simulation.json", "shape_error.png"]
+    files += _pvd(result, directory)
+    _figure(result, directory / "shape_error.png")
+    write_json(directory / "simulation.json", {**result.summary, "files": sorted(files)})
+    return files

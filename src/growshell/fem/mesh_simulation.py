@@ -1,0 +1,250 @@
+"""Forward simulation of a mesh design on prisms: :func:`simulate_mesh`.
+
+The same solver and load paths as a formula case (:mod:`growshell.fem.solver`):
+
+- ``"compressible-start"`` (default): the growth ramp ``G_s = I + s (G - I)`` with the
+  compressible law (``initial_poisson_ratio``, displacement formulation) at ``path_order``
+  (default ``min(3, order)``), then the fully grown state re-solved with the requested law and
+  ``order`` (mixed displacement-pressure for nu >= 0.45);
+- ``"direct"``: the requested law on every load step;
+- ``"from-target"``: no path, Newton from the designed target prisms at s = 1.
+
+The shape error compares the grown base vertices with the target's vertices after the best
+rigid motion, relative to the target's bounding-box diagonal.  The thickness-factor
+continuation, coarser path meshes and designed histories of formula cases are not used here.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from growshell.errors import ConvergenceError
+from growshell.fem.problem import ShapeError
+from growshell.fem.simulation_plan import NEARLY_INCOMPRESSIBLE, StepControl
+from growshell.fem.solver import GrowthLog, Scales, grow, solve_state
+from growshell.geometry.rigid_motion import kabsch
+
+__all__ = ["MeshSimulation", "simulate_mesh"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class MeshSimulation:
+    """What the simulation of a mesh design produced.
+
+    Attributes
+    ----------
+    summary : dict
+        ``simulation.json``.
+    base_positions : (nv, 3)
+        The grown base vertices moved by the best rigid motion onto the target.
+    target_positions : (nv, 3)
+    distance : (nv,)
+    shape_error : ShapeError
+    grown_points : ((layers + 1) nv, 3)
+        Every prism vertex grown (same rigid motion).
+    rotation, translation : the best rigid motion ``R x + t`` applied to the grown points
+    stages : list of (s, grown prism points) without the rigid motion
+    design : MeshDesign
+    """
+
+    summary: dict
+    base_positions: np.ndarray
+    target_positions: np.ndarray
+    distance: np.ndarray
+    shape_error: ShapeError
+    grown_points: np.ndarray
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    stages: list = field(default_factory=list, repr=False)
+    design: object = field(default=None, repr=False)
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.summary["passed"])
+
+    @property
+    def rms_error(self) -> float:
+        return self.shape_error.rms
+
+    def save(self, directory, *, force: bool = False, protect=()) -> Path:
+        """Write every output (:func:`growshell.fem.mesh_outputs.write_mesh_outputs`), atomically."""
+        from growshell.fem.mesh_outputs import write_mesh_outputs
+        from growshell.io import atomic_output_dir
+
+        directory = Path(directory)
+        with atomic_output_dir(directory, command="simulate", force=force, protect=protect) as tmp:
+            write_mesh_outputs(self, tmp)
+        return directory
+
+
+def _model(design, prisms, supports, order, formulation, settings, length, load):
+    from growshell.fem.prism_model import PrismShellModel
+
+    return PrismShellModel(prisms, design.G0_faces, design.G1_faces, order, settings.shear_modulus,
+                           supports=supports, formulation=formulation, pressure_order=settings.pressure_order,
+                           compile=settings.compile, length_scale=length, load=load)
+
+
+def _shape_error(model, design, tolerance: float):
+    """``(ShapeError, moved base vertices, distances, raw grown prism points, (R, t))``."""
+    nv = design.reference.n_vertices
+    grown = model.box.points + model.vertex_displacements()
+    base, target = grown[:nv], design.target.vertices
+    R, t = kabsch(base, target)
+    moved = base @ R.T + t
+    dist = np.linalg.norm(moved - target, axis=1)
+    Rm, tm = kabsch(base * [1, 1, -1], target)
+    mirror = np.linalg.norm((base * [1, 1, -1]) @ Rm.T + tm - target, axis=1)
+    L = design.target.diagonal
+    rms, mx = float(np.sqrt(np.mean(dist ** 2))), float(np.max(dist))
+    err = ShapeError(rms=rms / L, max=mx / L, rms_abs=rms, max_abs=mx, bbox_diagonal=L, rms_nodes=rms / L,
+                     max_nodes=mx / L, mirror_rms=float(np.sqrt(np.mean(mirror ** 2))) / L,
+                     mirror_max=float(np.max(mirror)) / L, tolerance=tolerance)
+    return err, moved, dist, grown, (R, t)
+
+
+def _start_at_target(model, design, prisms) -> None:
+    """The displacement of the designed target prisms ``x_v + Z n_t,v`` (exact in the P1 part)."""
+    import ngsolve as ngs
+
+    from growshell.io.mesh_design_output import prism_points
+
+    tgt = prism_points(design.target.vertices, design.target.normals, prisms.thickness, prisms.layers)
+    P1 = ngs.VectorH1(model.mesh, order=1)
+    g = ngs.GridFunction(P1)
+    dofs = np.array([[d for d in P1.GetDofNrs(ngs.NodeId(ngs.VERTEX, v)) if d >= 0][:3] for v in range(model.mesh.nv)])
+    g.vec.FV().NumPy()[dofs] = tgt - prisms.points
+    model.u.Set(g)
+
+
+def simulate_mesh(design, settings, progress=None) -> MeshSimulation:
+    """Simulate the growth of a :class:`~growshell.growth.mesh_design.MeshDesign` (module docstring)."""
+    import ngsolve as ngs
+
+    from growshell.fem.prism_model import choose_mesh_supports, prism_mesh
+
+    t_start = time.perf_counter()
+    ngs.SetNumThreads(int(settings.threads))
+    timings, logs = {}, {"growth": GrowthLog(), "final": GrowthLog()}
+    nu = None if settings.incompressible else settings.poisson_ratio
+    nearly = settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE
+    final_form = "mixed" if nearly else "displacement"
+    path_order = min(settings.path_order or 3, settings.order)
+    L = design.target.diagonal
+    mu = settings.shear_modulus
+    scales = Scales(shift_unit=mu / design.reference.diagonal ** 2, length=L)
+    stages = []
+    with ngs.TaskManager():
+        t0 = time.perf_counter()
+        prisms = prism_mesh(design.reference, design.case.thickness, settings.layers)
+        supports = choose_mesh_supports(design.reference.vertices, design.target.vertices)
+        path = settings.path
+        if path == "direct":
+            first = (settings.order, final_form, nu)
+        elif path == "from-target":
+            first = (settings.order, final_form, nu)
+        else:
+            path, first = "compressible-start", (path_order, "displacement", settings.initial_poisson_ratio)
+        model = _model(design, prisms, supports, first[0], first[1], settings, L, settings.load)
+        timings["setup_path"] = time.perf_counter() - t0
+        log.info("simulate %s: %d prisms (%d layer(s)), order %d, %d dofs, path %s", design.case.name,
+                 prisms.mesh.ne, prisms.layers, first[0], model.fes.ndof, path)
+        x = model.gfu.vec
+        lam = None if first[2] is None else settings.lame(first[2])[1]
+        rho = settings.penalty_factor * mu if first[1] == "mixed" else None
+        model.set_material(lam, rho)
+        t0 = time.perf_counter()
+        if path == "from-target":
+            model.set_growth(1.0)
+            _start_at_target(model, design, prisms)
+        else:
+            model.set_growth(0.0)
+            control = StepControl.from_settings(settings, min(settings.step_tolerance, 1e-6))
+
+            def on_step(s, _x, newton):
+                stages.append((float(s), model.box.points + model.vertex_displacements()))
+                if progress is not None:
+                    progress(s, {"phase": "growth", "step": logs["growth"].steps, "newton": newton, "value": s})
+
+            grow(model, x, control, scales, rho=rho, glog=logs["growth"], phase="growth", on_step=on_step)
+        timings["path"] = time.perf_counter() - t0
+        path_end = _shape_error(model, design, settings.shape_tolerance)[0]
+        log.info("growth path: %d load steps, %d Newton iterations, %.1f s; RMS %.2e", logs["growth"].steps,
+                 logs["growth"].newton, timings["path"], path_end.rms)
+        model, res = _final_solve(model, design, prisms, supports, settings, (settings.order, final_form, nu),
+                                  scales, logs["final"], progress, timings)
+        err, moved, dist, grown, (R, t) = _shape_error(model, design, settings.shape_tolerance)
+        from growshell.fem.postprocess import distortion
+
+        summary = _summary(design, settings, prisms, model, res, err, path, path_end, logs, timings,
+                           distortion(model), supports)
+    timings["total"] = time.perf_counter() - t_start
+    summary["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
+    stages.append((1.0, grown))
+    log.info("%s: shape error RMS %.2e, max %.2e of the bounding-box diagonal", design.case.name, err.rms, err.max)
+    return MeshSimulation(summary=summary, base_positions=moved, target_positions=design.target.vertices,
+                          distance=dist, shape_error=err, grown_points=grown @ R.T + t, rotation=R, translation=t,
+                          stages=stages, design=design)
+
+
+def _final_solve(model, design, prisms, supports, settings, final, scales, glog, progress, timings):
+    """The fully grown state with the requested law and order, to ``settings.tolerance``."""
+    t0 = time.perf_counter()
+    order, form, nu = final
+    if (model.order, model.formulation) != (order, form):
+        new = _model(design, prisms, supports, order, form, settings, scales.length, settings.load)
+        new.u.Set(model.u)
+        model = new
+    model.set_growth(1.0)
+    mu = settings.shear_modulus
+    rho = settings.penalty_factor * mu if form == "mixed" and (settings.incompressible or settings.final_augmented) else None
+    model.set_material(None if nu is None else settings.lame(nu)[1], rho)
+    if progress is not None:
+        progress(1.0, {"phase": "final", "done": False, "step": 0})
+    on_iteration = None if progress is None else (
+        lambda k, c, dE: progress(1.0, {"phase": "final", "newton_iteration": k, "correction": c, "energy_change": dE}))
+    res = solve_state(model, model.gfu.vec, settings.tolerance, 4 * settings.max_newton, scales.shift_unit,
+                      scales.length, rho, glog=glog, on_iteration=on_iteration)
+    if not res.converged:
+        raise ConvergenceError(f"final solve at s = 1 did not converge ({res.reason}): Newton correction "
+                               f"{res.correction:.2e}, residual {res.residual:.3e}")
+    timings["final"] = time.perf_counter() - t0
+    if progress is not None:
+        progress(1.0, {"phase": "final", "done": True, "step": 0, "newton": res.iterations})
+    log.info("final solve (%s, order %d, %d dofs): %d Newton iterations, %.1f s", form, order, model.fes.ndof,
+             res.iterations, timings["final"])
+    return model, res
+
+
+def _summary(design, settings, prisms, model, res, err, path, path_end, logs, timings, distortion, supports) -> dict:
+    from dataclasses import asdict
+
+    from growshell import __version__
+
+    case = design.case
+    passed = bool(res.converged and err.rms <= settings.shape_tolerance)
+    return {
+        "growshell_version": __version__, "case": case.name, "source": str(case.source), "kind": "mesh",
+        "passed": passed, "converged": bool(res.converged), "tolerance": settings.shape_tolerance,
+        "shape_error": asdict(err),
+        "mesh": {"vertices": int(design.reference.n_vertices), "faces": int(design.reference.n_faces),
+                 "layers": prisms.layers, "prisms": int(prisms.mesh.ne), "order": model.order,
+                 "formulation": model.formulation, "dofs": int(model.fes.ndof),
+                 "coupling_dofs": int(model.freedofs.NumSet())},
+        "path_used": path, "path_end_shape_error": {"rms": path_end.rms, "max": path_end.max},
+        "load_steps": logs["growth"].steps, "cutbacks": logs["growth"].cutbacks,
+        "newton_iterations": {"growth": logs["growth"].newton, "final": res.iterations},
+        "final": {"correction": float(res.correction), "residual": float(res.residual),
+                  "correction_tolerance": settings.tolerance},
+        "distortion": float(distortion) if math.isfinite(distortion) else None,
+        "supports": {"vertices": [int(v) for v in supports], "note": "three base vertices removing the rigid motions"},
+        "settings": settings.as_dict(),
+    }
