@@ -49,7 +49,19 @@ def _fail(path: str, message: str):
 
 @contextlib.contextmanager
 def _captured_stderr():
-    """Route the C-level stderr (libigl's warnings) into the debug log."""
+    """Route the readers' messages (libigl's C-level stderr, meshio's prints) into the debug log."""
+    import io
+
+    chatter = io.StringIO()
+    with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
+        with _captured_fd2():
+            yield
+    if chatter.getvalue().strip():
+        log.debug("mesh reader: %s", chatter.getvalue().strip().splitlines()[0])
+
+
+@contextlib.contextmanager
+def _captured_fd2():
     try:
         fd = os.dup(2)
     except OSError:  # pragma: no cover - no stderr
@@ -80,8 +92,11 @@ def _read_obj(path: Path, shown: str) -> MeshFile:
     except UnicodeDecodeError as exc:
         if exc.start < len(head) - 4:  # not a cut multi-byte character at the end
             _fail(shown, f"not a text OBJ file (invalid byte at offset {exc.start})")
-    with _captured_stderr():
-        V, TC, _N, F, FTC, _FN = igl.readOBJ(str(path))
+    try:
+        with _captured_stderr():
+            V, TC, _N, F, FTC, _FN = igl.readOBJ(str(path))
+    except RuntimeError:  # libigl refuses the file: meshio's reader tells what is in it (e.g. nan)
+        return _read_meshio(path, shown)
     if F.size and F.shape[1] != 3:
         _fail(shown, f"faces with {F.shape[1]} vertices: only triangle meshes are supported (triangulate it)")
     if V.size == 0 or F.size == 0:
@@ -100,7 +115,7 @@ def _read_obj(path: Path, shown: str) -> MeshFile:
 def _read_meshio(path: Path, shown: str) -> MeshFile:
     import meshio
 
-    fmt = {".ply": "ply", ".stl": "stl", ".off": "off", ".vtu": "vtu"}[path.suffix.lower()]
+    fmt = {".ply": "ply", ".stl": "stl", ".off": "off", ".vtu": "vtu", ".obj": "obj"}[path.suffix.lower()]
     try:
         with _captured_stderr(), np.errstate(all="ignore"):
             m = meshio.read(str(path), file_format=fmt)
