@@ -1,0 +1,57 @@
+"""FE verification of mesh designs on prisms (coarse meshes: seconds each)."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("ngsolve")
+
+from growshell.cli.main import main  # noqa: E402
+from growshell.mesh_examples import obj_text, parameter_mesh, sample  # noqa: E402
+
+SADDLE = ("theta1", "theta2", "(theta1**2 - theta2**2)/4")
+
+
+def _case(tmp_path, n=7, simulation="order = 2"):
+    theta, faces = parameter_mesh(((-1.0, 1.0), (-1.0, 1.0)), (n, n))
+    (tmp_path / "plate.obj").write_text(obj_text(np.column_stack([theta, np.zeros(len(theta))]), faces))
+    (tmp_path / "saddle.obj").write_text(obj_text(sample(SADDLE, theta), faces))
+    (tmp_path / "case.toml").write_text('name = "saddle"\n[reference]\nmesh = "plate.obj"\n[target]\n'
+                                        f'mesh = "saddle.obj"\n[shell]\nthickness = 0.02\n[simulation]\nshape_tolerance = 5e-3\n'
+                                        f'{simulation}\n')
+    return tmp_path / "case.toml", len(theta)
+
+
+@pytest.mark.slow
+def test_plate_grows_into_the_saddle(tmp_path):
+    case, nv = _case(tmp_path)
+    assert main(["simulate", str(case), "--out", str(tmp_path / "fem"), "--no-progress"]) == 0
+    out = tmp_path / "fem"
+    with open(out / "deformed_base.csv") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["vertex", "x", "y", "z"] and len(rows) == nv + 1
+    grown = np.array(rows[1:], float)
+    assert np.array_equal(grown[:, 0], np.arange(nv))
+    target = sample(SADDLE, parameter_mesh(((-1.0, 1.0), (-1.0, 1.0)), (7, 7))[0])
+    summary = json.loads((out / "simulation.json").read_text())
+    assert summary["passed"] and summary["kind"] == "mesh"
+    # the grown base vertices are the target's (best rigid motion applied) up to the error of a
+    # 72-face mesh (8k faces: 5e-6, docs/benchmarks.md)
+    assert np.max(np.linalg.norm(grown[:, 1:] - target, axis=1)) < 3e-3 * summary["shape_error"]["bbox_diagonal"]
+    assert summary["shape_error"]["rms"] < 2e-3
+    assert (out / "growth.pvd").is_file() and (out / "grown_base.vtu").is_file() and (out / "shape_error.png").is_file()
+
+
+def test_two_layers_from_the_target_and_a_saved_design(tmp_path):
+    case, _ = _case(tmp_path, simulation='order = 2\nlayers = 2\npath = "from-target"')
+    assert main(["design", str(case), "--out", str(tmp_path / "design"), "--no-figures"]) == 0
+    assert main(["simulate", str(case), "--design", str(tmp_path / "design"), "--out", str(tmp_path / "fem"),
+                 "--no-progress"]) == 0
+    summary = json.loads((tmp_path / "fem" / "simulation.json").read_text())
+    assert summary["mesh"]["layers"] == 2 and summary["mesh"]["prisms"] == 2 * 72
+    assert summary["path_used"] == "from-target" and summary["load_steps"] == 0
+    assert summary["shape_error"]["rms"] < 2e-3 and summary["passed"]
