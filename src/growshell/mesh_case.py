@@ -266,7 +266,7 @@ class _MeshReader:
         if sim is not None:
             if not isinstance(sim, dict):
                 self.reader.fail("simulation: expected a table [simulation]")
-            for key in ("elements", "path_thickness_factor"):
+            for key in ("elements",):
                 if key in sim:
                     self.reader.fail(f"simulation.{key}: not for a mesh case (the FE mesh is the prisms of the "
                                      "reference mesh; set layers = N through the thickness)")

@@ -21,12 +21,10 @@ def _case(tmp_path, n=7, simulation="order = 2"):
     (tmp_path / "plate.obj").write_text(obj_text(np.column_stack([theta, np.zeros(len(theta))]), faces))
     (tmp_path / "saddle.obj").write_text(obj_text(sample(SADDLE, theta), faces))
     (tmp_path / "case.toml").write_text('name = "saddle"\n[reference]\nmesh = "plate.obj"\n[target]\n'
-                                        f'mesh = "saddle.obj"\n[shell]\nthickness = 0.02\n[simulation]\nshape_tolerance = 5e-3\n'
-                                        f'{simulation}\n')
+                                        f'mesh = "saddle.obj"\n[shell]\nthickness = 0.02\n[simulation]\n{simulation}\n')
     return tmp_path / "case.toml", len(theta)
 
 
-@pytest.mark.slow
 def test_plate_grows_into_the_saddle(tmp_path):
     case, nv = _case(tmp_path)
     assert main(["simulate", str(case), "--out", str(tmp_path / "fem"), "--no-progress"]) == 0
@@ -39,10 +37,11 @@ def test_plate_grows_into_the_saddle(tmp_path):
     target = sample(SADDLE, parameter_mesh(((-1.0, 1.0), (-1.0, 1.0)), (7, 7))[0])
     summary = json.loads((out / "simulation.json").read_text())
     assert summary["passed"] and summary["kind"] == "mesh"
-    # the grown base vertices are the target's (best rigid motion applied) up to the error of a
-    # 72-face mesh (8k faces: 5e-6, docs/benchmarks.md)
-    assert np.max(np.linalg.norm(grown[:, 1:] - target, axis=1)) < 3e-3 * summary["shape_error"]["bbox_diagonal"]
-    assert summary["shape_error"]["rms"] < 2e-3
+    # the grown base vertices are the target's (best rigid motion applied): the growth evaluated at
+    # each integration point makes the target prisms reachable, up to the O(Z^2) the design leaves
+    assert np.max(np.linalg.norm(grown[:, 1:] - target, axis=1)) < 2e-5 * summary["shape_error"]["bbox_diagonal"]
+    assert summary["shape_error"]["rms"] < 1e-5
+    assert summary["path_thickness_factor"] == 5.0 and summary["newton_iterations"]["thickness"] > 0
     assert (out / "growth.pvd").is_file() and (out / "grown_base.vtu").is_file() and (out / "shape_error.png").is_file()
 
 
@@ -54,4 +53,4 @@ def test_two_layers_from_the_target_and_a_saved_design(tmp_path):
     summary = json.loads((tmp_path / "fem" / "simulation.json").read_text())
     assert summary["mesh"]["layers"] == 2 and summary["mesh"]["prisms"] == 2 * 72
     assert summary["path_used"] == "from-target" and summary["load_steps"] == 0
-    assert summary["shape_error"]["rms"] < 2e-3 and summary["passed"]
+    assert summary["shape_error"]["rms"] < 1e-5 and summary["passed"]

@@ -4,14 +4,16 @@ The same solver and load paths as a formula case (:mod:`growshell.fem.solver`):
 
 - ``"compressible-start"`` (default): the growth ramp ``G_s = I + s (G - I)`` with the
   compressible law (``initial_poisson_ratio``, displacement formulation) at ``path_order``
-  (default ``min(3, order)``), then the fully grown state re-solved with the requested law and
-  ``order`` (mixed displacement-pressure for nu >= 0.45);
+  (default ``min(3, order)``) on a shell ``path_thickness_factor`` times thicker (the prisms'
+  geometry and growth re-evaluated at ``c Z``), brought back to 2h at s = 1, then the fully
+  grown state re-solved with the requested law and ``order`` (mixed displacement-pressure for
+  nu >= 0.45);
 - ``"direct"``: the requested law on every load step;
 - ``"from-target"``: no path, Newton from the designed target prisms at s = 1.
 
 The shape error compares the grown base vertices with the target's vertices after the best
-rigid motion, relative to the target's bounding-box diagonal.  The thickness-factor
-continuation, coarser path meshes and designed histories of formula cases are not used here.
+rigid motion, relative to the target's bounding-box diagonal.  The coarser path meshes and
+designed histories of formula cases are not used here.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +29,7 @@ import numpy as np
 from growshell.errors import ConvergenceError
 from growshell.fem.problem import ShapeError
 from growshell.fem.simulation_plan import NEARLY_INCOMPRESSIBLE, StepControl
-from growshell.fem.solver import GrowthLog, Scales, grow, solve_state
+from growshell.fem.solver import GrowthLog, Scales, grow, solve_state, thickness_continuation
 from growshell.geometry.rigid_motion import kabsch
 
 __all__ = ["MeshSimulation", "simulate_mesh"]
@@ -88,7 +90,7 @@ class MeshSimulation:
 def _model(design, prisms, supports, order, formulation, settings, length, load):
     from growshell.fem.prism_model import PrismShellModel
 
-    return PrismShellModel(prisms, design.G0_faces, design.G1_faces, order, settings.shear_modulus,
+    return PrismShellModel(prisms, design.target.vertices, design.target.normals, order, settings.shear_modulus,
                            supports=supports, formulation=formulation, pressure_order=settings.pressure_order,
                            compile=settings.compile, length_scale=length, load=load)
 
@@ -96,7 +98,7 @@ def _model(design, prisms, supports, order, formulation, settings, length, load)
 def _shape_error(model, design, tolerance: float):
     """``(ShapeError, moved base vertices, distances, raw grown prism points, (R, t))``."""
     nv = design.reference.n_vertices
-    grown = model.box.points + model.vertex_displacements()
+    grown = model.current_points()
     base, target = grown[:nv], design.target.vertices
     R, t = kabsch(base, target)
     moved = base @ R.T + t
@@ -133,7 +135,7 @@ def simulate_mesh(design, settings, progress=None) -> MeshSimulation:
 
     t_start = time.perf_counter()
     ngs.SetNumThreads(int(settings.threads))
-    timings, logs = {}, {"growth": GrowthLog(), "final": GrowthLog()}
+    timings, logs = {}, {"growth": GrowthLog(), "thickness": GrowthLog(), "final": GrowthLog()}
     nu = None if settings.incompressible else settings.poisson_ratio
     nearly = settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE
     final_form = "mixed" if nearly else "displacement"
@@ -162,6 +164,7 @@ def simulate_mesh(design, settings, progress=None) -> MeshSimulation:
         rho = settings.penalty_factor * mu if first[1] == "mixed" else None
         model.set_material(lam, rho)
         t0 = time.perf_counter()
+        factor = 1.0
         if path == "from-target":
             model.set_growth(1.0)
             _start_at_target(model, design, prisms)
@@ -170,11 +173,22 @@ def simulate_mesh(design, settings, progress=None) -> MeshSimulation:
             control = StepControl.from_settings(settings, min(settings.step_tolerance, 1e-6))
 
             def on_step(s, _x, newton):
-                stages.append((float(s), model.box.points + model.vertex_displacements()))
+                stages.append((float(s), model.current_points()))
                 if progress is not None:
                     progress(s, {"phase": "growth", "step": logs["growth"].steps, "newton": newton, "value": s})
 
+            if path == "compressible-start" and settings.path_thickness_factor > 1.0:
+                from growshell.fem.phases import _admissible_thickness_factor
+
+                factor = _admissible_thickness_factor(model, settings.path_thickness_factor)
             grow(model, x, control, scales, rho=rho, glog=logs["growth"], phase="growth", on_step=on_step)
+            if factor > 1.0:
+                t1 = time.perf_counter()
+                thickness_continuation(model, x, replace(control, max_newton=2 * control.max_newton), scales,
+                                       glog=logs["thickness"], progress=progress)
+                timings["thickness_continuation"] = time.perf_counter() - t1
+                log.info("thickness continuation: factor %g -> 1 in %d steps, %d Newton iterations", factor,
+                         logs["thickness"].steps, logs["thickness"].newton)
         timings["path"] = time.perf_counter() - t0
         path_end = _shape_error(model, design, settings.shape_tolerance)[0]
         log.info("growth path: %d load steps, %d Newton iterations, %.1f s; RMS %.2e", logs["growth"].steps,
@@ -186,6 +200,7 @@ def simulate_mesh(design, settings, progress=None) -> MeshSimulation:
 
         summary = _summary(design, settings, prisms, model, res, err, path, path_end, logs, timings,
                            distortion(model), supports)
+        summary["path_thickness_factor"] = factor
     timings["total"] = time.perf_counter() - t_start
     summary["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
     stages.append((1.0, grown))
@@ -241,7 +256,8 @@ def _summary(design, settings, prisms, model, res, err, path, path_end, logs, ti
                  "coupling_dofs": int(model.freedofs.NumSet())},
         "path_used": path, "path_end_shape_error": {"rms": path_end.rms, "max": path_end.max},
         "load_steps": logs["growth"].steps, "cutbacks": logs["growth"].cutbacks,
-        "newton_iterations": {"growth": logs["growth"].newton, "final": res.iterations},
+        "newton_iterations": {"growth": logs["growth"].newton, "thickness": logs["thickness"].newton,
+                              "final": res.iterations},
         "final": {"correction": float(res.correction), "residual": float(res.residual),
                   "correction_tolerance": settings.tolerance},
         "distortion": float(distortion) if math.isfinite(distortion) else None,

@@ -305,14 +305,7 @@ class ShellModel:
         c = float(c)
         if c == self.thickness_factor:
             return
-        from growshell.fem.coefficients import lambdify_matrix
-
-        if not hasattr(self, "_gradX_numeric"):
-            self._gradX_numeric = lambdify_matrix(self.refmap.gradX)
-        t1, t2, z = self.ip[:, 0], self.ip[:, 1], c * self.ip[:, 2]
-        gX = self._gradX_numeric(t1, t2, z)
-        gX[:, :, 2] *= c
-        G = self.growth(t1, t2, z)
+        gX, G = self._thick_fields(c)
         det_x = np.linalg.det(gX)
         MG = self.path_growth(G) @ gX
         if np.min(det_x) <= 0 or not np.all(np.isfinite(G)) or min(np.min(np.linalg.det(G)), np.min(np.linalg.det(MG))) <= 0:
@@ -326,12 +319,21 @@ class ShellModel:
         if s is not None:
             self.set_growth(s)
 
+    def _thick_fields(self, c: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(gradX, G)`` at the integration points of the shell ``c`` times thicker."""
+        from growshell.fem.coefficients import lambdify_matrix
+
+        if not hasattr(self, "_gradX_numeric"):
+            self._gradX_numeric = lambdify_matrix(self.refmap.gradX)
+        t1, t2, z = self.ip[:, 0], self.ip[:, 1], c * self.ip[:, 2]
+        gX = self._gradX_numeric(t1, t2, z)
+        gX[:, :, 2] *= c
+        return gX, self.growth(t1, t2, z)
+
     def rescale_state(self, c_new: float) -> None:
         """Change the thickness factor and map the state so that the base surface stays and
         the thickness fibres stretch with it: ``phi_new = phi_0 + (c_new / c) (phi - phi_0)``,
         ``phi_0`` the base position; the displacement is L2-projected (integration points)."""
-        import ngsolve as ngs
-
         from growshell.fem.postprocess import evaluate
 
         c_old = self.thickness_factor
@@ -346,6 +348,12 @@ class ShellModel:
         phi_new = phi_0 + (c_new / c_old) * (phi_z - phi_0)
         u_new = phi_new - self._X_numeric(t1, t2, c_new * z)
         self.set_thickness_factor(c_new)
+        self._set_displacement_at_ips(u_new)
+
+    def _set_displacement_at_ips(self, u_new: np.ndarray) -> None:
+        """The displacement L2-projected from its values ``(N, 3)`` at the integration points."""
+        import ngsolve as ngs
+
         if not hasattr(self, "_proj"):
             V = self.V
             u, v = V.TnT()

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from growshell.errors import GrowshellError
 from growshell.fem.model import ShellModel
 from growshell.io.mesh_design_output import prism_cells, prism_points
 
@@ -33,6 +32,9 @@ class PrismMesh:
     n_faces: int
     layers: int
     thickness: float
+    vertices: np.ndarray = None     # the reference mesh's vertices, normals and faces
+    normals: np.ndarray = None
+    faces: np.ndarray = None
     periodic: bool = False
 
     def vertex(self, v, layer: int = 0):
@@ -72,7 +74,7 @@ def prism_mesh(reference, thickness: float, layers: int) -> PrismMesh:
             lo, hi = k * nv, (k + 1) * nv
             m.Add(Element2D(3, [ids[lo + a], ids[lo + b], ids[hi + b], ids[hi + a]]))
     return PrismMesh(mesh=ngs.Mesh(m), points=pts, n_vertices=nv, n_faces=len(F), layers=int(layers),
-                     thickness=float(thickness))
+                     thickness=float(thickness), vertices=reference.vertices, normals=reference.normals, faces=F)
 
 
 def choose_mesh_supports(reference_vertices: np.ndarray, target_vertices: np.ndarray, candidates: int = 40):
@@ -100,17 +102,19 @@ class PrismShellModel(ShellModel):
     Parameters
     ----------
     prisms : PrismMesh
-    G0_faces, G1_faces : (nf, 3, 3)
-        ``G = G0 + Z G1`` per face.
+    target_vertices, target_normals : (nv, 3)
+        The target mesh: the growth ``G = U0 + Z U1`` at each integration point is the design of
+        :mod:`growshell.growth.mesh_design` at the point's own barycentric position (the vertex
+        normals of both meshes interpolated there) and true Z.
     supports : three reference vertex numbers
     (the others as for :class:`ShellModel`)
     """
 
-    def __init__(self, prisms: PrismMesh, G0_faces, G1_faces, order: int, mu: float, *, supports,
+    def __init__(self, prisms: PrismMesh, target_vertices, target_normals, order: int, mu: float, *, supports,
                  formulation: str = "displacement", pressure_order=None, compile: str = "real",
                  length_scale: float = 1.0, load: str = "linear"):
-        self.G0_faces = np.asarray(G0_faces, float)
-        self.G1_faces = np.asarray(G1_faces, float)
+        self.target_vertices = np.asarray(target_vertices, float)
+        self.target_normals = np.asarray(target_normals, float)
         super().__init__(prisms, None, None, order, mu, formulation=formulation, pressure_order=pressure_order,
                          supports=supports, compile=compile, length_scale=length_scale, load=load)
 
@@ -131,8 +135,58 @@ class PrismShellModel(ShellModel):
         Z = self._interpolated(ngs.H1(self.mesh, order=1), heights)
         face = element % prisms.n_faces
         self.Z_ip, self.face_ip = Z, face
-        G = self.G0_faces[face] + Z[:, None, None] * self.G1_faces[face]
+        self.n_ip = self._vertex_field(prisms.normals)
+        self.U0_ip, self.U1_ip = self._point_growth(face, self.n_ip, self._vertex_field(self.target_normals))
+        G = self.U0_ip + Z[:, None, None] * self.U1_ip
         return np.broadcast_to(np.eye(3), G.shape).copy(), G
+
+    def _vertex_field(self, values: np.ndarray) -> np.ndarray:
+        """A per-vertex vector field (constant through the thickness), interpolated at the points."""
+        ngs = self.ngs
+        layered = np.tile(values, (self.box.layers + 1, 1))
+        return np.stack([self._interpolated(ngs.H1(self.mesh, order=1), layered[:, k]) for k in range(3)], axis=1)
+
+    def _point_growth(self, face, n_ref, n_tgt):
+        """``(U0, U1)`` at the points from both shells' Jacobians there (the mesh design's formula)."""
+        from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
+
+        F = self.box.faces
+        def jacobians(V, N, n):
+            p1, p2 = (V[F[:, 1]] - V[F[:, 0]])[face], (V[F[:, 2]] - V[F[:, 0]])[face]
+            n1, n2 = (N[F[:, 1]] - N[F[:, 0]])[face], (N[F[:, 2]] - N[F[:, 0]])[face]
+            return np.stack([p1, p2, n], axis=-1), np.stack([n1, n2, np.zeros_like(n1)], axis=-1)
+
+        X0, X1 = jacobians(self.box.vertices, self.box.normals, n_ref)
+        x0, x1 = jacobians(self.target_vertices, self.target_normals, n_tgt)
+        return stretch_of_metric(*metric_of_jacobians(X0, X1, x0, x1))
+
+    def _thick_fields(self, c: float) -> tuple[np.ndarray, np.ndarray]:
+        """The shell ``c`` times thicker, ``X_c = p + c Z n``, seen from the mesh ``y = p + Z n``:
+        ``gradX = dX_c/dy = J_c J^-1`` with ``J = [p,1 + Z n,1 | p,2 + Z n,2 | n]`` per point."""
+        prisms, f, Z, n = self.box, self.face_ip, self.Z_ip, self.n_ip
+        V, N, F = prisms.vertices, prisms.normals, prisms.faces
+        p1, p2 = (V[F[:, 1]] - V[F[:, 0]])[f], (V[F[:, 2]] - V[F[:, 0]])[f]
+        n1, n2 = (N[F[:, 1]] - N[F[:, 0]])[f], (N[F[:, 2]] - N[F[:, 0]])[f]
+        J = np.stack([p1 + Z[:, None] * n1, p2 + Z[:, None] * n2, n], axis=-1)
+        Jc = np.stack([p1 + c * Z[:, None] * n1, p2 + c * Z[:, None] * n2, c * n], axis=-1)
+        return Jc @ np.linalg.inv(J), self.U0_ip + c * Z[:, None, None] * self.U1_ip
+
+    def _at_points(self, points: np.ndarray) -> np.ndarray:
+        values = np.asarray(self.u(self.mesh(points[:, 0], points[:, 1], points[:, 2])), float)
+        return values.reshape(len(points), 3)
+
+    def rescale_state(self, c_new: float) -> None:
+        """:meth:`ShellModel.rescale_state` on the prisms: ``phi = X_c(y) + u(y)``,
+        ``X_c(y) = y + (c - 1) Z n``, the base point of ``y`` is ``y - Z n`` (a hair inside)."""
+        c_old = self.thickness_factor
+        y, Z, n = self.ip, self.Z_ip[:, None], self.n_ip
+        base = y - Z * n + 1e-9 * self.box.thickness * n
+        phi = y + (c_old - 1.0) * Z * n + self._at_points(y)
+        phi_0 = base + self._at_points(base)
+        phi_new = phi_0 + (c_new / c_old) * (phi - phi_0)
+        u_new = phi_new - (y + (c_new - 1.0) * Z * n)
+        self.set_thickness_factor(c_new)
+        self._set_displacement_at_ips(u_new)
 
     def _support_nodes(self, supports):
         return [(int(v), np.asarray(self.box.points[v], float)) for v in supports]
@@ -140,9 +194,12 @@ class PrismShellModel(ShellModel):
     def _support_info(self, supports) -> dict:
         return {"vertices": [int(v) for v in supports]}
 
-    def set_thickness_factor(self, c: float) -> None:
-        if float(c) != 1.0:
-            raise GrowshellError("a mesh case's prisms run at the real thickness (no thickness factor)")
+    def current_points(self, vec=None) -> np.ndarray:
+        """The deformed prism vertices ``X_c + u`` (``X_c``: the reference at the thickness factor)."""
+        prisms = self.box
+        Z = np.repeat(np.linspace(0.0, prisms.thickness, prisms.layers + 1), prisms.n_vertices)[:, None]
+        normals = np.tile(prisms.normals, (prisms.layers + 1, 1))
+        return prisms.points + (self.thickness_factor - 1.0) * Z * normals + self.vertex_displacements(vec)
 
     def vertex_displacements(self, vec=None) -> np.ndarray:
         """The displacement at every prism vertex ``(layers + 1) * nv, 3`` (vertex dofs of the H1 space)."""
