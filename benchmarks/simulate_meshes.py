@@ -36,6 +36,26 @@ def _files(name: str, n: int | None) -> dict[str, str]:
     return make(n)
 
 
+def smooth_error(name: str, n: int, sim) -> float | None:
+    """RMS distance of the grown base surface from the analytic target at the face centroids
+    (the examples sampled from formulas), relative to the bounding-box diagonal."""
+    import numpy as np
+
+    from growshell.mesh_examples import MELON_TARGET, SADDLE, parameter_mesh, sample
+
+    if name == "plate-saddle":
+        theta, faces = parameter_mesh(((-1.0, 1.0), (-1.0, 1.0)), (n, n))
+        formula = SADDLE
+    elif name == "sweet-melon-mesh":
+        theta, faces = parameter_mesh(((0.0, np.pi), (0.0, 4.0)), (n, n))
+        formula = MELON_TARGET
+    else:
+        return None
+    exact = sample(formula, theta[faces].mean(axis=1))
+    grown = sim.grown_at(np.arange(len(faces)), np.full((len(faces), 3), 1 / 3))
+    return float(np.sqrt(np.mean(np.sum((grown - exact) ** 2, axis=1))) / sim.shape_error.bbox_diagonal)
+
+
 def one(name: str, n: int | None, order: int, layers: int, path: str) -> dict:
     import growshell as gs
 
@@ -48,11 +68,12 @@ def one(name: str, n: int | None, order: int, layers: int, path: str) -> dict:
         t1 = time.perf_counter()
         sim = gs.simulate(design, order=order, layers=layers, path=path)
         t2 = time.perf_counter()
+        between = smooth_error(name, n, sim) if n is not None else None
     s = sim.summary
     return {"case": name, "n": n, "faces": s["mesh"]["faces"], "layers": layers, "order": order,
             "dofs": s["mesh"]["dofs"], "steps": s["load_steps"], "newton_growth": s["newton_iterations"]["growth"],
             "newton_final": s["newton_iterations"]["final"], "rms": s["shape_error"]["rms"],
-            "max": s["shape_error"]["max"], "design_s": t1 - t0, "simulate_s": t2 - t1,
+            "max": s["shape_error"]["max"], "rms_centroids_vs_formula": between, "design_s": t1 - t0, "simulate_s": t2 - t1,
             "path_s": s["timings_s"].get("path"), "final_s": s["timings_s"].get("final"),
             "peak_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, "passed": s["passed"]}
 
@@ -80,11 +101,13 @@ def main() -> None:
         row = json.loads(done.stdout.strip().splitlines()[-1])
         rows.append(row)
         print(json.dumps(row), flush=True)
-    print("\n| case | faces | layers | order | dofs | load steps | Newton (path + final) | RMS | max | simulate (path, final) | peak memory |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("\n| case | faces | layers | order | dofs | load steps | Newton (path + final) | RMS | max | "
+          "RMS at centroids vs formula | simulate (path, final) | peak memory |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['case']} | {r['faces']} | {r['layers']} | {r['order']} | {r['dofs']} | {r['steps']} | "
               f"{r['newton_growth']} + {r['newton_final']} | {r['rms']:.2e} | {r['max']:.2e} | "
+              f"{'-' if r['rms_centroids_vs_formula'] is None else format(r['rms_centroids_vs_formula'], '.2e')} | "
               f"{r['simulate_s']:.0f} s ({r['path_s']:.0f}, {r['final_s']:.0f}) | {r['peak_MiB']:.0f} MiB |")
 
 

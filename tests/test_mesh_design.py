@@ -308,3 +308,18 @@ def test_design_outputs_contract(tmp_path):
     assert summary["scheme"] == "mesh" and summary["faces"] == nf and summary["passed"]
     back = gs.read_design(out)
     assert np.array_equal(back.G0_faces, design.G0_faces) and back.reference.n_faces == nf
+
+
+def test_output_never_replaces_the_mesh_files(tmp_path):
+    _, faces, plate, saddle = _grid(5)
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    (meshes / "plate.obj").write_text(obj_text(plate, faces))
+    (meshes / "saddle.obj").write_text(obj_text(saddle, faces))
+    cases = tmp_path / "cases"
+    cases.mkdir()
+    (cases / "c.toml").write_text('name = "c"\n[reference]\nmesh = "../meshes/plate.obj"\n[target]\n'
+                                  'mesh = "../meshes/saddle.obj"\n[shell]\nthickness = 0.02\n')
+    assert main(["design", str(cases / "c.toml"), "--out", str(meshes), "--force", "--no-figures"]) == 2
+    assert sorted(p.name for p in meshes.iterdir()) == ["plate.obj", "saddle.obj"]
+    assert main(["design", str(cases / "c.toml"), "--out", str(tmp_path / "out"), "--no-figures"]) == 0

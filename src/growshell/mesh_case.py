@@ -92,10 +92,14 @@ class MeshCase:
     simulation: SimulationSettings | None = None
     base: str = "."
     text: str = field(default="", compare=False, repr=False)
-    growth_path = None
 
     def path(self, name: str) -> Path:
         return Path(self.base) / name
+
+    def input_files(self) -> list[Path]:
+        """The files the case reads (never to be replaced by an output directory)."""
+        names = [self.target_mesh, self.reference_mesh, self.theta]
+        return [self.path(n) for n in names if n is not None]
 
     def shown(self, name: str) -> str:
         """A file of the case as messages name it."""

@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from growshell.expressions import THETA, parse_formula
 from growshell.geometry.surface import position_function
-from growshell.expressions import parse_formula, THETA
+from growshell.io.mesh_files import obj_text
 
 __all__ = ["MESH_EXAMPLES", "grid_triangles", "parameter_mesh", "mesh_example_files", "obj_text"]
 
@@ -45,19 +46,6 @@ def sample(position, theta: np.ndarray) -> np.ndarray:
     """The formula ``position`` (three strings in theta1, theta2) at the points ``theta``."""
     exprs = tuple(parse_formula(c, f"position[{i}]", THETA, "<example>") for i, c in enumerate(position))
     return np.asarray(position_function(exprs)(theta[:, 0], theta[:, 1]), float).reshape(-1, 3)
-
-
-def obj_text(vertices, faces, uv=None, header: str = "") -> str:
-    """The text of an OBJ file (``uv``: per-vertex texture coordinates with the vertex indices)."""
-    lines = [f"# {line}" for line in header.splitlines()]
-    lines += [f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in np.asarray(vertices, float)]
-    F = np.asarray(faces, np.int64) + 1
-    if uv is not None:
-        lines += [f"vt {u:.17g} {v:.17g}" for u, v in np.asarray(uv, float)]
-        lines += [f"f {a}/{a} {b}/{b} {c}/{c}" for a, b, c in F]
-    else:
-        lines += [f"f {a} {b} {c}" for a, b, c in F]
-    return "\n".join(lines) + "\n"
 
 
 SADDLE = ("theta1", "theta2", "(theta1**2 - theta2**2)/4")

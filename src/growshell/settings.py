@@ -142,6 +142,8 @@ class SimulationSettings:
     shape_tolerance : float
         The verdict: a simulation passes when its RMS shape error (relative to the
         bounding-box diagonal) is at most this and its final solve converged.
+    layers : int
+        Mesh cases: prism layers through the thickness (formula cases: ``elements[2]``).
     given : frozenset of str
         The keys a case file (or :func:`settings_from_case`) set explicitly; not compared.
     """

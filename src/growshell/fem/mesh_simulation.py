@@ -55,6 +55,9 @@ class MeshSimulation:
     rotation, translation : the best rigid motion ``R x + t`` applied to the grown points
     stages : list of (s, grown prism points) without the rigid motion
     design : MeshDesign
+    model : PrismShellModel or None
+        The final model (its state in ``model.gfu``), e.g. to evaluate the grown shell between
+        the vertices (:meth:`grown_at`).
     """
 
     summary: dict
@@ -67,6 +70,7 @@ class MeshSimulation:
     translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
     stages: list = field(default_factory=list, repr=False)
     design: object = field(default=None, repr=False)
+    model: object = field(default=None, repr=False, compare=False)
 
     @property
     def passed(self) -> bool:
@@ -76,13 +80,26 @@ class MeshSimulation:
     def rms_error(self) -> float:
         return self.shape_error.rms
 
+    def grown_at(self, faces, barycentric) -> np.ndarray:
+        """The grown base surface (best rigid motion applied) at barycentric points of faces."""
+        ref = self.design.reference
+        w = np.asarray(barycentric, float)
+        F = ref.faces[np.asarray(faces)]
+        p = np.einsum("ik,ikj->ij", w, ref.vertices[F])
+        n = np.einsum("ik,ikj->ij", w, ref.normals[F])
+        points = p + 1e-9 * self.design.case.thickness * n   # a hair inside the prism
+        u = np.asarray(self.model.u(self.model.mesh(points[:, 0], points[:, 1], points[:, 2])), float).reshape(-1, 3)
+        return (p + u) @ self.rotation.T + self.translation
+
     def save(self, directory, *, force: bool = False, protect=()) -> Path:
         """Write every output (:func:`growshell.fem.mesh_outputs.write_mesh_outputs`), atomically."""
         from growshell.fem.mesh_outputs import write_mesh_outputs
         from growshell.io import atomic_output_dir
 
         directory = Path(directory)
-        with atomic_output_dir(directory, command="simulate", force=force, protect=protect) as tmp:
+        case = self.design.case
+        inputs = [p for p in (case.source, *case.input_files()) if Path(p).exists()]
+        with atomic_output_dir(directory, command="simulate", force=force, protect=[*inputs, *protect]) as tmp:
             write_mesh_outputs(self, tmp)
         return directory
 
@@ -207,7 +224,7 @@ def simulate_mesh(design, settings, progress=None) -> MeshSimulation:
     log.info("%s: shape error RMS %.2e, max %.2e of the bounding-box diagonal", design.case.name, err.rms, err.max)
     return MeshSimulation(summary=summary, base_positions=moved, target_positions=design.target.vertices,
                           distance=dist, shape_error=err, grown_points=grown @ R.T + t, rotation=R, translation=t,
-                          stages=stages, design=design)
+                          stages=stages, design=design, model=model)
 
 
 def _final_solve(model, design, prisms, supports, settings, final, scales, glog, progress, timings):

@@ -121,7 +121,8 @@ class MeshDesign:
         from growshell.io import atomic_output_dir
         from growshell.io.mesh_design_output import write_mesh_design
 
-        protect = [*([self.case.source] if os.path.exists(self.case.source) else []), *protect]
+        inputs = [self.case.source, *self.case.input_files()]
+        protect = [*(p for p in inputs if os.path.exists(p)), *protect]
         with atomic_output_dir(directory, command="design", force=force, protect=protect) as tmp:
             write_mesh_design(self, tmp, figures=figures)
         return Path(directory)

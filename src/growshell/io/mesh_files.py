@@ -21,7 +21,7 @@ import numpy as np
 
 from growshell.geometry.triangle_mesh import MeshError
 
-__all__ = ["MeshFile", "read_mesh_file", "write_obj", "MESH_SUFFIXES", "MAX_MESH_BYTES", "MAX_FACES"]
+__all__ = ["MeshFile", "read_mesh_file", "obj_text", "MESH_SUFFIXES", "MAX_MESH_BYTES", "MAX_FACES"]
 
 log = logging.getLogger(__name__)
 
@@ -159,18 +159,15 @@ def read_mesh_file(path: str | os.PathLike, shown: str | None = None) -> MeshFil
     return data
 
 
-def write_obj(path: str | os.PathLike, vertices, faces, uv=None, header: str = "") -> Path:
-    """Write an OBJ file (``uv``: per-vertex texture coordinates, written as ``vt`` with the
-    same indices as the vertices).  Overwrites ``path``: callers check it is theirs."""
-    path = Path(path)
-    V = np.asarray(vertices, float)
-    F = np.asarray(faces, np.int64) + 1
+def obj_text(vertices, faces, uv=None, header: str = "") -> str:
+    """The text of an OBJ file (``uv``: per-vertex texture coordinates, written as ``vt`` with the
+    vertex indices); numbers with 17 significant digits (exact round trip)."""
     lines = [f"# {line}" for line in header.splitlines()]
-    lines += [f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in V]
+    lines += [f"v {x:.17g} {y:.17g} {z:.17g}" for x, y, z in np.asarray(vertices, float)]
+    F = np.asarray(faces, np.int64) + 1
     if uv is not None:
         lines += [f"vt {u:.17g} {v:.17g}" for u, v in np.asarray(uv, float)]
         lines += [f"f {a}/{a} {b}/{b} {c}/{c}" for a, b, c in F]
     else:
         lines += [f"f {a} {b} {c}" for a, b, c in F]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return path
+    return "\n".join(lines) + "\n"
