@@ -42,8 +42,17 @@ def test_load_example_is_the_bundled_case_file(tmp_path):
 
 
 def test_unknown_example_names_the_choices():
-    with pytest.raises(GrowshellError, match=r"unknown example 'banana' \(available: apple, cereus"):
+    with pytest.raises(GrowshellError, match=r"unknown example 'banana' \(available: apple, bumpy-plate, cereus"):
         gs.load_example("banana")
+
+
+def test_mesh_example_is_written_and_loaded(tmp_path):
+    case = gs.load_example("plate-saddle", tmp_path)
+    assert isinstance(case, gs.MeshCase) and case.reference_kind == "mesh"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "plate-saddle-reference.obj", "plate-saddle-target.obj", "plate-saddle.toml"]
+    reference, target = case.meshes()
+    assert reference.n_faces == target.n_faces == 2 * 63 ** 2
 
 
 def test_design_takes_a_case_or_its_path(tmp_path):

@@ -90,10 +90,14 @@ def test_abaqus_tables_in_reference_frame(melon_run):
 def test_examples_list_and_write(tmp_path, capsys):
     status, out, _ = run_cli(capsys, "examples")
     assert status == 0
-    assert {line.split()[0] for line in out.splitlines()} == set(bundled_examples())
-    assert len(bundled_examples()) == 7
+    from growshell.mesh_examples import MESH_EXAMPLES
+
+    assert {line.split()[0] for line in out.splitlines()} == set(bundled_examples()) | set(MESH_EXAMPLES)
+    assert len(bundled_examples()) == 7 and len(MESH_EXAMPLES) == 4
     status, out, _ = run_cli(capsys, "examples", "--all", "--out", str(tmp_path))
-    assert status == 0 and len(list(tmp_path.glob("*.toml"))) == 7
+    assert status == 0 and len(list(tmp_path.glob("*.toml"))) == 11 and len(out.splitlines()) == 11
+    # a mesh example brings its meshes (the formula reference of the melon needs none)
+    assert len(list(tmp_path.glob("*.obj"))) == 6
     (tmp_path / "sweet-melon.toml").write_text("# edited\n")
     status, _, err = run_cli(capsys, "examples", "sweet-melon", "--out", str(tmp_path))
     assert status == 2 and "sweet-melon.toml exists and differs from the bundled example" in err
