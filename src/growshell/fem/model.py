@@ -466,12 +466,16 @@ class ShellModel:
         self.a.Apply(x, g)
         return g
 
+    _hess_values = None     # the unshifted Hessian values, once a shift overwrote them
+    _matrix_shift = 0.0     # the shift the matrix's values hold now
+
     def assemble_hessian(self, x) -> None:
         """Assemble (and condense) the Hessian of the energy at ``x``."""
         self.a.AssembleLinearization(x)
         self.counters["hessian"] += 1
-        self._hess_values = self.a.mat.AsVector().FV().NumPy().copy()
-        if self._hess_values.shape != self._mass_c_values.shape:
+        # the matrix holds the unshifted Hessian; a copy is kept only once a shift is applied
+        self._hess_values, self._matrix_shift = None, 0.0
+        if self.a.mat.AsVector().FV().NumPy().shape != self._mass_c_values.shape:
             raise RuntimeError("Hessian and mass matrix have different sparsity patterns")
 
     def solve(self, g, shift: float):
@@ -481,10 +485,15 @@ class ShellModel:
         ``(None, nan)`` when the factorisation fails.
         """
         ngs = self.ngs
-        vals = self.a.mat.AsVector().FV().NumPy()
-        vals[:] = self._hess_values
-        if shift:
-            vals += shift * self._mass_c_values
+        shift = float(shift)
+        if shift != self._matrix_shift:
+            vals = self.a.mat.AsVector().FV().NumPy()
+            if self._hess_values is None:
+                self._hess_values = vals.copy()
+            vals[:] = self._hess_values
+            if shift:
+                vals += shift * self._mass_c_values
+            self._matrix_shift = shift
         self.counters["factor"] += 1
         try:
             inv = getattr(self, "_factor", None)
