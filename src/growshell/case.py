@@ -110,6 +110,11 @@ class Case:
     growth_path : tuple of 3 sympy.Expr or None
         The targets ``x_s(theta1, theta2)`` of a growth history in THETA1, THETA2 and
         :data:`growshell.expressions.S` (checked by :mod:`growshell.growth.history`).
+    thickness_order : str
+        ``[design] thickness_order``: ``"first"`` (the paper's, default) or ``"exact"``
+        (:mod:`growshell.growth.exact_thickness`).
+    z_samples : int
+        ``[design] z_samples``: values of Z in ``growth_z.csv`` (``0 .. 2h``, at least 3).
     text : str
         The TOML source the case was parsed from (set by :func:`parse_case`; saved as
         ``case.toml`` beside a design, so that ``Design.read`` gets the case back).  Not
@@ -125,14 +130,17 @@ class Case:
     change_of_variables: ChangeOfVariables | None = None
     simulation: SimulationSettings | None = None
     growth_path: tuple[sympy.Expr, sympy.Expr, sympy.Expr] | None = None
+    thickness_order: str = "first"
+    z_samples: int = 3
     text: str = field(default="", compare=False, repr=False)
 
 
 _TABLES = {"domain": ("theta1", "theta2"), "reference": ("position",),
            "target": ("position",), "shell": ("thickness",),
            "change_of_variables": ("eta1", "eta2"), "growth_path": ("position",),
-           "simulation": CASE_KEYS}
-_OPTIONAL = ("change_of_variables", "growth_path", "simulation")
+           "design": ("thickness_order", "z_samples"), "simulation": CASE_KEYS}
+_OPTIONAL = ("change_of_variables", "growth_path", "design", "simulation")
+_PARTIAL = ("simulation", "design")   # tables whose keys are all optional
 
 
 def _show(value: Any) -> str:
@@ -168,7 +176,7 @@ class _Reader:
         for key in table:
             if key not in allowed:
                 self.fail(f"unknown key {key!r} in [{name}] (allowed: {', '.join(allowed)})")
-        if name != "simulation":
+        if name not in _PARTIAL:
             for key in allowed:
                 if key not in table:
                     self.fail(f"missing key {key!r} in [{name}]")
@@ -255,8 +263,24 @@ class _Reader:
         if sim is not None and "layers" in sim.given:
             self.fail("simulation.layers: only for mesh cases (a formula case has elements = [n1, n2, layers])")
         history, sim = self.growth_path(self.table(doc, "growth_path"), sim)
+        order, z_samples = self.design_options(self.table(doc, "design"))
         return Case(name, self.source, Domain(t1, t2, t1x, t2x), reference, target, thickness,
-                    change_of_variables=cov, simulation=sim, growth_path=history)
+                    change_of_variables=cov, simulation=sim, growth_path=history, thickness_order=order,
+                    z_samples=z_samples)
+
+    def design_options(self, table: dict | None) -> tuple[str, int]:
+        """``[design] thickness_order`` (``"first"``/``"exact"``) and ``z_samples`` (an int >= 3)."""
+        from growshell.growth.exact_thickness import THICKNESS_ORDERS
+
+        table = table or {}
+        order = table.get("thickness_order", "first")
+        if order not in THICKNESS_ORDERS:
+            self.fail(f"design.thickness_order: expected one of {', '.join(map(repr, THICKNESS_ORDERS))}, "
+                      f"found {_show(order)}")
+        z = table.get("z_samples", 3)
+        if isinstance(z, bool) or not isinstance(z, int) or not 3 <= z <= 1001:
+            self.fail(f"design.z_samples: expected an integer in 3..1001, found {_show(z)}")
+        return order, z
 
 
 def parse_case(text: str, source: str = "<string>", base: str | None = None):

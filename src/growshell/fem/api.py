@@ -49,18 +49,38 @@ def problem_from_design(case, design, prefer_symbolic: bool = True, history=None
     (:func:`growshell.growth.history.history_of`)."""
     dom = case.domain
     sym = None
-    if prefer_symbolic:
+    exact = _exact_growth(case, design)
+    if exact is not None and exact.tensor is not None and prefer_symbolic:
+        sym, exact = exact.tensor, None      # compiled like any symbolic design
+    elif exact is not None:
+        exact = exact.G
+    if prefer_symbolic and sym is None and exact is None:
         g0 = getattr(design, "G0_symbolic", None)
         g1 = getattr(design, "G1_symbolic", None)
         if g0 is not None and g1 is not None:
             sym = sympy.Matrix(g0) + Z * sympy.Matrix(g1)
     table = None
-    if sym is None:
+    if sym is None and exact is None:
         table = (np.asarray(design.theta1), np.asarray(design.theta2), np.asarray(design.G0), np.asarray(design.G1))
     return GrowthProblem(reference=case.reference, target=case.target,
                          domain=(tuple(dom.theta1), tuple(dom.theta2)), thickness=case.thickness,
                          growth_symbolic=sym, growth_table=table, name=getattr(case, "name", "shell"),
-                         history=history)
+                         history=history, growth_exact=exact)
+
+
+def _exact_growth(case, design):
+    """The exact-in-thickness growth of ``design`` (``[design] thickness_order = "exact"``): its
+    own, or for a design read back from its files the numeric root from the case's surfaces."""
+    if getattr(case, "thickness_order", "first") != "exact":
+        return None
+    exact = getattr(design, "exact", None)
+    if exact is None:
+        from growshell.geometry import ParametricSurface
+        from growshell.growth.exact_thickness import ExactGrowth, exact_stretch_function
+
+        exact = ExactGrowth("numeric", exact_stretch_function(ParametricSurface(case.reference),
+                                                               ParametricSurface(case.target)))
+    return exact
 
 
 def _new_run(problem: GrowthProblem, settings: SimulationSettings, the_plan, progress, restart=None):

@@ -1,4 +1,5 @@
-"""The growth tensor field G(theta1, theta2, Z): symbolic (compiled) or tabulated (splines)."""
+"""The growth tensor field G(theta1, theta2, Z): symbolic (compiled), tabulated (splines), or a
+numeric function (the exact-in-thickness root of :mod:`growshell.growth.exact_thickness`)."""
 
 from __future__ import annotations
 
@@ -13,12 +14,15 @@ __all__ = ["GrowthField"]
 class GrowthField:
     """``G`` as a numpy function and, for symbolic designs, as an NGSolve coefficient function."""
 
-    def __init__(self, symbolic=None, table=None):
-        if symbolic is None and table is None:
-            raise ValueError("a growth field needs a symbolic tensor or a table")
+    def __init__(self, symbolic=None, table=None, numeric=None):
+        if symbolic is None and table is None and numeric is None:
+            raise ValueError("a growth field needs a symbolic tensor, a table or a function")
         self.symbolic = None if symbolic is None else sympy.Matrix(symbolic)  # symbols: GrowthProblem
         self.table = table
-        if self.symbolic is not None:
+        if numeric is not None:   # (theta1, theta2, Z) -> (..., 3, 3), e.g. the exact-in-thickness root
+            self._numeric = numeric
+            self.kind = "exact"
+        elif self.symbolic is not None:
             self._numeric = lambdify_matrix(self.symbolic)
             self.kind = "symbolic"
         else:
@@ -27,6 +31,8 @@ class GrowthField:
 
     @classmethod
     def from_problem(cls, problem) -> "GrowthField":
+        if problem.growth_exact is not None:
+            return cls(numeric=problem.growth_exact)
         if problem.growth_symbolic is not None:
             return cls(symbolic=problem.growth_symbolic)
         return cls(table=problem.growth_table)

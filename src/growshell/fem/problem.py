@@ -43,6 +43,9 @@ class GrowthProblem:
         Used in messages and figure titles.
     history : growshell.growth.history.GrowthHistory or None
         The growth history of the paths ``"designed"`` and ``"blend"``.
+    growth_exact : callable or None
+        ``(theta1, theta2, Z) -> (..., 3, 3)``, the growth at every Z (``[design]
+        thickness_order = "exact"``); used instead of the others when given.
     """
 
     reference: tuple
@@ -53,6 +56,7 @@ class GrowthProblem:
     growth_table: tuple | None = None
     name: str = "shell"
     history: Any = None
+    growth_exact: Any = None
 
     def __post_init__(self):
         if len(self.reference) != 3 or len(self.target) != 3:
@@ -72,8 +76,8 @@ class GrowthProblem:
         if not (h > 0 and math.isfinite(h)):
             raise GrowshellError(f"thickness must be positive, got {self.thickness!r}")
         object.__setattr__(self, "thickness", h)
-        if self.growth_symbolic is None and self.growth_table is None:
-            raise GrowshellError("a growth problem needs growth_symbolic or growth_table")
+        if self.growth_symbolic is None and self.growth_table is None and self.growth_exact is None:
+            raise GrowshellError("a growth problem needs growth_symbolic, growth_table or growth_exact")
         if self.growth_symbolic is not None:
             G = sympy.Matrix(self.growth_symbolic)
             if G.shape != (3, 3):

@@ -75,9 +75,18 @@ def _design(case: Case, grid: tuple[int, int]) -> Design:
     log.info("%s: surfaces valid; %s", case.name, "closed form Eq:GT1" if special and case.change_of_variables is None
              else "general case Eq:GT2 (change of variables to curvature-line coordinates)")
     if case.change_of_variables is not None or not special:
-        return design_general(case, grid, timings=timings, net_info=net_info, base=base)
-    with numeric_failures_as("target.position"):
-        return _design_special(case, base, timings, net_info)
+        result = design_general(case, grid, timings=timings, net_info=net_info, base=base)
+    else:
+        with numeric_failures_as("target.position"):
+            result = _design_special(case, base, timings, net_info)
+    if case.thickness_order == "exact":
+        from growshell.growth.exact_thickness import attach_exact
+
+        start = time.perf_counter()
+        with numeric_failures_as("design.thickness_order"):
+            result = attach_exact(result)
+        timings["exact_thickness"] = time.perf_counter() - start
+    return result
 
 
 def growth_history_offer(case: Case) -> dict:
@@ -133,7 +142,8 @@ def _design_special(case: Case, base: BaseSurfaces, timings: dict, net_info: dic
     }
     validity.record_warnings(case.name, result_checks,
                              validity.design_warnings(margins, base.theta1, base.theta2, base.poles, case.thickness,
-                                                      history=case.growth_path is not None))
+                                                      history=case.growth_path is not None,
+                                                      exact=case.thickness_order == "exact"))
     fields = {name: values[name] for name in ("lambda1_0", "lambda1_1", "lambda2_0", "lambda2_1")}
     validity.require_passed(result_checks)
     return Design(

@@ -373,7 +373,8 @@ def _design_general(case, base: BaseSurfaces, timings: dict, net_info: dict, res
     result_checks, metric_residual = _general_checks(case, base, parts, G0, G1, net_check, net_info, periodic)
     timings["checks"] = time.perf_counter() - start
     warnings = design_warnings(result_checks["validity"], base.theta1, base.theta2, base.poles, case.thickness,
-                               history=case.growth_path is not None)
+                               history=case.growth_path is not None,
+                                                      exact=case.thickness_order == "exact")
     record_warnings(case.name, result_checks, warnings + _excursion_warnings(coords, result_checks["validity"]))
     symbolic = None
     if coords.kind == "analytic":

@@ -118,6 +118,8 @@ class Design:
     G_exact : callable or None
         ``(theta1, theta2, Z) -> (..., 3, 3)``: ``Eq:GT2`` anywhere in Omega_r, all orders
         in Z (general case).
+    exact : growshell.growth.exact_thickness.ExactGrowth or None
+        With ``[design] thickness_order = "exact"``: the growth exact at every Z.
     """
 
     case: Case
@@ -137,6 +139,7 @@ class Design:
     change_of_variables: CoordinateChange | None = None
     symbolic_general: GeneralSymbolic | None = None
     G_exact: Callable | None = None
+    exact: object = None
 
     @property
     def grid(self) -> tuple[np.ndarray, np.ndarray]:

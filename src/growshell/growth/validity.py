@@ -112,10 +112,10 @@ def _pole_warnings(theta1, theta2, poles: np.ndarray) -> list[str]:
     return out
 
 
-def _thick_shell_warning(validity: dict, thickness: float) -> list[str]:
+def _thick_shell_warning(validity: dict, thickness: float, exact: bool = False) -> list[str]:
     surface = max(("reference", "target"), key=lambda name: validity[f"thickness_curvature_{name}"])
     worst = validity[f"thickness_curvature_{surface}"]
-    if worst <= TOL.thin_shell:
+    if worst <= TOL.thin_shell or exact:  # an exact-in-thickness design is stress-free at every Z
         return []
     return [f"shell.thickness: 2h max|kappa| = {worst:.3g} for the {surface} at "
             f"{validity[f'thickness_curvature_{surface}_at']} (2h = {thickness:g}, radius of curvature "
@@ -137,12 +137,13 @@ def _inside_out_warning(flipped: float | None) -> list[str]:
 
 
 def design_warnings(validity: dict, theta1, theta2, poles: np.ndarray, thickness: float,
-                    history: bool = False) -> list[str]:
+                    history: bool = False, exact: bool = False) -> list[str]:
     """Conditions worth a user's attention that do not invalidate the design.
 
     ``history``: the case designs its growth history (``[growth_path]``), which turns the shell
-    inside out where the target needs it: the inside-out fraction is then no warning."""
-    out = _pole_warnings(theta1, theta2, poles) + _thick_shell_warning(validity, thickness)
+    inside out where the target needs it: the inside-out fraction is then no warning.
+    ``exact``: ``[design] thickness_order = "exact"``; a thick shell is then no warning."""
+    out = _pole_warnings(theta1, theta2, poles) + _thick_shell_warning(validity, thickness, exact)
     if validity["min_thickness_factor_target"] <= 0:
         out.append("the target shell x + Z n_t folds over itself within Z <= 2h "
                    f"(min 1 - kappa_t Z = {validity['min_thickness_factor_target']:.3g}): "

@@ -71,6 +71,10 @@ def design_summary(design, files: list[str]) -> dict:
             functions[f"G1: {name}"] = _expression_entry(expr)
         functions["G1"] = {"text": general.G1_text, "variables": general.G1_variables}
     eta_map = design.change_of_variables
+    exact = getattr(design, "exact", None)
+    if exact is not None and exact.functions:
+        for name, expr in exact.functions.items():
+            functions[f"exact: {name}"] = _expression_entry(expr)
     return {
         "growshell_version": __version__,
         "python": platform.python_version(),
@@ -84,6 +88,8 @@ def design_summary(design, files: list[str]) -> dict:
         "domain": {"theta1": [float(v) for v in case.domain.theta1],
                    "theta2": [float(v) for v in case.domain.theta2]},
         "thickness": float(case.thickness),
+        "thickness_order": case.thickness_order,
+        "exact_growth": None if exact is None else exact.kind,
         "reference": [sympy.sstr(c) for c in case.reference],
         "target": [sympy.sstr(c) for c in case.target],
         "growth_functions": functions,
@@ -177,6 +183,9 @@ def case_toml(case) -> str:
         lines += [f"{k} = {_toml_value(getattr(case.change_of_variables, k))}" for k in ("eta1", "eta2")]
     if case.growth_path is not None:
         lines += ["", "[growth_path]", f"position = {_toml_value(case.growth_path)}"]
+    if case.thickness_order != "first" or case.z_samples != 3:
+        lines += ["", "[design]", f"thickness_order = {_toml_value(case.thickness_order)}",
+                  f"z_samples = {case.z_samples}"]
     if case.simulation is not None and (case.simulation.given or case.growth_path is None):
         lines += ["", "[simulation]"]
         lines += [f"{key} = {_toml_value(getattr(case.simulation, key))}" for key in CASE_KEYS
@@ -216,6 +225,29 @@ def case_text(case) -> str:
     return mesh_case_toml(case) if isinstance(case, MeshCase) else case_toml(case)
 
 
+#: columns of ``growth_z.csv`` (a contract)
+GROWTH_Z_COLUMNS = ("theta1", "theta2", "Z") + tuple(f"G_{a}{b}" for a in "xyz" for b in "xyz")
+
+
+def write_growth_z(design, path: Path) -> str:
+    """``growth_z.csv``: the exact growth at each grid point (theta1 slowest) and each Z of
+    ``z_values`` (0, h and 2h among them), Z fastest; returns the file name."""
+    from growshell.growth.exact_thickness import z_values
+
+    case = design.case
+    Zs = np.unique(np.concatenate([z_values(case.thickness, case.z_samples), [case.thickness / 2]]))
+    T1, T2 = design.grid
+    n = T1.size
+    blocks = []
+    for Zv in Zs:
+        G = design.exact.G(T1, T2, np.full(T1.shape, Zv)).reshape(n, 9)
+        blocks.append(np.column_stack([T1.ravel(), T2.ravel(), np.full(n, Zv), G]))
+    table = np.stack(blocks, axis=1).reshape(-1, 12)
+    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+        np.savetxt(fh, table, fmt="%.17g", delimiter=",", header=",".join(GROWTH_Z_COLUMNS), comments="")
+    return path.name
+
+
 def write_design(design, directory: Path, figures: bool = True) -> dict:
     """Write all design outputs into ``directory`` (which must exist); return the summary."""
     directory = Path(directory)
@@ -233,6 +265,8 @@ def write_design(design, directory: Path, figures: bool = True) -> dict:
     for path in write_grid_tables(abaqus, design.theta1, design.theta2, tables,
                                   frame_name="reference orthonormal frame {ghat1, ghat2, n}"):
         files.append(str(Path(path).relative_to(directory)))
+    if getattr(design, "exact", None) is not None:
+        files.append(write_growth_z(design, directory / "growth_z.csv"))
     if figures:
         log.info("writing figures")
         with np.errstate(all="ignore"):  # NaN at poles is masked in the figures
