@@ -65,7 +65,8 @@ def problem_from_design(case, design, prefer_symbolic: bool = True, history=None
     return GrowthProblem(reference=case.reference, target=case.target,
                          domain=(tuple(dom.theta1), tuple(dom.theta2)), thickness=case.thickness,
                          growth_symbolic=sym, growth_table=table, name=getattr(case, "name", "shell"),
-                         history=history, growth_exact=exact)
+                         history=history, growth_exact=exact,
+                         thickness_order=getattr(case, "thickness_order", "first"))
 
 
 def _exact_growth(case, design):

@@ -46,6 +46,8 @@ class GrowthProblem:
     growth_exact : callable or None
         ``(theta1, theta2, Z) -> (..., 3, 3)``, the growth at every Z (``[design]
         thickness_order = "exact"``); used instead of the others when given.
+    thickness_order : str
+        ``"first"`` or ``"exact"`` (recorded in ``simulation.json``).
     """
 
     reference: tuple
@@ -57,6 +59,7 @@ class GrowthProblem:
     name: str = "shell"
     history: Any = None
     growth_exact: Any = None
+    thickness_order: str = "first"
 
     def __post_init__(self):
         if len(self.reference) != 3 or len(self.target) != 3:

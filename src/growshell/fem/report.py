@@ -201,7 +201,7 @@ def postprocess(run) -> Simulation:
                  "path_order": run.plan.growth.order, "growth_path_elements": list(run.plan.growth.elements),
                  "path_dofs": int(run.start_model.fes.ndof)},
         "material": _material(run),
-        "growth": {"kind": run.growth.kind, "load": run.plan.load,
+        "growth": {"kind": run.growth.kind, "load": run.plan.load, "thickness_order": run.problem.thickness_order,
                    "ramp": "the design of each x_s of the growth history" if history else ramp_text(run.plan.load)},
         "thickness": run.problem.thickness,
         "supports": model.support_info,
