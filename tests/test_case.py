@@ -107,7 +107,7 @@ def test_case_is_frozen_and_hashable():
     assert {case: 1}[case] == 1
     assert [f.name for f in dataclasses.fields(Case)] == [
         "name", "source", "domain", "reference", "target", "thickness",
-        "change_of_variables", "simulation", "growth_path", "text"]
+        "change_of_variables", "simulation", "growth_path", "thickness_order", "z_samples", "text"]
 
 
 def test_constant_formulas_and_numbers():
@@ -171,7 +171,8 @@ BAD = {
     "name-number": (sub('"sweet-melon"', '3'), "name: expected", "found 3"),
     "unknown-top-key": (sub("[domain]", "colour = 3\n[domain]"), "unknown top-level key 'colour'"),
     "unknown-table": (GOOD + "[extra]\na = 1\n", "unknown top-level table [extra] (allowed: name, "
-                      "[domain], [reference], [target], [shell], [change_of_variables], [growth_path], [simulation])"),
+                      "[domain], [reference], [target], [shell], [change_of_variables], [growth_path], [design], "
+                      "[simulation])"),
     "material-reserved": (GOOD + "[material]\nmodel = 1\n", "[material] is reserved"),
     "unknown-key": (sub("thickness = 0.02", "thickness = 0.02\nfoo = 1"),
                     "case.toml: unknown key 'foo' in [shell] (allowed: thickness)"),
