@@ -55,7 +55,8 @@ def load_example(name: str, directory: str | os.PathLike | None = None) -> Case:
     """One of the bundled cases (``growshell examples`` lists them), e.g. ``"sweet-melon"``.
 
     A mesh example's files are written into ``directory`` (default: a new temporary
-    directory) and its case read from there.
+    directory) and its case read from there; a different file of the same name there is an
+    error, never replaced.
     """
     from growshell.case import parse_case
     from growshell.mesh_examples import MESH_EXAMPLES, mesh_example_files
@@ -66,9 +67,14 @@ def load_example(name: str, directory: str | os.PathLike | None = None) -> Case:
         from pathlib import Path
 
         folder = Path(directory) if directory is not None else Path(tempfile.mkdtemp(prefix=f"growshell-{name}-"))
+        from growshell.io.atomic import check_new_file, write_new_file
+
         folder.mkdir(parents=True, exist_ok=True)
-        for file_name, text in mesh_example_files(name).items():
-            (folder / file_name).write_text(text, encoding="utf-8")
+        files = {folder / file_name: text for file_name, text in mesh_example_files(name).items()}
+        for path, text in files.items():
+            check_new_file(path, text, what="the bundled example")
+        for path, text in files.items():
+            write_new_file(path, text)
         return load_case(folder / f"{name}.toml")
     if name not in examples:
         raise GrowshellError(f"unknown example {name!r} (available: {', '.join(example_names())})")
