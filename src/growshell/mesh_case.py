@@ -43,7 +43,7 @@ __all__ = ["MeshCase", "is_mesh_case", "REFERENCE_KINDS"]
 REFERENCE_KINDS = ("mesh", "flatten", "position")
 _REFERENCE_KEYS = ("mesh", "flatten", "scale", "position")
 _TARGET_KEYS = ("mesh", "theta")
-_TABLES = ("reference", "target", "shell", "simulation")
+_TABLES = ("reference", "target", "shell", "design", "simulation")
 
 
 def is_mesh_case(doc: dict) -> bool:
@@ -73,6 +73,10 @@ class MeshCase:
         A CSV of (theta1, theta2) per target vertex for a formula reference (None: the OBJ's vt).
     thickness : float
     simulation : SimulationSettings or None
+    thickness_order : str
+        ``[design] thickness_order``: ``"first"`` or ``"exact"`` (the FE's growth
+        ``sqrt(C(Z))`` at each integration point; checked at the ``z_samples``).
+    z_samples : int
     base : str
         The directory paths are relative to (the case file's).
     text : str
@@ -90,6 +94,8 @@ class MeshCase:
     reference: tuple | None = None
     theta: str | None = None
     simulation: SimulationSettings | None = None
+    thickness_order: str = "first"
+    z_samples: int = 3
     base: str = "."
     text: str = field(default="", compare=False, repr=False)
 
@@ -278,8 +284,17 @@ class _MeshReader:
                 self.reader.fail(f"simulation.path: {sim['path']!r} is not available for a mesh case "
                                  "(\"compressible-start\", \"direct\" or \"from-target\")")
             sim = self.reader.simulation(sim)
+        design = doc.get("design")
+        if design is not None and not isinstance(design, dict):
+            self.reader.fail("design: expected a table [design]")
+        if design is not None:
+            for key in design:
+                if key not in ("thickness_order", "z_samples"):
+                    self.reader.fail(f"unknown key {key!r} in [design] (allowed: thickness_order, z_samples)")
+        order, z_samples = self.reader.design_options(design)
         return MeshCase(name=name, source=self.reader.source, target_mesh=self.file(target["mesh"], "target.mesh"),
-                        thickness=thickness, theta=theta, simulation=sim, base=self.base, **ref)
+                        thickness=thickness, theta=theta, simulation=sim, base=self.base, thickness_order=order,
+                        z_samples=z_samples, **ref)
 
 
 def parse_mesh_case(doc: dict, reader, base: str) -> MeshCase:

@@ -54,3 +54,14 @@ def test_two_layers_from_the_target_and_a_saved_design(tmp_path):
     assert summary["mesh"]["layers"] == 2 and summary["mesh"]["prisms"] == 2 * 72
     assert summary["path_used"] == "from-target" and summary["load_steps"] == 0
     assert summary["shape_error"]["rms"] < 1e-5 and summary["passed"]
+
+
+def test_exact_thickness_reaches_the_discrete_target_to_round_off(tmp_path):
+    """With G = sqrt(C(Z)) at every integration point the target prisms are a stress-free
+    state of the growth: the grown base vertices are the target's to round-off."""
+    case, _ = _case(tmp_path, simulation='order = 2\npath = "from-target"')
+    case.write_text(case.read_text() + '\n[design]\nthickness_order = "exact"\n')
+    assert main(["simulate", str(case), "--out", str(tmp_path / "fem"), "--no-progress"]) == 0
+    summary = json.loads((tmp_path / "fem" / "simulation.json").read_text())
+    assert summary["thickness_order"] == "exact"
+    assert summary["shape_error"]["max"] < 1e-12 and summary["distortion"] < 1e-14

@@ -109,7 +109,8 @@ def _model(design, prisms, supports, order, formulation, settings, length, load)
 
     return PrismShellModel(prisms, design.target.vertices, design.target.normals, order, settings.shear_modulus,
                            supports=supports, formulation=formulation, pressure_order=settings.pressure_order,
-                           compile=settings.compile, length_scale=length, load=load)
+                           compile=settings.compile, length_scale=length, load=load,
+                           exact=design.case.thickness_order == "exact")
 
 
 def _shape_error(model, design, tolerance: float):
@@ -271,6 +272,7 @@ def _summary(design, settings, prisms, model, res, err, path, path_end, logs, ti
                  "layers": prisms.layers, "prisms": int(prisms.mesh.ne), "order": model.order,
                  "formulation": model.formulation, "dofs": int(model.fes.ndof),
                  "coupling_dofs": int(model.freedofs.NumSet())},
+        "thickness_order": case.thickness_order,
         "path_used": path, "path_end_shape_error": {"rms": path_end.rms, "max": path_end.max},
         "load_steps": logs["growth"].steps, "cutbacks": logs["growth"].cutbacks,
         "newton_iterations": {"growth": logs["growth"].newton, "thickness": logs["thickness"].newton,

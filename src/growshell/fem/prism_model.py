@@ -107,12 +107,16 @@ class PrismShellModel(ShellModel):
         :mod:`growshell.growth.mesh_design` at the point's own barycentric position (the vertex
         normals of both meshes interpolated there) and true Z.
     supports : three reference vertex numbers
+    exact : bool
+        ``G = sqrt(C(Z))`` exact at each point's Z (``[design] thickness_order = "exact"``)
+        instead of ``U0 + Z U1``.
     (the others as for :class:`ShellModel`)
     """
 
     def __init__(self, prisms: PrismMesh, target_vertices, target_normals, order: int, mu: float, *, supports,
                  formulation: str = "displacement", pressure_order=None, compile: str = "real",
-                 length_scale: float = 1.0, load: str = "linear"):
+                 length_scale: float = 1.0, load: str = "linear", exact: bool = False):
+        self.exact = bool(exact)
         self.target_vertices = np.asarray(target_vertices, float)
         self.target_normals = np.asarray(target_normals, float)
         super().__init__(prisms, None, None, order, mu, formulation=formulation, pressure_order=pressure_order,
@@ -136,9 +140,20 @@ class PrismShellModel(ShellModel):
         face = element % prisms.n_faces
         self.Z_ip, self.face_ip = Z, face
         self.n_ip = self._vertex_field(prisms.normals)
-        self.U0_ip, self.U1_ip = self._point_growth(face, self.n_ip, self._vertex_field(self.target_normals))
-        G = self.U0_ip + Z[:, None, None] * self.U1_ip
+        self._jac_ip = self._point_jacobians(face, self.n_ip, self._vertex_field(self.target_normals))
+        G = self._growth_at(Z)
         return np.broadcast_to(np.eye(3), G.shape).copy(), G
+
+    def _growth_at(self, Zp: np.ndarray) -> np.ndarray:
+        """The growth at the points' physical thickness coordinates ``Zp``."""
+        from growshell.growth.exact_thickness import _root, _shell_metric
+        from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
+
+        if self.exact:
+            return _root(_shell_metric(*self._jac_ip, Zp))
+        if not hasattr(self, "U0_ip"):
+            self.U0_ip, self.U1_ip = stretch_of_metric(*metric_of_jacobians(*self._jac_ip))
+        return self.U0_ip + Zp[:, None, None] * self.U1_ip
 
     def _vertex_field(self, values: np.ndarray) -> np.ndarray:
         """A per-vertex vector field (constant through the thickness), interpolated at the points."""
@@ -146,10 +161,8 @@ class PrismShellModel(ShellModel):
         layered = np.tile(values, (self.box.layers + 1, 1))
         return np.stack([self._interpolated(ngs.H1(self.mesh, order=1), layered[:, k]) for k in range(3)], axis=1)
 
-    def _point_growth(self, face, n_ref, n_tgt):
-        """``(U0, U1)`` at the points from both shells' Jacobians there (the mesh design's formula)."""
-        from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
-
+    def _point_jacobians(self, face, n_ref, n_tgt):
+        """``(X0, X1, x0, x1)``: both shells' Jacobians ``J0 + Z J1`` at the points (the mesh design's)."""
         F = self.box.faces
         def jacobians(V, N, n):
             p1, p2 = (V[F[:, 1]] - V[F[:, 0]])[face], (V[F[:, 2]] - V[F[:, 0]])[face]
@@ -158,7 +171,7 @@ class PrismShellModel(ShellModel):
 
         X0, X1 = jacobians(self.box.vertices, self.box.normals, n_ref)
         x0, x1 = jacobians(self.target_vertices, self.target_normals, n_tgt)
-        return stretch_of_metric(*metric_of_jacobians(X0, X1, x0, x1))
+        return X0, X1, x0, x1
 
     def _thick_fields(self, c: float) -> tuple[np.ndarray, np.ndarray]:
         """The shell ``c`` times thicker, ``X_c = p + c Z n``, seen from the mesh ``y = p + Z n``:
@@ -169,7 +182,7 @@ class PrismShellModel(ShellModel):
         n1, n2 = (N[F[:, 1]] - N[F[:, 0]])[f], (N[F[:, 2]] - N[F[:, 0]])[f]
         J = np.stack([p1 + Z[:, None] * n1, p2 + Z[:, None] * n2, n], axis=-1)
         Jc = np.stack([p1 + c * Z[:, None] * n1, p2 + c * Z[:, None] * n2, c * n], axis=-1)
-        return Jc @ np.linalg.inv(J), self.U0_ip + c * Z[:, None, None] * self.U1_ip
+        return Jc @ np.linalg.inv(J), self._growth_at(c * Z)
 
     def _at_points(self, points: np.ndarray) -> np.ndarray:
         values = np.asarray(self.u(self.mesh(points[:, 0], points[:, 1], points[:, 2])), float)

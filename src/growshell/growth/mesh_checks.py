@@ -20,7 +20,7 @@ import numpy as np
 from growshell.errors import GrowshellError, ShellTooThickError
 from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians
 
-__all__ = ["metric_identity", "curvature_consistency", "thin_shell_margin", "growth_positivity",
+__all__ = ["metric_identity", "exact_metric_identity", "curvature_consistency", "thin_shell_margin", "growth_positivity",
            "CORNERS", "METRIC_TOLERANCE"]
 
 #: barycentric coordinates of the three corners of a face
@@ -58,6 +58,20 @@ def metric_identity(reference: TriangleMesh, target: TriangleMesh, G0, G1, C0, C
             "order1_finite_difference": float(independent.max()), "remainder_2h_max": float(remainder.max()),
             "remainder_2h_median": float(np.median(remainder)), "worst_face": worst,
             "tolerance": METRIC_TOLERANCE, "passed": passed}
+
+
+def exact_metric_identity(reference: TriangleMesh, target: TriangleMesh, Zs) -> dict:
+    """Residual of ``G(Z)^T G(Z) = C(Z)`` per face with the exact ``G(Z) = sqrt(C(Z))`` at each Z."""
+    from growshell.growth.exact_thickness import _root
+
+    X0, X1 = face_jacobians(reference)
+    x0, x1 = face_jacobians(target)
+    out = {}
+    for Zv in Zs:
+        C = _shell_metric(X0, X1, x0, x1, Zv)
+        G = _root(C)
+        out[f"Z={Zv:.6g}"] = float(_rel(np.swapaxes(G, -1, -2) @ G, C).max())
+    return {**out, "tolerance": METRIC_TOLERANCE, "passed": bool(max(out.values()) < METRIC_TOLERANCE)}
 
 
 def _second_form(mesh: TriangleMesh):

@@ -146,13 +146,13 @@ def _growth_range(design_parts: dict, reference: TriangleMesh, case) -> dict:
     return out
 
 
-def _warnings(checks: dict) -> list[str]:
+def _warnings(checks: dict, exact: bool = False) -> list[str]:
     out = []
     curv = checks["curvature"]["target"]
     if curv["second_form_asymmetry_median"] > 0.2:
         out.append(f"the target's discrete curvature is inconsistent (median asymmetry of its second fundamental "
                    f"form {curv['second_form_asymmetry_median']:.2f}): a noisy or coarse mesh; G1 follows it")
-    if checks["metric"]["remainder_2h_max"] > 0.05:
+    if checks["metric"]["remainder_2h_max"] > 0.05 and not exact:
         out.append(f"the first-order design leaves {checks['metric']['remainder_2h_max']:.1%} of the metric at "
                    "Z = 2h (a thick shell for its curvature)")
     return out
@@ -180,7 +180,13 @@ def design_mesh(case) -> MeshDesign:
         "growth_range": _growth_range(parts, reference, case),
     }
     growth_positivity(parts["G0_vertices"], parts["G1_vertices"], case.thickness)
-    checks["warnings"] = _warnings(checks)
+    if case.thickness_order == "exact":
+        from growshell.growth.exact_thickness import z_values
+        from growshell.growth.mesh_checks import exact_metric_identity
+
+        Zs = sorted(set(z_values(case.thickness, case.z_samples)) | {case.thickness / 2})
+        checks["metric_exact"] = exact_metric_identity(reference, target, Zs)
+    checks["warnings"] = _warnings(checks, exact=case.thickness_order == "exact")
     for message in checks["warnings"]:
         log.warning("%s: %s", case.name, message)
     timings = {"read_meshes": t_read, "design": t_design, "checks": time.perf_counter() - t2}

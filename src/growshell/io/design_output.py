@@ -211,6 +211,9 @@ def mesh_case_toml(case) -> str:
     if case.theta is not None:
         lines.append(f"theta = {_toml_value(case.theta)}")
     lines += ["", "[shell]", f"thickness = {case.thickness!r}"]
+    if case.thickness_order != "first" or case.z_samples != 3:
+        lines += ["", "[design]", f"thickness_order = {_toml_value(case.thickness_order)}",
+                  f"z_samples = {case.z_samples}"]
     if case.simulation is not None and case.simulation.given:
         lines += ["", "[simulation]"]
         lines += [f"{key} = {_toml_value(getattr(case.simulation, key))}" for key in CASE_KEYS
