@@ -167,9 +167,7 @@ def simulate_mesh(design, settings, progress=None) -> MeshSimulation:
         prisms = prism_mesh(design.reference, design.case.thickness, settings.layers)
         supports = choose_mesh_supports(design.reference.vertices, design.target.vertices)
         path = settings.path
-        if path == "direct":
-            first = (settings.order, final_form, nu)
-        elif path == "from-target":
+        if path in ("direct", "from-target"):   # the requested law and order from the start
             first = (settings.order, final_form, nu)
         else:
             path, first = "compressible-start", (path_order, "displacement", settings.initial_poisson_ratio)

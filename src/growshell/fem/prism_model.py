@@ -146,11 +146,11 @@ class PrismShellModel(ShellModel):
 
     def _growth_at(self, Zp: np.ndarray) -> np.ndarray:
         """The growth at the points' physical thickness coordinates ``Zp``."""
-        from growshell.growth.exact_thickness import _root, _shell_metric
+        from growshell.growth.exact_thickness import _root, shell_metric
         from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
 
         if self.exact:
-            return _root(_shell_metric(*self._jac_ip, Zp))
+            return _root(shell_metric(*self._jac_ip, Zp))
         if not hasattr(self, "U0_ip"):
             self.U0_ip, self.U1_ip = stretch_of_metric(*metric_of_jacobians(*self._jac_ip))
         return self.U0_ip + Zp[:, None, None] * self.U1_ip

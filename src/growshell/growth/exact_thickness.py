@@ -35,7 +35,7 @@ from growshell.geometry import ParametricSurface
 from growshell.growth.metric_design import shell_jacobians
 
 __all__ = ["ExactGrowth", "exact_stretch_function", "exact_special_functions", "exact_special_tensor",
-           "metric_through_thickness", "THICKNESS_ORDERS"]
+           "metric_through_thickness", "shell_metric", "THICKNESS_ORDERS"]
 
 #: ``[design] thickness_order``: the paper's first order, or exact at every Z.
 THICKNESS_ORDERS = ("first", "exact")
@@ -63,7 +63,8 @@ class ExactGrowth:
     functions: dict | None = None
 
 
-def _shell_metric(X0, X1, x0, x1, Zv) -> np.ndarray:
+def shell_metric(X0, X1, x0, x1, Zv) -> np.ndarray:
+    """``C(Z) = J_X^-T J_x^T J_x J_X^-1`` with ``J = J0 + Z J1``; ``Zv`` a number or an array of the points' shape."""
     Zv = np.asarray(Zv, float)[..., None, None]
     JX, Jx = X0 + Zv * X1, x0 + Zv * x1
     B = np.linalg.inv(JX)
@@ -82,7 +83,7 @@ def exact_stretch_function(reference: ParametricSurface, target: ParametricSurfa
         t1, t2, Zv = np.broadcast_arrays(*(np.asarray(a, float) for a in (t1, t2, Zv)))
         X0, X1 = shell_jacobians(reference.evaluate(t1, t2))
         x0, x1 = shell_jacobians(target.evaluate(t1, t2))
-        return _root(_shell_metric(X0, X1, x0, x1, Zv))
+        return _root(shell_metric(X0, X1, x0, x1, Zv))
 
     return G
 
@@ -114,7 +115,7 @@ def metric_through_thickness(G: Callable, reference: ParametricSurface, target: 
     x0, x1 = shell_jacobians(target.evaluate(T1, T2))
     out = {}
     for Zv in Zs:
-        C = _shell_metric(X0, X1, x0, x1, np.full(T1.shape, Zv))
+        C = shell_metric(X0, X1, x0, x1, np.full(T1.shape, Zv))
         Gz = G(T1, T2, np.full(T1.shape, Zv))
         res = np.linalg.norm(np.swapaxes(Gz, -1, -2) @ Gz - C, axis=(-2, -1)) / np.maximum(
             1.0, np.linalg.norm(C, axis=(-2, -1)))

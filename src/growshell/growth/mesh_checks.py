@@ -19,6 +19,7 @@ import numpy as np
 
 from growshell.errors import GrowshellError, ShellTooThickError
 from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians
+from growshell.growth.exact_thickness import _root, shell_metric
 
 __all__ = ["metric_identity", "exact_metric_identity", "curvature_consistency", "thin_shell_margin", "growth_positivity",
            "CORNERS", "METRIC_TOLERANCE"]
@@ -33,13 +34,6 @@ def _rel(a, b) -> np.ndarray:
     return np.linalg.norm(a - b, axis=(-2, -1)) / np.maximum(1.0, np.linalg.norm(b, axis=(-2, -1)))
 
 
-def _shell_metric(X0, X1, x0, x1, Z: float) -> np.ndarray:
-    JX = X0 + Z * X1
-    Jx = x0 + Z * x1
-    B = np.linalg.inv(JX)
-    return np.swapaxes(B, -1, -2) @ np.swapaxes(Jx, -1, -2) @ Jx @ B
-
-
 def metric_identity(reference: TriangleMesh, target: TriangleMesh, G0, G1, C0, C1, thickness: float) -> dict:
     """Residuals of ``G^T G = C + O(Z^2)`` per face (max over faces, relative); ``thickness`` is 2h."""
     X0, X1 = face_jacobians(reference)
@@ -48,10 +42,10 @@ def metric_identity(reference: TriangleMesh, target: TriangleMesh, G0, G1, C0, C
     order0 = _rel(GT0 @ G0, C0)
     order1 = _rel(GT0 @ G1 + np.swapaxes(G1, -1, -2) @ G0, C1)
     d = 1e-4 * thickness
-    dC = (_shell_metric(X0, X1, x0, x1, d) - _shell_metric(X0, X1, x0, x1, -d)) / (2 * d)
+    dC = (shell_metric(X0, X1, x0, x1, d) - shell_metric(X0, X1, x0, x1, -d)) / (2 * d)
     independent = _rel(GT0 @ G1 + np.swapaxes(G1, -1, -2) @ G0, dC)
     G2h = G0 + thickness * G1
-    remainder = _rel(np.swapaxes(G2h, -1, -2) @ G2h, _shell_metric(X0, X1, x0, x1, thickness))
+    remainder = _rel(np.swapaxes(G2h, -1, -2) @ G2h, shell_metric(X0, X1, x0, x1, thickness))
     worst = int(np.argmax(np.maximum(order0, order1)))
     passed = bool(max(order0.max(), order1.max()) < METRIC_TOLERANCE and independent.max() < 1e3 * METRIC_TOLERANCE)
     return {"order0": float(order0.max()), "order1": float(order1.max()),
@@ -62,13 +56,11 @@ def metric_identity(reference: TriangleMesh, target: TriangleMesh, G0, G1, C0, C
 
 def exact_metric_identity(reference: TriangleMesh, target: TriangleMesh, Zs) -> dict:
     """Residual of ``G(Z)^T G(Z) = C(Z)`` per face with the exact ``G(Z) = sqrt(C(Z))`` at each Z."""
-    from growshell.growth.exact_thickness import _root
-
     X0, X1 = face_jacobians(reference)
     x0, x1 = face_jacobians(target)
     out = {}
     for Zv in Zs:
-        C = _shell_metric(X0, X1, x0, x1, Zv)
+        C = shell_metric(X0, X1, x0, x1, Zv)
         G = _root(C)
         out[f"Z={Zv:.6g}"] = float(_rel(np.swapaxes(G, -1, -2) @ G, C).max())
     return {**out, "tolerance": METRIC_TOLERANCE, "passed": bool(max(out.values()) < METRIC_TOLERANCE)}
