@@ -193,8 +193,8 @@ def compensate(case_or_design, *, degree: int = 3, tolerance: float | None = Non
 
     Parameters
     ----------
-    case_or_design : Case, path or Design
-        A formula case (designed first) or its design.
+    case_or_design : Case, MeshCase, path, Design or MeshDesign
+        A case (designed first) or its design.
     degree : int
         Largest degree per direction of the correction fields (:mod:`growshell.growth.correction`).
     tolerance : float, optional
@@ -219,10 +219,16 @@ def compensate(case_or_design, *, degree: int = 3, tolerance: float | None = Non
     if isinstance(case_or_design, (str, os.PathLike)):
         case_or_design = load_case(case_or_design)
     case = case_or_design if isinstance(case_or_design, (Case, MeshCase)) else case_or_design.case
-    if isinstance(case, MeshCase):
-        raise GrowshellError(f"{case.source}: compensate: mesh cases are not supported yet (formula cases only)")
     grown = design(case) if case_or_design is case else case_or_design
     chosen = fem.settings_from_case(case.simulation, **settings)
+    if not chosen.supports.clamped:
+        raise GrowshellError(f"{case.source}: simulation.supports.clamped: compensate needs a held shell (a free "
+                             f"shell grows into the target by its stress-free design; use simulate)")
+    if isinstance(case, MeshCase):
+        from growshell.fem.mesh_compensation import compensate_mesh
+
+        return compensate_mesh(grown, chosen, degree=degree, tolerance=tolerance, max_iterations=max_iterations,
+                               progress=progress)
     if chosen.path in ("designed", "blend"):
         chosen = fem.settings_from_case(chosen, path="compressible-start")
     problem = fem.problem_from_design(case, grown)

@@ -48,11 +48,11 @@ def _solved_run(text: str):
 
 def test_sensitivities_match_finite_differences_of_the_equilibrium():
     """dr/dc_k from K du = -dg/dc_k equals (r(c + e) - r(c - e)) / 2e of re-solved equilibria."""
-    from growshell.fem.compensation import Compensator
+    from growshell.fem.compensation import formula_compensator
     from growshell.growth.correction import CorrectionBasis
 
     run = _solved_run(STRIP)
-    comp = Compensator(run, CorrectionBasis(run.problem.domain, False, 1, run.problem.thickness))
+    comp = formula_compensator(run, CorrectionBasis(run.problem.domain, False, 1, run.problem.thickness))
     J, _ = comp.sensitivities(run.x)
     assert J.shape == (comp.residual(run.x).size, comp.basis.size)
     x0 = run.x.CreateVector(copy=True)
@@ -97,10 +97,50 @@ def test_a_cantilever_pre_bent_by_its_growth_is_flat_under_its_weight(tmp_path):
     assert sim["compensation"]["reached"]
 
 
-def test_compensate_refuses_mesh_cases(tmp_path):
+def _sagging_plate(tmp_path, n: int = 5, order: int = 2) -> str:
+    """A flat square plate mesh (side 2, 2h = 0.02) clamped along its boundary, sagging under its
+    weight (rho = 20)."""
+    from growshell.mesh_examples import obj_text, parameter_mesh
+
+    theta, faces = parameter_mesh(((-1.0, 1.0), (-1.0, 1.0)), (n, n))
+    (tmp_path / "plate.obj").write_text(obj_text(np.column_stack([theta, np.zeros(len(theta))]), faces))
+    case = tmp_path / "plate.toml"
+    case.write_text('name = "plate"\n[reference]\nmesh = "plate.obj"\n[target]\nmesh = "plate.obj"\n'
+                    f'[shell]\nthickness = 0.02\n[simulation]\norder = {order}\npath = "direct"\n'
+                    'poisson_ratio = 0.3\n[simulation.supports]\nclamped = ["boundary"]\n'
+                    '[simulation.loads]\ngravity = [0.0, 0.0, -9.81]\ndensity = 20.0\n')
+    return str(case)
+
+
+def test_a_clamped_plate_mesh_is_pre_bent_against_its_weight(tmp_path):
+    """A mesh case: the prisms' growth corrected on the plate's own coordinates.  Uncorrected the
+    plate sags by 8.3e-4 of the diagonal (RMS); one iteration of degree 2 (54 coefficients) brings
+    it to 4.8e-5 (measured: 17 times smaller; degree 1: 3.4 times), asserted at least 10 times."""
+    result = gs.compensate(_sagging_plate(tmp_path), degree=2, tolerance=1e-6, max_iterations=1, compile="plain")
+    err = result.summary["shape_error"]
+    assert err["uncorrected"]["rms"] == pytest.approx(8.31e-4, rel=0.05)
+    assert err["corrected"]["rms"] < err["uncorrected"]["rms"] / 10
+    assert not result.reached and result.summary["reason"].startswith("max_iterations")
+    assert result.summary["correction"]["coordinates"] == "coordinates in the reference plate's plane"
+    checks = result.design.checks
+    assert checks["compensation"]["stress_free"] is False and checks["compensation"]["metric_change_max"] > 0
+    assert "metric" in checks["stress_free_design"]
+    result.save(tmp_path / "out")
+    names = {p.name for p in (tmp_path / "out").iterdir()}
+    assert {"growth_faces.csv", "growth_vertices.csv", "deformed_base.csv", "simulation.json",
+            "compensation.json", "compensation.png"} <= names
+    rows = np.loadtxt(tmp_path / "out" / "deformed_base.csv", delimiter=",", skiprows=1)
+    assert rows.shape == (25, 4)       # vertex, x, y, z: the flat plate's, to the corrected error
+    assert np.sqrt(np.mean(rows[:, 3] ** 2)) / np.sqrt(8.0) == pytest.approx(err["corrected"]["rms"], rel=0.2)
+    sim = json.loads((tmp_path / "out" / "simulation.json").read_text())
+    assert sim["shape_error"]["rms"] == pytest.approx(err["corrected"]["rms"])
+    assert (tmp_path / "plate.obj").exists() and (tmp_path / "plate.toml").exists()
+
+
+def test_compensate_needs_a_held_shell(tmp_path):
     from growshell.errors import GrowshellError
 
-    with pytest.raises(GrowshellError, match="mesh cases are not supported"):
+    with pytest.raises(GrowshellError, match="simulation.supports.clamped: compensate needs a held shell"):
         gs.compensate(gs.load_example("plate-saddle", tmp_path))
 
 

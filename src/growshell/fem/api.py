@@ -50,6 +50,7 @@ def problem_from_design(case, design, prefer_symbolic: bool = True, history=None
     dom = case.domain
     sym = None
     exact = _exact_growth(case, design)
+    thickened = None if exact is None else exact.first_order
     if exact is not None and exact.tensor is not None and prefer_symbolic:
         sym, exact = exact.tensor, None      # compiled like any symbolic design
     elif exact is not None:
@@ -65,7 +66,7 @@ def problem_from_design(case, design, prefer_symbolic: bool = True, history=None
     return GrowthProblem(reference=case.reference, target=case.target,
                          domain=(tuple(dom.theta1), tuple(dom.theta2)), thickness=case.thickness,
                          growth_symbolic=sym, growth_table=table, name=getattr(case, "name", "shell"),
-                         history=history, growth_exact=exact,
+                         history=history, growth_exact=exact, growth_thickened=thickened,
                          thickness_order=getattr(case, "thickness_order", "first"))
 
 
@@ -77,10 +78,9 @@ def _exact_growth(case, design):
     exact = getattr(design, "exact", None)
     if exact is None:
         from growshell.geometry import ParametricSurface
-        from growshell.growth.exact_thickness import ExactGrowth, exact_stretch_function
+        from growshell.growth.exact_thickness import exact_growth_of_surfaces
 
-        exact = ExactGrowth("numeric", exact_stretch_function(ParametricSurface(case.reference),
-                                                               ParametricSurface(case.target)))
+        exact = exact_growth_of_surfaces(ParametricSurface(case.reference), ParametricSurface(case.target))
     return exact
 
 

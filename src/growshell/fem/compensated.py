@@ -20,7 +20,7 @@ import numpy as np
 
 from growshell.growth.correction import CorrectionBasis, corrected_design
 
-__all__ = ["Compensation", "compensate_growth"]
+__all__ = ["Compensation", "compensate_growth", "compensation_summary"]
 
 log = logging.getLogger(__name__)
 
@@ -53,13 +53,22 @@ class Compensation:
         return bool(self.summary["reached"])
 
     def save(self, directory, *, force: bool = False, protect=()) -> Path:
-        """Write every output into ``directory`` atomically (command ``"compensate"``)."""
-        from growshell.fem.outputs import write_outputs
+        """Write every output into ``directory`` atomically (command ``"compensate"``): a mesh
+        case's as ``design`` and ``simulate`` write them for mesh cases."""
         from growshell.io import atomic_output_dir, write_json
-        from growshell.io.design_output import write_design
         from growshell.plot.compensation import plot_compensation
 
         directory = Path(directory)
+        mesh = getattr(self.design, "scheme", None) == "mesh"
+        if mesh:
+            from growshell.fem.mesh_outputs import write_mesh_outputs as write_outputs
+            from growshell.io.mesh_design_output import write_mesh_design as write_design
+
+            case = self.design.case
+            protect = [*protect, *(p for p in (case.source, *case.input_files()) if Path(p).exists())]
+        else:
+            from growshell.fem.outputs import write_outputs
+            from growshell.io.design_output import write_design
         with atomic_output_dir(directory, command="compensate", force=force, protect=protect) as tmp:
             write_design(self.design, tmp)
             write_outputs(self.corrected, tmp)
@@ -68,9 +77,15 @@ class Compensation:
         return directory
 
 
-def _summary(problem, fit, basis, before, after, timings) -> dict:
+#: The stress measures of ``compensation.json`` (:func:`growshell.fem.postprocess.final_measures`).
+STRESS_KEYS = ("von_mises_over_mu_max", "von_mises_over_mu_rms", "strain_max", "elastic_energy")
+
+
+def compensation_summary(name: str, fit, basis, before, after, stress: dict, timings) -> dict:
+    """``compensation.json`` of a fit: ``before`` and ``after`` the uncorrected and corrected
+    simulations, ``stress`` the final state's measures."""
     return {
-        "name": problem.name,
+        "name": name,
         "reached": bool(fit.reached),
         "reason": fit.reason,
         "tolerance": fit.tolerance,
@@ -90,8 +105,7 @@ def _summary(problem, fit, basis, before, after, timings) -> dict:
                   "K du/dc = -dg/dc with the factorised tangent, dg/dc by forward differences of the assembled "
                   "gradient; each step warm-started at the previous equilibrium plus the linearised response",
         "stress_free": False,
-        "stress": {k: after.summary["energy"].get(k) for k in ("von_mises_over_mu_max", "von_mises_over_mu_rms",
-                                                               "strain_max", "elastic_energy")},
+        "stress": {k: stress.get(k) for k in STRESS_KEYS},
         "supports": after.summary["supports"],
         "loads": after.summary["loads"],
         "wall_time": timings,
@@ -113,7 +127,7 @@ def compensate_growth(problem, settings, design, *, degree: int = 3, tolerance: 
     import ngsolve as ngs
 
     from growshell.fem.api import _new_run
-    from growshell.fem.compensation import Compensator, fit_correction
+    from growshell.fem.compensation import fit_correction, formula_compensator
     from growshell.fem.phases import run_phases
     from growshell.fem.report import postprocess
     from growshell.fem.simulation_plan import plan
@@ -131,14 +145,14 @@ def compensate_growth(problem, settings, design, *, degree: int = 3, tolerance: 
         t1 = time.perf_counter()
         basis = CorrectionBasis(problem.domain, run.plan.periodic, int(degree), problem.thickness)
         tolerance = settings.shape_tolerance if tolerance is None else float(tolerance)
-        fit = fit_correction(Compensator(run, basis), tolerance=tolerance, max_iterations=max_iterations,
+        fit = fit_correction(formula_compensator(run, basis), tolerance=tolerance, max_iterations=max_iterations,
                              progress=progress)
         run.final = fit.final
         timings["correction"] = time.perf_counter() - t1
         run.record(1.0, "compensated")
         after = postprocess(run)
     timings["total"] = time.perf_counter() - t0
-    summary = _summary(problem, fit, basis, before, after, timings)
+    summary = compensation_summary(problem.name, fit, basis, before, after, after.summary["energy"], timings)
     after.summary["compensation"] = {k: summary[k] for k in ("reached", "reason", "shape_error", "stress_free")}
     after.summary["growth"]["kind"] = f"compensated ({after.summary['growth']['kind']} design corrected)"
     record = {k: summary[k] for k in ("reached", "reason", "tolerance", "correction")}

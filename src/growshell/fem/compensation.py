@@ -34,7 +34,7 @@ import numpy as np
 from growshell.errors import ConvergenceError
 from growshell.growth.correction import CorrectionBasis, corrected, reference_frame
 
-__all__ = ["Compensator", "CompensationStep", "FitResult", "fit_correction"]
+__all__ = ["Compensator", "CompensationStep", "Equilibrium", "FitResult", "fit_correction", "formula_compensator"]
 
 log = logging.getLogger(__name__)
 
@@ -64,48 +64,46 @@ class CompensationStep:
         return dict(vars(self))
 
 
-class Compensator:
-    """The corrected growth of a solved run's final model, and its residual and sensitivities.
+@dataclass(frozen=True)
+class Equilibrium:
+    """How the loop solves the equilibrium: the final Newton tolerance, Newton iterations, the
+    solver's scales (:class:`growshell.fem.solver.Scales`) and the augmented-Lagrangian penalty
+    (None: a plain minimisation)."""
 
-    ``run``: a finished :class:`growshell.fem.phases.Run` (final model at s = 1, real thickness);
-    ``basis``: the :class:`CorrectionBasis` of the run's domain.
+    tolerance: float
+    max_newton: int
+    scales: object
+    rho: float | None
+
+
+class Compensator:
+    """The corrected growth of a solved final model, and its residual and sensitivities.
+
+    ``model`` at s = 1 and the real thickness, its equilibrium ``x`` (updated in place);
+    ``basis`` a :class:`CorrectionBasis`; ``coordinates`` ``(xi1, xi2)`` of the basis and
+    ``frame`` (``(N, 3, 3)``, columns ``a1, a2, n``) at the model's integration points, ``Z``
+    their thickness coordinates; ``base_displacement(vec) -> (M, 3)`` the displacement of a
+    state vector at the ``M`` base samples whose reference and target positions are
+    ``reference``, ``target``; ``length`` the target's bounding-box diagonal.  Made by
+    :func:`formula_compensator` and :func:`growshell.fem.mesh_compensation.mesh_compensator`.
     """
 
-    def __init__(self, run, basis: CorrectionBasis):
-        self.run, self.basis = run, basis
-        self.model = model = run.model
+    def __init__(self, model, x, basis: CorrectionBasis, *, coordinates, frame, Z, base_displacement,
+                 reference, target, length: float, equilibrium: Equilibrium):
+        self.model, self.x, self.basis = model, x, basis
         self.G = model.G_ip.copy()                     # the stress-free design at the points
-        ip = model.ip
-        self.t1, self.t2, self.Z = ip[:, 0], ip[:, 1], ip[:, 2]
-        self.frame = reference_frame(model.gradX_ip)
+        self.t1, self.t2 = coordinates
+        self.frame, self.Z = frame, Z
         self.c = np.zeros(basis.size)
-        self.rho = run.rho if run.plan.final_augmented else None
-        self.length = run.length
-        box = model.box
-        p = model.order
-        n1, n2, _ = box.elements
-        T1, T2 = np.meshgrid(np.linspace(box.t1[0], box.t1[-1], n1 * p + 1),
-                             np.linspace(box.t2[0], box.t2[-1], n2 * p + 1), indexing="ij")
-        self.samples = (T1.ravel(), T2.ravel())      # the base samples of the shape error
-        self.reference = run.reference_fn(T1, T2).reshape(-1, 3)
-        self.target = run.target_fn(T1, T2).reshape(-1, 3)
-        self._gf = model.ngs.GridFunction(model.fes)
+        self.base_displacement = base_displacement
+        self.reference, self.target, self.length = reference, target, length
+        self.equilibrium = equilibrium
 
     def apply(self, c) -> None:
         """Set the model's growth to ``G (I + A + Z B)`` of the coefficients ``c``."""
         A, B = self.basis.fields(c, self.t1, self.t2, self.frame)
         self.model.set_growth_tensor(corrected(self.G, self.Z, A, B))
         self.c = np.asarray(c, float).copy()
-
-    def base_displacement(self, vec) -> np.ndarray:
-        """The displacement of the state ``vec`` at the base samples, ``(N, 3)`` (the model's
-        own state is left alone)."""
-        from growshell.fem.postprocess import evaluate
-
-        self._gf.vec.data = vec
-        u = self._gf.components[0] if self.model.Q is not None else self._gf
-        t1, t2 = self.samples
-        return evaluate(self.model, u, t1, t2, np.zeros_like(t1))
 
     def residual(self, x) -> np.ndarray:
         """``(phi_base - x_target) / diagonal`` at the base samples, flattened."""
@@ -116,16 +114,15 @@ class Compensator:
         within the loop, to the final tolerance with ``final``."""
         from growshell.fem.solver import solve_state
 
-        run = self.run
-        tol = run.plan.final_tolerance if final else max(run.plan.final_tolerance, LOOP_TOLERANCE)
-        return solve_state(self.model, x, tol, 4 * run.settings.max_newton, run.scales.shift_unit,
-                           run.scales.length, self.rho)
+        eq = self.equilibrium
+        tol = eq.tolerance if final else max(eq.tolerance, LOOP_TOLERANCE)
+        return solve_state(self.model, x, tol, eq.max_newton, eq.scales.shift_unit, eq.scales.length, eq.rho)
 
     def sensitivities(self, x) -> tuple[np.ndarray, list]:
         """``(J, du)``: ``J[:, k] = dr/dc_k`` and the displacement sensitivities (state vectors)."""
         model, c0 = self.model, self.c.copy()
         lam = model.lam_value
-        model.set_material(lam, None if lam is not None else self.rho)
+        model.set_material(lam, None if lam is not None else self.equilibrium.rho)
         model.assemble_hessian(x)
         columns, du = [], []
         g0 = model.gradient(x)
@@ -157,6 +154,31 @@ class FitResult:
     final: object = None
 
 
+def formula_compensator(run, basis: CorrectionBasis) -> Compensator:
+    """The :class:`Compensator` of a finished formula :class:`growshell.fem.phases.Run`: the
+    basis in (theta1, theta2), the frame of the reference map, the shape error at the base
+    sample grid of :func:`growshell.fem.postprocess.base_sample`."""
+    from growshell.fem.postprocess import base_grid, evaluate
+
+    model = run.model
+    ip = model.ip
+    T1, T2 = (T.ravel() for T in base_grid(model))
+    gf = model.ngs.GridFunction(model.fes)
+
+    def base_displacement(vec):
+        gf.vec.data = vec
+        u = gf.components[0] if model.Q is not None else gf
+        return evaluate(model, u, T1, T2, np.zeros_like(T1))
+
+    eq = Equilibrium(run.plan.final_tolerance, 4 * run.settings.max_newton, run.scales,
+                     run.rho if run.plan.final_augmented else None)
+    return Compensator(model, run.x, basis, coordinates=(ip[:, 0], ip[:, 1]), frame=reference_frame(model.gradX_ip),
+                       Z=ip[:, 2], base_displacement=base_displacement,
+                       reference=run.reference_fn(T1, T2).reshape(-1, 3),
+                       target=run.target_fn(T1, T2).reshape(-1, 3),
+                       length=run.length, equilibrium=eq)
+
+
 def _rms(r: np.ndarray) -> tuple[float, float]:
     d = np.linalg.norm(r.reshape(-1, 3), axis=1)
     return float(np.sqrt(np.mean(d ** 2))), float(d.max())
@@ -178,8 +200,8 @@ def _damped_step(J, r, c, mu: float) -> np.ndarray:
 
 
 def fit_correction(comp: Compensator, *, tolerance: float, max_iterations: int, progress=None) -> FitResult:
-    """The Levenberg-Marquardt loop on ``comp`` from its run's equilibrium (see the module)."""
-    model, x = comp.model, comp.run.x
+    """The Levenberg-Marquardt loop on ``comp`` from its equilibrium ``comp.x`` (see the module)."""
+    model, x = comp.model, comp.x
     t0 = time.perf_counter()
     r = comp.residual(x)
     rms, mx = _rms(r)
@@ -232,7 +254,7 @@ def fit_correction(comp: Compensator, *, tolerance: float, max_iterations: int, 
     if rms <= tolerance and not out.reached:
         out.reached, out.reason = True, f"shape error {rms:.3e} <= tolerance {tolerance:g}"
     out.coefficients = comp.c.copy()
-    out.final = comp.solve(x, final=True)    # the converged final state in run.x, to the final tolerance
+    out.final = comp.solve(x, final=True)    # the converged final state in comp.x, to the final tolerance
     if not out.final.converged:
         raise ConvergenceError(f"compensate: the corrected equilibrium did not converge ({out.final.reason})")
     return out

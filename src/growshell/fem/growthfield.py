@@ -14,7 +14,7 @@ __all__ = ["GrowthField"]
 class GrowthField:
     """``G`` as a numpy function and, for symbolic designs, as an NGSolve coefficient function."""
 
-    def __init__(self, symbolic=None, table=None, numeric=None):
+    def __init__(self, symbolic=None, table=None, numeric=None, thickened=None):
         if symbolic is None and table is None and numeric is None:
             raise ValueError("a growth field needs a symbolic tensor, a table or a function")
         self.symbolic = None if symbolic is None else sympy.Matrix(symbolic)  # symbols: GrowthProblem
@@ -28,18 +28,25 @@ class GrowthField:
         else:
             self._numeric = TableInterpolant(*table)
             self.kind = "table"
+        self._thickened = thickened or self._numeric
 
     @classmethod
     def from_problem(cls, problem) -> "GrowthField":
+        thickened = problem.growth_thickened
         if problem.growth_exact is not None:
-            return cls(numeric=problem.growth_exact)
+            return cls(numeric=problem.growth_exact, thickened=thickened)
         if problem.growth_symbolic is not None:
-            return cls(symbolic=problem.growth_symbolic)
-        return cls(table=problem.growth_table)
+            return cls(symbolic=problem.growth_symbolic, thickened=thickened)
+        return cls(table=problem.growth_table, thickened=thickened)
 
     def __call__(self, t1, t2, Zv) -> np.ndarray:
         """G at points -> (..., 3, 3)."""
         return self._numeric(t1, t2, Zv)
+
+    def thickened(self, t1, t2, Zv) -> np.ndarray:
+        """G of the shell thickened for the growth path at points -> (..., 3, 3):
+        ``problem.growth_thickened`` (an exact design's first-order expansion) or G itself."""
+        return self._thickened(t1, t2, Zv)
 
     def coefficient(self):
         """An NGSolve (3, 3) CoefficientFunction of the parameter-box coordinates, or None."""

@@ -38,7 +38,7 @@ from growshell.fem.simulation_plan import NEARLY_INCOMPRESSIBLE, StepControl
 from growshell.fem.solver import GrowthLog, Scales, grow, solve_state, thickness_continuation
 from growshell.geometry.rigid_motion import kabsch
 
-__all__ = ["MeshSimulation", "simulate_mesh"]
+__all__ = ["MeshRun", "MeshSimulation", "grow_mesh", "measure_mesh", "simulate_mesh"]
 
 log = logging.getLogger(__name__)
 
@@ -206,97 +206,136 @@ def _start_at_target(model, design, prisms) -> None:
     model.u.Set(g)
 
 
+@dataclass
+class MeshRun:
+    """The state of a mesh simulation between its phases: what :func:`grow_mesh` made and
+    :func:`measure_mesh` reports (``res`` the Newton result of the last solve)."""
+
+    design: object
+    settings: object
+    prisms: object
+    supports: object
+    model: object
+    scales: Scales
+    path: str
+    factor: float
+    path_end: ShapeError
+    res: object
+    held_words: list
+    after: bool
+    logs: dict
+    timings: dict
+    stages: list
+    t_start: float
+
+
 def simulate_mesh(design, settings, progress=None) -> MeshSimulation:
     """Simulate the growth of a :class:`~growshell.growth.mesh_design.MeshDesign` (module docstring)."""
     import ngsolve as ngs
 
+    ngs.SetNumThreads(int(settings.threads))
+    with ngs.TaskManager():
+        return measure_mesh(grow_mesh(design, settings, progress))
+
+
+def grow_mesh(design, settings, progress=None) -> MeshRun:
+    """The path, the final solve, and the mount and loads of a held, loaded shell (inside a
+    TaskManager)."""
     from growshell.fem.prism_model import choose_mesh_supports, prism_mesh
+    from growshell.fem.simulation_plan import mounted_later
 
     t_start = time.perf_counter()
-    ngs.SetNumThreads(int(settings.threads))
     timings = {}
     logs = {"growth": GrowthLog(), "thickness": GrowthLog(), "final": GrowthLog(), "load": GrowthLog()}
     nu = None if settings.incompressible else settings.poisson_ratio
     nearly = settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE
     final_form = "mixed" if nearly else "displacement"
-    path_order = min(settings.path_order or 3, settings.order)
     L = design.target.diagonal
-    mu = settings.shear_modulus
-    scales = Scales(shift_unit=mu / design.reference.diagonal ** 2, length=L)
+    scales = Scales(shift_unit=settings.shear_modulus / design.reference.diagonal ** 2, length=L)
     stages = []
-    with ngs.TaskManager():
-        t0 = time.perf_counter()
-        prisms = prism_mesh(design.reference, design.case.thickness, settings.layers)
-        supports = choose_mesh_supports(design.reference.vertices, design.target.vertices)
-        path = settings.path
-        if path in ("direct", "from-target"):   # the requested law and order from the start
-            first = (settings.order, final_form, nu)
-        else:
-            path, first = "compressible-start", (path_order, "displacement", settings.initial_poisson_ratio)
-        held, held_words, after = _held_and_loaded(design, settings, path)
-        from growshell.fem.simulation_plan import mounted_later
+    t0 = time.perf_counter()
+    prisms = prism_mesh(design.reference, design.case.thickness, settings.layers)
+    supports = choose_mesh_supports(design.reference.vertices, design.target.vertices)
+    path = settings.path
+    if path in ("direct", "from-target"):   # the requested law and order from the start
+        first = (settings.order, final_form, nu)
+    else:
+        path = "compressible-start"
+        first = (min(settings.path_order or 3, settings.order), "displacement", settings.initial_poisson_ratio)
+    held, held_words, after = _held_and_loaded(design, settings, path)
+    mount = bool(held.size) and mounted_later(path, settings.loads.load_after_growth)
+    model = _model(design, prisms, supports, first[0], first[1], settings, L, settings.load, held, after, mount)
+    timings["setup_path"] = time.perf_counter() - t0
+    log.info("simulate %s: %d prisms (%d layer(s)), order %d, %d dofs, path %s", design.case.name,
+             prisms.mesh.ne, prisms.layers, first[0], model.fes.ndof, path)
+    t0 = time.perf_counter()
+    factor = _grow_path(model, design, prisms, settings, first, scales, logs, stages, timings, path, progress)
+    timings["path"] = time.perf_counter() - t0
+    path_end = _shape_error(model, design, settings.shape_tolerance)[0]
+    log.info("growth path: %d load steps, %d Newton iterations, %.1f s; RMS %.2e", logs["growth"].steps,
+             logs["growth"].newton, timings["path"], path_end.rms)
+    model, res = _final_solve(model, design, prisms, supports, settings, (settings.order, final_form, nu),
+                              scales, logs["final"], progress, timings, held, after, mount)
+    if mount:
+        res = _mount(model, design, settings, scales, _final_rho(settings, model.formulation))
+    if after:
+        t1 = time.perf_counter()
+        res = _ramp_loads(model, settings, scales, logs["load"], _final_rho(settings, model.formulation), progress)
+        timings["load"] = time.perf_counter() - t1
+    return MeshRun(design, settings, prisms, supports, model, scales, path, factor, path_end, res, held_words,
+                   after, logs, timings, stages, t_start)
 
-        mount = bool(held.size) and mounted_later(path, settings.loads.load_after_growth)
-        model = _model(design, prisms, supports, first[0], first[1], settings, L, settings.load, held, after, mount)
-        timings["setup_path"] = time.perf_counter() - t0
-        log.info("simulate %s: %d prisms (%d layer(s)), order %d, %d dofs, path %s", design.case.name,
-                 prisms.mesh.ne, prisms.layers, first[0], model.fes.ndof, path)
-        x = model.gfu.vec
-        lam = None if first[2] is None else settings.lame(first[2])[1]
-        rho = settings.penalty_factor * mu if first[1] == "mixed" else None
-        model.set_material(lam, rho)
-        t0 = time.perf_counter()
-        factor = 1.0
-        if path == "from-target":
-            model.set_growth(1.0)
-            _start_at_target(model, design, prisms)
-        else:
-            model.set_growth(0.0)
-            control = StepControl.from_settings(settings, min(settings.step_tolerance, 1e-6))
 
-            def on_step(s, _x, newton):
-                stages.append((float(s), model.current_points()))
-                if progress is not None:
-                    progress(s, {"phase": "growth", "step": logs["growth"].steps, "newton": newton, "value": s})
+def _grow_path(model, design, prisms, settings, first, scales, logs, stages, timings, path, progress) -> float:
+    """The growth path on the first model (or its start at the target); the thickness factor used."""
+    lam = None if first[2] is None else settings.lame(first[2])[1]
+    rho = settings.penalty_factor * settings.shear_modulus if first[1] == "mixed" else None
+    model.set_material(lam, rho)
+    factor = 1.0
+    if path == "from-target":
+        model.set_growth(1.0)
+        _start_at_target(model, design, prisms)
+        return factor
+    x = model.gfu.vec
+    model.set_growth(0.0)
+    control = StepControl.from_settings(settings, min(settings.step_tolerance, 1e-6))
 
-            if path == "compressible-start" and settings.path_thickness_factor > 1.0:
-                from growshell.fem.phases import _admissible_thickness_factor
+    def on_step(s, _x, newton):
+        stages.append((float(s), model.current_points()))
+        if progress is not None:
+            progress(s, {"phase": "growth", "step": logs["growth"].steps, "newton": newton, "value": s})
 
-                factor = _admissible_thickness_factor(model, settings.path_thickness_factor)
-            grow(model, x, control, scales, rho=rho, glog=logs["growth"], phase="growth", on_step=on_step)
-            if factor > 1.0:
-                t1 = time.perf_counter()
-                thickness_continuation(model, x, replace(control, max_newton=2 * control.max_newton), scales,
-                                       glog=logs["thickness"], progress=progress)
-                timings["thickness_continuation"] = time.perf_counter() - t1
-                log.info("thickness continuation: factor %g -> 1 in %d steps, %d Newton iterations", factor,
-                         logs["thickness"].steps, logs["thickness"].newton)
-        timings["path"] = time.perf_counter() - t0
-        path_end = _shape_error(model, design, settings.shape_tolerance)[0]
-        log.info("growth path: %d load steps, %d Newton iterations, %.1f s; RMS %.2e", logs["growth"].steps,
-                 logs["growth"].newton, timings["path"], path_end.rms)
-        model, res = _final_solve(model, design, prisms, supports, settings, (settings.order, final_form, nu),
-                                  scales, logs["final"], progress, timings, held, after, mount)
-        if mount:
-            res = _mount(model, design, settings, scales, _final_rho(settings, model.formulation))
-        if after:
-            t1 = time.perf_counter()
-            res = _ramp_loads(model, settings, scales, logs["load"], _final_rho(settings, model.formulation), progress)
-            timings["load"] = time.perf_counter() - t1
-        err, moved, dist, grown, (R, t) = _shape_error(model, design, settings.shape_tolerance)
-        from growshell.fem.postprocess import distortion
+    if path == "compressible-start" and settings.path_thickness_factor > 1.0:
+        from growshell.fem.phases import _admissible_thickness_factor
 
-        summary = _summary(design, settings, prisms, model, res, err, path, path_end, logs, timings,
-                           distortion(model), supports)
-        summary["path_thickness_factor"] = factor
-        summary.update(_held_summary(model, settings, held_words, after, logs))
-    timings["total"] = time.perf_counter() - t_start
-    summary["timings_s"] = {k: round(v, 3) for k, v in timings.items()}
-    stages.append((1.0, grown))
+        factor = _admissible_thickness_factor(model, settings.path_thickness_factor)
+    grow(model, x, control, scales, rho=rho, glog=logs["growth"], phase="growth", on_step=on_step)
+    if factor > 1.0:
+        t1 = time.perf_counter()
+        thickness_continuation(model, x, replace(control, max_newton=2 * control.max_newton), scales,
+                               glog=logs["thickness"], progress=progress)
+        timings["thickness_continuation"] = time.perf_counter() - t1
+        log.info("thickness continuation: factor %g -> 1 in %d steps, %d Newton iterations", factor,
+                 logs["thickness"].steps, logs["thickness"].newton)
+    return factor
+
+
+def measure_mesh(run: MeshRun) -> MeshSimulation:
+    """The shape error and ``simulation.json`` of the run's final state."""
+    from growshell.fem.postprocess import distortion
+
+    design, settings, model = run.design, run.settings, run.model
+    err, moved, dist, grown, (R, t) = _shape_error(model, design, settings.shape_tolerance)
+    summary = _summary(design, settings, run.prisms, model, run.res, err, run.path, run.path_end, run.logs,
+                       run.timings, distortion(model), run.supports)
+    summary["path_thickness_factor"] = run.factor
+    summary.update(_held_summary(model, settings, run.held_words, run.after, run.logs))
+    run.timings["total"] = time.perf_counter() - run.t_start
+    summary["timings_s"] = {k: round(v, 3) for k, v in run.timings.items()}
     log.info("%s: shape error RMS %.2e, max %.2e of the bounding-box diagonal", design.case.name, err.rms, err.max)
     return MeshSimulation(summary=summary, base_positions=moved, target_positions=design.target.vertices,
                           distance=dist, shape_error=err, grown_points=grown @ R.T + t, rotation=R, translation=t,
-                          stages=stages, design=design, model=model)
+                          stages=[*run.stages, (1.0, grown)], design=design, model=model)
 
 
 def _final_rho(settings, form: str):

@@ -411,7 +411,7 @@ class ShellModel:
         t1, t2, z = self.ip[:, 0], self.ip[:, 1], c * self.ip[:, 2]
         gX = self._gradX_numeric(t1, t2, z)
         gX[:, :, 2] *= c
-        return gX, self.growth(t1, t2, z)
+        return gX, (self.growth if c == 1.0 else self.growth.thickened)(t1, t2, z)
 
     def rescale_state(self, c_new: float) -> None:
         """Change the thickness factor and map the state so that the base surface stays and

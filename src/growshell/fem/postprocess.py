@@ -27,14 +27,22 @@ def evaluate(model, cf, t1, t2, z):
     return vals.reshape(a.size, -1)
 
 
-def base_sample(model, x, reference_fn, target_fn) -> dict:
-    """The base surface Z = 0 on a theta grid refined ``order`` times per element."""
+def base_grid(model) -> tuple[np.ndarray, np.ndarray]:
+    """The theta grid ``(T1, T2)`` of the base samples: the elements' vertices refined ``order``
+    times per element."""
     box = model.box
     p = model.order
     n1, n2, _ = box.elements
     t1 = np.linspace(box.t1[0], box.t1[-1], n1 * p + 1)
     t2 = np.linspace(box.t2[0], box.t2[-1], n2 * p + 1)
-    T1, T2 = np.meshgrid(t1, t2, indexing="ij")
+    return np.meshgrid(t1, t2, indexing="ij")
+
+
+def base_sample(model, x, reference_fn, target_fn) -> dict:
+    """The base surface Z = 0 on the grid of :func:`base_grid`."""
+    p = model.order
+    n1, n2, _ = model.box.elements
+    T1, T2 = base_grid(model)
     model.gfu.vec.data = x
     u = evaluate(model, model.u, T1, T2, np.zeros_like(T1))
     X = reference_fn(T1, T2).reshape(-1, 3)

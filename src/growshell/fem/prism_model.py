@@ -147,12 +147,14 @@ class PrismShellModel(ShellModel):
         G = self._growth_at(Z)
         return np.broadcast_to(np.eye(3), G.shape).copy(), G
 
-    def _growth_at(self, Zp: np.ndarray) -> np.ndarray:
-        """The growth at the points' physical thickness coordinates ``Zp``."""
+    def _growth_at(self, Zp: np.ndarray, exact: bool | None = None) -> np.ndarray:
+        """The growth at the points' physical thickness coordinates ``Zp``: exact (the root of
+        ``C(Zp)``) or its first-order expansion ``U0 + Zp U1``, the growth of a thickened path
+        shell (``GrowthProblem.growth_thickened``)."""
         from growshell.growth.exact_thickness import _root, shell_metric
         from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
 
-        if self.exact:
+        if self.exact if exact is None else exact:
             return _root(shell_metric(*self._jac_ip, Zp))
         if not hasattr(self, "U0_ip"):
             self.U0_ip, self.U1_ip = stretch_of_metric(*metric_of_jacobians(*self._jac_ip))
@@ -185,7 +187,7 @@ class PrismShellModel(ShellModel):
         n1, n2 = (N[F[:, 1]] - N[F[:, 0]])[f], (N[F[:, 2]] - N[F[:, 0]])[f]
         J = np.stack([p1 + Z[:, None] * n1, p2 + Z[:, None] * n2, n], axis=-1)
         Jc = np.stack([p1 + c * Z[:, None] * n1, p2 + c * Z[:, None] * n2, c * n], axis=-1)
-        return Jc @ np.linalg.inv(J), self._growth_at(c * Z)
+        return Jc @ np.linalg.inv(J), self._growth_at(c * Z, exact=self.exact and c == 1.0)
 
     def _at_points(self, points: np.ndarray) -> np.ndarray:
         values = np.asarray(self.u(self.mesh(points[:, 0], points[:, 1], points[:, 2])), float)

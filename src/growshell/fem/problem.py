@@ -48,6 +48,11 @@ class GrowthProblem:
         thickness_order = "exact"``); used instead of the others when given.
     thickness_order : str
         ``"first"`` or ``"exact"`` (recorded in ``simulation.json``).
+    growth_thickened : callable or None
+        ``(theta1, theta2, Z) -> (..., 3, 3)``, the growth of the shell thickened for the growth
+        path (``path_thickness_factor``); default the growth itself.  An exact-in-thickness
+        design passes its first-order expansion in Z: the exact growth of a ``c`` times thicker
+        shell would be the metric of ``x + c Z n_t``, folded where ``c 2h |kappa_t| >= 1``.
     """
 
     reference: tuple
@@ -60,6 +65,7 @@ class GrowthProblem:
     history: Any = None
     growth_exact: Any = None
     thickness_order: str = "first"
+    growth_thickened: Any = None
 
     def __post_init__(self):
         if len(self.reference) != 3 or len(self.target) != 3:

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CorrectionBasis", "reference_frame", "corrected", "corrected_tables", "corrected_design"]
+__all__ = ["CorrectionBasis", "reference_frame", "corrected", "corrected_tables", "corrected_design",
+           "compensation_checks"]
 
 #: The tangential tensors of the correction, in the frame (a1, a2, n).
 COMPONENTS = ("11", "22", "12")
@@ -140,28 +141,43 @@ def corrected_design(design, basis: CorrectionBasis, coefficients, record: dict)
     shape = design.G0.shape
     G0, G1 = (np.asarray(t, float).reshape(-1, 3, 3) for t in (design.G0, design.G1))
     G0c, G1c = corrected_tables(G0, G1, A, B)
+    exact = design.exact
+    if exact is not None:
+        exact = ExactGrowth("compensated", _corrected_function(exact.G, basis, coefficients, design.reference),
+                            first_order=None if exact.first_order is None else
+                            _corrected_function(exact.first_order, basis, coefficients, design.reference))
+    checks = compensation_checks(design.checks, G0, G0c, record)
+    return replace(design, G0=G0c.reshape(shape), G1=G1c.reshape(shape), functions=None, symbolic_general=None,
+                   G_exact=None, exact=exact, fields={}, metric_residual=None, checks=checks)
+
+
+def _corrected_function(G, basis: CorrectionBasis, coefficients, reference):
+    """``G(theta, Z) (I + A + Z B)`` of a growth function ``G(t1, t2, Z)``."""
+    def corrected_G(t1, t2, Zv):
+        t1, t2, Zv = np.broadcast_arrays(*(np.asarray(v, float) for v in (t1, t2, Zv)))
+        A, B = basis.fields(coefficients, t1.ravel(), t2.ravel(), _frame_at(reference, t1.ravel(), t2.ravel()))
+        values = np.asarray(G(t1, t2, Zv), float).reshape(-1, 3, 3)
+        return corrected(values, Zv.ravel(), A, B).reshape(t1.shape + (3, 3))
+
+    return corrected_G
+
+
+def compensation_checks(design_checks: dict, G0, G0c, record: dict) -> dict:
+    """The checks of a corrected design: the stress-free design's own under
+    ``stress_free_design``, and ``compensation``: ``record``, ``stress_free: false`` and the
+    largest relative change of the metric ``G0^T G0`` (which for the stress-free design is the
+    target's)."""
+    G0, G0c = (np.asarray(M, float).reshape(-1, 3, 3) for M in (G0, G0c))
     C, Cc = (np.swapaxes(M, -1, -2) @ M for M in (G0, G0c))
     with np.errstate(invalid="ignore", divide="ignore"):
         change = np.linalg.norm(Cc - C, axis=(1, 2)) / np.linalg.norm(C, axis=(1, 2))
-    exact = design.exact
-    if exact is not None:
-        def G_exact(t1, t2, Zv, _G=exact.G):
-            t1, t2, Zv = np.broadcast_arrays(*(np.asarray(v, float) for v in (t1, t2, Zv)))
-            Ap, Bp = basis.fields(coefficients, t1.ravel(), t2.ravel(),
-                                  _frame_at(design.reference, t1.ravel(), t2.ravel()))
-            G = np.asarray(_G(t1, t2, Zv), float).reshape(-1, 3, 3)
-            return corrected(G, Zv.ravel(), Ap, Bp).reshape(t1.shape + (3, 3))
-
-        exact = ExactGrowth("compensated", G_exact)
-    checks = {"stress_free_design": {k: v for k, v in design.checks.items() if k != "warnings"},
-              "warnings": list(design.checks.get("warnings", [])), "compensation": {
-        **record, "stress_free": False,
-        "metric_change_max": float(np.nanmax(change)),
-        "metric_change_definition": "max over the grid of |G0'^T G0' - G0^T G0| / |G0^T G0| (Frobenius): how far "
-                                    "the corrected growth is from the stress-free one, whose G0^T G0 is the target "
-                                    "metric"}}
-    return replace(design, G0=G0c.reshape(shape), G1=G1c.reshape(shape), functions=None, symbolic_general=None,
-                   G_exact=None, exact=exact, fields={}, metric_residual=None, checks=checks)
+    return {"stress_free_design": {k: v for k, v in design_checks.items() if k != "warnings"},
+            "warnings": list(design_checks.get("warnings", [])), "compensation": {
+                **record, "stress_free": False,
+                "metric_change_max": float(np.nanmax(change)),
+                "metric_change_definition": "max over the points of |G0'^T G0' - G0^T G0| / |G0^T G0| (Frobenius): "
+                                            "how far the corrected growth is from the stress-free one, whose "
+                                            "G0^T G0 is the target metric"}}
 
 
 def _frame_at(surface, t1, t2) -> np.ndarray:

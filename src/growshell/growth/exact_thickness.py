@@ -34,7 +34,7 @@ from growshell.expressions import Z
 from growshell.geometry import ParametricSurface
 from growshell.growth.metric_design import shell_jacobians
 
-__all__ = ["ExactGrowth", "exact_stretch_function", "exact_special_functions", "exact_special_tensor",
+__all__ = ["ExactGrowth", "exact_stretch_function", "first_order_stretch_function", "exact_growth_of_surfaces", "exact_special_functions", "exact_special_tensor",
            "metric_through_thickness", "shell_metric", "THICKNESS_ORDERS"]
 
 #: ``[design] thickness_order``: the paper's first order, or exact at every Z.
@@ -55,12 +55,17 @@ class ExactGrowth:
         Cartesian ``G(theta1, theta2, Z)`` (special case).
     functions : dict of str to sympy.Expr
         ``lambda1(Z)``, ``lambda2(Z)`` (special case), for ``summary.json``.
+    first_order : callable or None
+        ``G(0) + Z dG/dZ(0)`` at any points, the growth of a shell thickened for the growth
+        path (``path_thickness_factor``): the exact growth of a ``c`` times thicker shell is the
+        root of the metric of ``x + c Z n_t``, which folds where ``c 2h |kappa_t| >= 1``.
     """
 
     kind: str
     G: Callable
     tensor: sympy.Matrix | None = None
     functions: dict | None = None
+    first_order: Callable | None = None
 
 
 def shell_metric(X0, X1, x0, x1, Zv) -> np.ndarray:
@@ -86,6 +91,30 @@ def exact_stretch_function(reference: ParametricSurface, target: ParametricSurfa
         return _root(shell_metric(X0, X1, x0, x1, Zv))
 
     return G
+
+
+def first_order_stretch_function(reference: ParametricSurface, target: ParametricSurface) -> Callable:
+    """``U0 + Z U1``, the expansion of :func:`exact_stretch_function` to first order in Z."""
+    from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
+
+    def G(t1, t2, Zv):
+        t1, t2, Zv = np.broadcast_arrays(*(np.asarray(a, float) for a in (t1, t2, Zv)))
+        U0, U1 = stretch_of_metric(*metric_of_jacobians(*shell_jacobians(reference.evaluate(t1, t2)),
+                                                        *shell_jacobians(target.evaluate(t1, t2))))
+        return U0 + Zv[..., None, None] * U1
+
+    return G
+
+
+def first_order_tensor(tensor: sympy.Matrix) -> sympy.Matrix:
+    """``G(0) + Z dG/dZ(0)`` of a Cartesian tensor in Z."""
+    return tensor.subs(Z, 0) + Z * sympy.diff(tensor, Z).subs(Z, 0)
+
+
+def exact_growth_of_surfaces(reference: ParametricSurface, target: ParametricSurface) -> "ExactGrowth":
+    """The numeric exact growth of two surfaces and its first-order expansion."""
+    return ExactGrowth("numeric", exact_stretch_function(reference, target),
+                       first_order=first_order_stretch_function(reference, target))
 
 
 def exact_special_functions(reference: ParametricSurface, functions) -> dict[str, sympy.Expr]:
@@ -156,9 +185,10 @@ def attach_exact(design):
     if design.functions is not None:
         functions = exact_special_functions(design.reference, design.functions)
         tensor = exact_special_tensor(design.reference, functions)
-        exact = ExactGrowth("symbolic", _lambdify_tensor(tensor), tensor, functions)
+        exact = ExactGrowth("symbolic", _lambdify_tensor(tensor), tensor, functions,
+                            first_order=_lambdify_tensor(first_order_tensor(tensor)))
     else:
-        exact = ExactGrowth("numeric", exact_stretch_function(design.reference, design.target))
+        exact = exact_growth_of_surfaces(design.reference, design.target)
     Zs = sorted(set(np.round(np.concatenate([z_values(case.thickness, case.z_samples),
                                              [0.0, case.thickness / 2, case.thickness]]), 15)))
     T1, T2 = design.grid
