@@ -6,8 +6,9 @@
 
 Each case is designed on a 41 x 41 grid, simulated held and loaded (its case file's settings,
 2 threads) and its growth corrected (``growshell.compensate``).  ``--mesh-cases`` (default
-none) runs bundled mesh examples held and loaded as :data:`HELD_MESH` says (the sweet melon
-as a mesh: its seam clamped, its weight as in ``sweet-melon-gravity``).  One line per case, then a
+none) runs mesh examples at ``--mesh-points`` vertices per direction, held and loaded as
+:data:`HELD_MESH` says (the sweet melon as a mesh: its seam clamped, its weight as in
+``sweet-melon-gravity``).  One line per case, then a
 Markdown table: uncorrected and corrected RMS and max shape error (of the bounding-box
 diagonal), iterations, coefficients, time.  With ``--out`` the outputs of each case are
 written to ``DIR/<case>``.  Time on an idle machine (``uptime``).
@@ -21,36 +22,49 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "src"))
 
 
-#: Supports and loads of the mesh examples: the vertices clamped (a function of the reference
-#: mesh) and the case-file tables.
+def _seam(theta):
+    """The vertices on the edges theta1 = 0 and theta1 = pi (the melon's seam)."""
+    return [int(v) for v in ((theta[:, 0] < 1e-9) | (theta[:, 0] > np.pi - 1e-9)).nonzero()[0]]
+
+
+#: The mesh examples held and loaded: their files at ``points`` per direction, the vertices
+#: clamped (of the parameter points) and the loads table.
 HELD_MESH = {
-    "sweet-melon-mesh": (lambda ref: [int(v) for v in ((ref.uv[:, 0] < 1e-9) | (ref.uv[:, 0] > 3.14159265)).nonzero()[0]],
-                         '[simulation.loads]\ngravity = [0.0, 0.0, -9.81]\ndensity = 20.0\n'),
+    "sweet-melon-mesh": ("sweet_melon_mesh", _seam, '[simulation.loads]\ngravity = [0.0, 0.0, -9.81]\ndensity = 20.0\n'),
 }
 
 
-def held_mesh_design(name: str, directory: Path):
-    """The design of the bundled mesh example ``name``, its case held and loaded (:data:`HELD_MESH`)."""
+def held_mesh_design(name: str, directory: Path, points: int):
+    """The design of the mesh example ``name`` at ``points`` x ``points`` vertices, its case held
+    and loaded as :data:`HELD_MESH` says (path ``compressible-start``, like ``sweet-melon-gravity``)."""
     import growshell as gs
+    from growshell import mesh_examples
+    from growshell.mesh_examples import parameter_mesh
 
-    case = gs.load_example(name, directory)
-    clamped, loads = HELD_MESH[name]
-    text = Path(case.source).read_text() + (f'path = "compressible-start"\n[simulation.supports]\n'
-                                            f'clamped = {clamped(gs.design(case).reference)}\n{loads}')
-    Path(case.source).write_text(text)
-    return gs.design(gs.load_case(case.source))
+    maker, clamped, loads = HELD_MESH[name]
+    files = getattr(mesh_examples, maker)((points, points))
+    for file_name, text in files.items():
+        (directory / file_name).write_text(text)
+    theta, _ = parameter_mesh(((0.0, np.pi), (0.0, 4.0)), (points, points))
+    case = directory / f"{name}.toml"
+    case.write_text(case.read_text() + f'path = "compressible-start"\n[simulation.supports]\n'
+                                       f'clamped = {clamped(theta)}\n{loads}')
+    return gs.design(gs.load_case(case))
 
 
-def run(name: str, degree: int, tolerance, overrides: dict, out: Path | None, mesh: bool = False) -> dict:
+def run(name: str, degree: int, tolerance, overrides: dict, out: Path | None, mesh_points: int | None = None) -> dict:
     import tempfile
 
     import growshell as gs
 
+    mesh = mesh_points is not None
     if mesh:
-        design = held_mesh_design(name, Path(tempfile.mkdtemp(prefix=f"{name}-")))
+        design = held_mesh_design(name, Path(tempfile.mkdtemp(prefix=f"{name}-")), mesh_points)
     else:
         design = gs.design(gs.load_example(name), grid=(41, 41))
     t0 = time.perf_counter()
@@ -71,8 +85,9 @@ def run(name: str, degree: int, tolerance, overrides: dict, out: Path | None, me
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", nargs="+", default=["sweet-melon-gravity", "trachea-pressure"])
+    parser.add_argument("--cases", nargs="*", default=["sweet-melon-gravity", "trachea-pressure"])
     parser.add_argument("--mesh-cases", nargs="*", default=[], choices=sorted(HELD_MESH))
+    parser.add_argument("--mesh-points", type=int, default=17, help="mesh vertices per direction (default 17)")
     parser.add_argument("--degree", type=int, default=3)
     parser.add_argument("--tolerance", type=float, default=None, help="default: the cases' shape_tolerance")
     parser.add_argument("--elements", nargs=3, type=int, default=None)
@@ -88,8 +103,8 @@ def main() -> None:
     overrides = {k: v for k, v in (("elements", tuple(args.elements) if args.elements else None),
                                    ("order", args.order)) if v is not None}
     rows = []
-    for name, mesh in [(n, False) for n in args.cases] + [(n, True) for n in args.mesh_cases]:
-        row = run(name, args.degree, args.tolerance, overrides, args.out, mesh)
+    for name, points in [(n, None) for n in args.cases] + [(n, args.mesh_points) for n in args.mesh_cases]:
+        row = run(name, args.degree, args.tolerance, overrides, args.out, points)
         print(json.dumps(row), flush=True)
         rows.append(row)
     print("\n| case | mesh (order) | dofs | coefficients | RMS before | RMS after | max after | iterations | time |")

@@ -1,11 +1,13 @@
 """Shape error against the thickness 2h, first-order and exact-in-thickness designs side by side.
 
     python benchmarks/thickness_sweep.py [--cases morning-glory trachea] [--thicknesses 0.01 0.02 ...]
-                                         [--figure docs/thickness_sweep.png]
+                                         [--results rows.jsonl] [--figure docs/thickness_sweep.png]
 
 Each bundled case is designed and simulated (defaults of its case file, 2 threads) at each 2h
 with ``[design] thickness_order = "first"`` and ``"exact"``; one line per run, a Markdown table
-and a log-log figure of RMS shape error against 2h.  Time on an idle machine.
+and a log-log figure of RMS shape error against 2h.  With ``--results`` each row is appended
+to that JSON-lines file and the table and figure show every row in it (a sweep run in parts;
+a later row of the same case, 2h and design replaces an earlier one).  Time on an idle machine.
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ def figure(rows: list[dict], path: Path) -> None:
             pts = sorted((r["thickness"], r["rms"]) for r in rows if r["case"] == name and r["order"] == order)
             if pts:
                 ax.loglog(*zip(*pts), style, label=f"{name}, {order}")
+    ax.axhline(1e-5, color="0.5", lw=0.8, ls=":", label="target of the exact design (1e-5)")
     ax.set_xlabel("thickness 2h")
     ax.set_ylabel("RMS shape error / bbox diagonal")
     ax.set_title("shape error against thickness: first-order and exact designs")
@@ -61,6 +64,7 @@ def main() -> None:
     parser.add_argument("--cases", nargs="+", default=["morning-glory", "trachea"])
     parser.add_argument("--thicknesses", nargs="+", type=float, default=[0.01, 0.02, 0.04, 0.08, 0.16])
     parser.add_argument("--figure", type=Path, default=None)
+    parser.add_argument("--results", type=Path, default=None, help="JSON-lines file the rows are appended to")
     args = parser.parse_args()
     rows = []
     for name in args.cases:
@@ -73,18 +77,37 @@ def main() -> None:
                     continue
                 rows.append(row)
                 print(json.dumps(row), flush=True)
+                if args.results is not None:
+                    with args.results.open("a", encoding="utf-8") as fh:
+                        fh.write(json.dumps(row) + "\n")
+    if args.results is not None:
+        rows = _all_rows(args.results)
+    table(rows)
+    if args.figure is not None and rows:
+        figure(rows, args.figure)
+        print(f"figure: {args.figure}")
+
+
+def _all_rows(path: Path) -> list[dict]:
+    """The rows of a results file, the last of each (case, 2h, design) kept."""
+    latest = {}
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if line.strip():
+            row = json.loads(line)
+            latest[(row["case"], row["thickness"], row["order"])] = row
+    return list(latest.values())
+
+
+def table(rows: list[dict]) -> None:
     print("\n| case | 2h | 2h max|κ| | RMS first order | RMS exact | time first / exact |")
     print("|---|---|---|---|---|---|")
-    for name in args.cases:
-        for thickness in args.thicknesses:
+    for name in sorted({r["case"] for r in rows}):
+        for thickness in sorted({r["thickness"] for r in rows if r["case"] == name}):
             pair = {r["order"]: r for r in rows if r["case"] == name and r["thickness"] == thickness}
             if len(pair) == 2:
                 f, e = pair["first"], pair["exact"]
                 print(f"| {name} | {thickness:g} | {f['2h_max_kappa']:.3f} | {f['rms']:.2e} | {e['rms']:.2e} | "
                       f"{f['seconds']:.0f} s / {e['seconds']:.0f} s |")
-    if args.figure is not None and rows:
-        figure(rows, args.figure)
-        print(f"figure: {args.figure}")
 
 
 if __name__ == "__main__":

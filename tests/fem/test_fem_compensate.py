@@ -162,3 +162,9 @@ def test_compensate_command_writes_the_corrected_design_and_simulation(tmp_path)
     with pytest.raises(SystemExit) as bad:
         main(["compensate", str(case), "--out", str(tmp_path / "bad"), "--degree", "9"])
     assert bad.value.code == 2 and not (tmp_path / "bad").exists()
+    # a mesh case: degree 1 reaches the default tolerance 5e-4 (2.4e-4 measured) in one iteration
+    plate = _sagging_plate(tmp_path)
+    assert main(["compensate", plate, "--out", str(tmp_path / "mesh"), "--degree", "1", "--iterations", "1",
+                 "--no-progress"]) == 0
+    assert {"growth_faces.csv", "growth_mesh.npz", "deformed_base.csv", "compensation.json"} <= {
+        p.name for p in (tmp_path / "mesh").iterdir()}

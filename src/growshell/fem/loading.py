@@ -137,3 +137,47 @@ def loads_record(loads, after: bool, logs: dict, after_note: str = "") -> dict:
             "snaps": glog.snapped,
             "pressure_potential": "(p/3) int phi . cof(F) N dA over the loaded face (N its outward normal): the "
                                   "follower pressure, the face's edges being held or closed"}
+
+
+class HeldShellMixin:
+    """The clamps of a :class:`growshell.fem.model.ShellModel`: its held dofs, held from the
+    start (:meth:`hold` before each solve) or mounted after a free growth (:meth:`mount`), and
+    its pressure potential (subclasses: other face geometries)."""
+
+    def _pressure_potential(self, u):
+        """``(density, ds)`` of the pressure potential (subclasses: other face geometries)."""
+        return pressure_potential(self, u)
+
+    def _held_dofs(self):
+        """The :class:`growshell.fem.loading.HeldDofs` of the clamped faces."""
+        return held_face_dofs(self, self.held_part)
+
+    #: The held dofs (None: the three supports remove the rigid motions only).
+    held = None
+
+    def hold(self, x) -> None:
+        """Put the held entries of ``x`` where the supports hold them at the current s."""
+        if self.held is not None:
+            self.held.apply(x, 0.0 if self.s is None else self.s, self.thickness_factor)
+
+    def _hold_held_part(self) -> dict:
+        """Remove the held dofs from the unknowns (:meth:`_held_dofs`)."""
+        self.held = self._held_dofs()
+        for d in self.held.indices:
+            self.freedofs.Clear(int(d))
+        self._free_mask = None
+        return {**self.held.description, "held_at": "the target shell x + Z n_t"}
+
+    def mount(self, rotation, translation) -> None:
+        """Put the freely grown shell on its supports: move the state by the rigid motion
+        ``R x + t`` (onto the target), then hold the held part there (at s = 1) instead of the
+        three supports.  The next solve re-equilibrates the small mismatch."""
+        X, u = self._state_at_ips()
+        R, t = np.asarray(rotation, float), np.asarray(translation, float)
+        self._set_displacement_at_ips((X + u) @ R.T + t - X)
+        self.freedofs = self.ngs.BitArray(self.fes.FreeDofs(True))
+        self.support_info = {**self._hold_held_part(),
+                             "mounted": "grown free on three supports, then moved by the best rigid motion onto "
+                                        "the target and held there at s = 1"}
+        self._factor = None          # other free dofs: a new factorisation
+        self.mount_later = False

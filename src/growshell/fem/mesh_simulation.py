@@ -193,17 +193,13 @@ def _shape_error(model, design, tolerance: float):
 
 
 def _start_at_target(model, design, prisms) -> None:
-    """The displacement of the designed target prisms ``x_v + Z n_t,v`` (exact in the P1 part)."""
-    import ngsolve as ngs
-
+    """The displacement of the designed target prisms ``x_v + Z n_t,v``: their vertex values
+    (the P1 part), the higher-order dofs zero."""
     from growshell.io.mesh_design_output import prism_points
 
     tgt = prism_points(design.target.vertices, design.target.normals, prisms.thickness, prisms.layers)
-    P1 = ngs.VectorH1(model.mesh, order=1)
-    g = ngs.GridFunction(P1)
-    dofs = np.array([[d for d in P1.GetDofNrs(ngs.NodeId(ngs.VERTEX, v)) if d >= 0][:3] for v in range(model.mesh.nv)])
-    g.vec.FV().NumPy()[dofs] = tgt - prisms.points
-    model.u.Set(g)
+    model.u.vec[:] = 0.0
+    model.u.vec.FV().NumPy()[model.vertex_dofs()] = tgt - prisms.points
 
 
 @dataclass

@@ -218,8 +218,7 @@ class PrismShellModel(ShellModel):
         column = np.concatenate([ref + k * nv for k in range(prisms.layers + 1)])
         held = np.zeros(self.mesh.nv, dtype=bool)
         held[column] = True
-        vertex_dofs = np.array([[d for d in self.V.GetDofNrs(ngs.NodeId(ngs.VERTEX, int(v))) if d >= 0][:3]
-                                for v in column])
+        vertex_dofs = self.vertex_dofs()[column]
         higher = [d for kind, nodes in ((ngs.EDGE, self.mesh.edges), (ngs.FACE, self.mesh.faces))
                   for node in nodes if all(held[v.nr] for v in node.vertices)
                   for d in self.V.GetDofNrs(ngs.NodeId(kind, node.nr)) if d >= 0]
@@ -264,12 +263,17 @@ class PrismShellModel(ShellModel):
         normals = np.tile(prisms.normals, (prisms.layers + 1, 1))
         return prisms.points + (self.thickness_factor - 1.0) * Z * normals + self.vertex_displacements(vec)
 
-    def vertex_displacements(self, vec=None) -> np.ndarray:
-        """The displacement at every prism vertex ``(layers + 1) * nv, 3`` (vertex dofs of the H1 space)."""
-        ngs = self.ngs
+    def vertex_dofs(self) -> np.ndarray:
+        """``(mesh.nv, 3)``: the x, y, z dofs of each prism vertex in the displacement space (its
+        vertex dofs hold the values there), computed once."""
         if not hasattr(self, "_vertex_dofs"):
+            ngs = self.ngs
             self._vertex_dofs = np.array([[d for d in self.V.GetDofNrs(ngs.NodeId(ngs.VERTEX, v)) if d >= 0][:3]
                                           for v in range(self.mesh.nv)])
+        return self._vertex_dofs
+
+    def vertex_displacements(self, vec=None) -> np.ndarray:
+        """The displacement at every prism vertex ``(layers + 1) * nv, 3`` (vertex dofs of the H1 space)."""
         values = (self.gfu.vec if vec is None else vec)
         u = values[self.urange] if self.urange is not None else values
-        return u.FV().NumPy()[self._vertex_dofs]
+        return u.FV().NumPy()[self.vertex_dofs()]

@@ -1,0 +1,93 @@
+"""The shell grown ``c`` times thicker on its growth path (``path_thickness_factor``): the
+physical thickness coordinate ``Z = c z`` of the mesh coordinate z, the geometry and the growth
+re-evaluated at the integration points, and the state carried between thicknesses."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from growshell.errors import GrowshellError
+
+__all__ = ["ThickenedShellMixin"]
+
+
+class ThickenedShellMixin:
+    """The thickness factor of a :class:`growshell.fem.model.ShellModel` (1: the real shell)."""
+
+    thickness_factor = 1.0
+
+    def set_thickness_factor(self, c: float) -> None:
+        """Scale the shell thickness: the physical ``Z = c z`` for the mesh coordinate z.
+
+        ``gradX`` and ``G`` are re-evaluated at the integration points (numpy, exact); used
+        to follow the growth path on a thicker, stiffer-in-bending shell first.
+        """
+        c = float(c)
+        if c == self.thickness_factor:
+            return
+        gX, G = self._thick_fields(c)
+        det_x = np.linalg.det(gX)
+        MG = self.path_growth(G) @ gX
+        if np.min(det_x) <= 0 or not np.all(np.isfinite(G)) or min(np.min(np.linalg.det(G)), np.min(np.linalg.det(MG))) <= 0:
+            raise GrowshellError(f"thickness factor {c:g}: singular reference map or growth")
+        n = gX.shape[0]
+        self.gradX_ip, self.G_ip, self.MG_ip, self.det_gradX = gX, G, MG, det_x
+        self.gf_gradX.vec.FV().NumPy()[:] = gX.transpose(1, 2, 0).reshape(9 * n)
+        self.volume = float(np.sum(self._weights_ip() * det_x))
+        self.thickness_factor = c
+        self.p_thick.Set(c)
+        s, self.s = self.s, None
+        if s is not None:
+            self.set_growth(s)
+
+    def _thick_fields(self, c: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(gradX, G)`` at the integration points of the shell ``c`` times thicker."""
+        from growshell.fem.coefficients import lambdify_matrix
+
+        if not hasattr(self, "_gradX_numeric"):
+            self._gradX_numeric = lambdify_matrix(self.refmap.gradX)
+        t1, t2, z = self.ip[:, 0], self.ip[:, 1], c * self.ip[:, 2]
+        gX = self._gradX_numeric(t1, t2, z)
+        gX[:, :, 2] *= c
+        return gX, (self.growth if c == 1.0 else self.growth.thickened)(t1, t2, z)
+
+    def rescale_state(self, c_new: float) -> None:
+        """Change the thickness factor and map the state so that the base surface stays and
+        the thickness fibres stretch with it: ``phi_new = phi_0 + (c_new / c) (phi - phi_0)``,
+        ``phi_0`` the base position; the displacement is L2-projected (integration points)."""
+        from growshell.fem.postprocess import evaluate
+
+        c_old = self.thickness_factor
+        if not hasattr(self, "_X_numeric"):
+            self._X_numeric = self.refmap.numeric_position()
+        t1, t2, z = self.ip[:, 0], self.ip[:, 1], self.ip[:, 2]
+        uz = evaluate(self, self.u, t1, t2, z)
+        u0 = evaluate(self, self.u, t1, t2, np.zeros_like(z))
+        X0 = self._X_numeric(t1, t2, np.zeros_like(z))
+        phi_z = self._X_numeric(t1, t2, c_old * z) + uz
+        phi_0 = X0 + u0
+        phi_new = phi_0 + (c_new / c_old) * (phi_z - phi_0)
+        u_new = phi_new - self._X_numeric(t1, t2, c_new * z)
+        self.set_thickness_factor(c_new)
+        self._set_displacement_at_ips(u_new)
+
+    def _set_displacement_at_ips(self, u_new: np.ndarray) -> None:
+        """The displacement L2-projected from its values ``(N, 3)`` at the integration points."""
+        import ngsolve as ngs
+
+        if not hasattr(self, "_proj"):
+            V = self.V
+            u, v = V.TnT()
+            dx = ngs.dx(intrules=self.intrules)
+            m = ngs.BilinearForm(V, symmetric=True)
+            m += ngs.InnerProduct(u, v) * dx
+            m.Assemble()
+            gir = ngs.GridFunction(ngs.VectorValued(self.irspace, 3))
+            f = ngs.LinearForm(V)
+            f += ngs.InnerProduct(gir, v) * dx
+            self._proj = (m, m.mat.Inverse(V.FreeDofs(), inverse="sparsecholesky"), gir, f, ngs.GridFunction(V))
+        m, minv, gir, f, gv = self._proj
+        gir.vec.FV().NumPy()[:] = u_new.T.reshape(-1)
+        f.Assemble()
+        gv.vec.data = minv * f.vec
+        self.u.vec.data = gv.vec
