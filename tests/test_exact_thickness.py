@@ -40,6 +40,35 @@ def test_metric_identity_at_every_z(name, kind):
     assert first["0.08"] > 1e-6
 
 
+@pytest.mark.parametrize("name", ["morning-glory", "cereus-forbesii-spiralis"])
+def test_first_order_expansion_for_a_thickened_path_shell(name):
+    """``ExactGrowth.first_order`` is ``G(0) + Z dG/dZ(0)`` (symbolic and numeric), and it is
+    what a path shell c times thicker grows by: at c Z with c 2h |kappa| > 1 the exact root is
+    that of a folded target shell (|1 - kappa c Z| instead of 1 - kappa c Z), far from it."""
+    from growshell.fem.growthfield import GrowthField
+    from growshell.fem.problem import GrowthProblem
+
+    design = gs.design(_case(name, 0.08), grid=(21, 21))
+    exact = design.exact
+    T1, T2 = design.grid
+    zero, d = 0 * T1, 1e-6
+    slope = (exact.G(T1, T2, zero + d) - exact.G(T1, T2, zero - d)) / (2 * d)
+    for Zv in (0.0, 0.08, 0.8):
+        assert np.allclose(exact.first_order(T1, T2, zero + Zv), exact.G(T1, T2, zero) + Zv * slope, atol=1e-6)
+    if name == "cereus-forbesii-spiralis":   # measured: 1.70 apart; det > 0 for the folded root, < 0 expanded
+        folded, expanded = exact.G(T1, T2, zero + 0.8), exact.first_order(T1, T2, zero + 0.8)
+        assert np.nanmax(np.abs(folded - expanded)) > 1.0
+        assert np.nanmin(np.linalg.det(folded)) > 0 > np.nanmin(np.linalg.det(expanded))
+    case = design.case
+    problem = GrowthProblem(reference=case.reference, target=case.target,
+                            domain=(tuple(case.domain.theta1), tuple(case.domain.theta2)), thickness=0.08,
+                            growth_exact=exact.G, growth_thickened=exact.first_order)
+    field = GrowthField.from_problem(problem)
+    far = zero + 0.8                                      # c = 10: 2h c max|kappa| = 2.5 (Cereus), 0.8
+    assert np.allclose(field.thickened(T1, T2, far), exact.first_order(T1, T2, far))
+    assert np.allclose(field(T1, T2, zero + 0.04), exact.G(T1, T2, zero + 0.04))
+
+
 def test_exact_growth_functions_expand_to_the_papers():
     """lambda_alpha(Z) is rational in Z and its Taylor expansion is Eq:GF1 / Eq:GF3."""
     design = gs.design(_case("morning-glory"), grid=(11, 11))

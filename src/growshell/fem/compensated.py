@@ -5,7 +5,8 @@ loaded shell takes the target shape (:mod:`growshell.fem.compensation`), and the
 correction on the final model, and re-measures; :class:`Compensation` holds both simulations,
 the corrected design and the history, and writes them (:meth:`Compensation.save`): the
 corrected design's files as ``design`` writes them, the simulation's as ``simulate`` does,
-and ``compensation.json`` / ``compensation.png``.
+and ``compensation.json`` / ``compensation.png``.  Mesh designs take the same route through
+:func:`growshell.fem.mesh_compensation.compensate_mesh`.
 """
 
 from __future__ import annotations
@@ -30,9 +31,9 @@ class Compensation:
 
     Attributes
     ----------
-    uncorrected, corrected : growshell.fem.problem.Simulation
+    uncorrected, corrected : growshell.fem.problem.Simulation or MeshSimulation
         The held, loaded shell grown by the stress-free design and by the corrected one.
-    design : growshell.growth.result.Design
+    design : growshell.growth.result.Design or MeshDesign
         The corrected design (``checks["compensation"]``: not stress-free, how far from it).
     basis : CorrectionBasis
     coefficients : ndarray
