@@ -221,6 +221,9 @@ def compensate(case_or_design, *, degree: int = 3, tolerance: float | None = Non
     case = case_or_design if isinstance(case_or_design, (Case, MeshCase)) else case_or_design.case
     grown = design(case) if case_or_design is case else case_or_design
     chosen = fem.settings_from_case(case.simulation, **settings)
+    if "compensation" in grown.checks:
+        raise GrowshellError(f"{case.source}: compensate: the design is already compensated; start from the "
+                             f"stress-free design (growshell design)")
     if not chosen.supports.clamped:
         raise GrowshellError(f"{case.source}: simulation.supports.clamped: compensate needs a held shell (a free "
                              f"shell grows into the target by its stress-free design; use simulate)")

@@ -95,6 +95,10 @@ def test_a_cantilever_pre_bent_by_its_growth_is_flat_under_its_weight(tmp_path):
     sim = json.loads((tmp_path / "out" / "simulation.json").read_text())
     assert sim["shape_error"]["rms"] == pytest.approx(err["corrected"]["rms"])
     assert sim["compensation"]["reached"]
+    # read back, the corrected tables G0', G1' simulate to the same shape (G' = G0' + Z G1' here:
+    # the flat strip's G1 = 0, so the dropped Z^2 G1 B vanishes; measured equal to 1e-12)
+    again = gs.simulate(gs.read_design(tmp_path / "out", case=case), compile="plain")
+    assert again.shape_error.rms == pytest.approx(err["corrected"]["rms"], rel=1e-6)
 
 
 def _sagging_plate(tmp_path, n: int = 5, order: int = 2) -> str:
@@ -135,6 +139,12 @@ def test_a_clamped_plate_mesh_is_pre_bent_against_its_weight(tmp_path):
     sim = json.loads((tmp_path / "out" / "simulation.json").read_text())
     assert sim["shape_error"]["rms"] == pytest.approx(err["corrected"]["rms"])
     assert (tmp_path / "plate.obj").exists() and (tmp_path / "plate.toml").exists()
+    # the corrected design read back from its files simulates to the corrected shape
+    again = gs.simulate(gs.read_design(tmp_path / "out", case=gs.load_case(_sagging_plate(tmp_path))),
+                        compile="plain")
+    assert again.shape_error.rms == pytest.approx(err["corrected"]["rms"], rel=1e-3)
+    with pytest.raises(gs.GrowshellError, match="already compensated"):
+        gs.compensate(result.design)
 
 
 def test_compensate_needs_a_held_shell(tmp_path):

@@ -78,9 +78,15 @@ def _exact_growth(case, design):
     exact = getattr(design, "exact", None)
     if exact is None:
         from growshell.geometry import ParametricSurface
-        from growshell.growth.exact_thickness import exact_growth_of_surfaces
+        from growshell.growth.correction import corrected_growth_function, correction_of
+        from growshell.growth.exact_thickness import ExactGrowth, exact_growth_of_surfaces
 
-        exact = exact_growth_of_surfaces(ParametricSurface(case.reference), ParametricSurface(case.target))
+        reference = ParametricSurface(case.reference)
+        exact = exact_growth_of_surfaces(reference, ParametricSurface(case.target))
+        correction = correction_of(design)
+        if correction is not None:       # a compensated design read back: its correction re-applied
+            exact = ExactGrowth("compensated", corrected_growth_function(exact.G, *correction, reference),
+                                first_order=corrected_growth_function(exact.first_order, *correction, reference))
     return exact
 
 

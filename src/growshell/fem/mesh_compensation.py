@@ -17,22 +17,28 @@ import numpy as np
 from growshell.fem.compensation import Compensator, Equilibrium
 from growshell.growth.mesh_correction import MeshCorrectionGeometry
 
-__all__ = ["compensate_mesh", "mesh_compensator"]
+__all__ = ["compensate_mesh", "mesh_compensator", "point_fields"]
 
 log = logging.getLogger(__name__)
 
 
-def mesh_compensator(run, geometry: MeshCorrectionGeometry, basis) -> Compensator:
-    """The :class:`Compensator` of a finished :class:`growshell.fem.mesh_simulation.MeshRun`."""
+def point_fields(model, geometry: MeshCorrectionGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """``(xi (N, 2), frame (N, 3, 3))`` of the correction at a prism model's integration points
+    (the vertex values interpolated, the frame made tangent to the interpolated normal)."""
     import ngsolve as ngs
 
-    from growshell.fem.mesh_simulation import _final_rho
-
-    model, design, settings = run.model, run.design, run.settings
     layers = model.box.layers + 1
     P1 = ngs.H1(model.mesh, order=1)
     xi = np.stack([model._interpolated(P1, np.tile(geometry.xi[:, k], layers)) for k in range(2)], axis=1)
-    frame = geometry.frames(model._vertex_field(geometry.a1), model.n_ip)
+    return xi, geometry.frames(model._vertex_field(geometry.a1), model.n_ip)
+
+
+def mesh_compensator(run, geometry: MeshCorrectionGeometry, basis) -> Compensator:
+    """The :class:`Compensator` of a finished :class:`growshell.fem.mesh_simulation.MeshRun`."""
+    from growshell.fem.mesh_simulation import _final_rho
+
+    model, design, settings = run.model, run.design, run.settings
+    xi, frame = point_fields(model, geometry)
     nv = design.reference.n_vertices
 
     def base_displacement(vec):

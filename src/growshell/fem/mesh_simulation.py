@@ -112,13 +112,15 @@ class MeshSimulation:
 
 def _model(design, prisms, supports, order, formulation, settings, length, load, held=(), after=False,
            mount=False):
+    """The prisms' model of ``design`` (a compensated design's correction applied)."""
     from growshell.fem.prism_model import PrismShellModel
+    from growshell.growth.mesh_correction import correction_of
 
     return PrismShellModel(prisms, design.target.vertices, design.target.normals, order, settings.shear_modulus,
                            supports=supports, formulation=formulation, pressure_order=settings.pressure_order,
                            compile=settings.compile, length_scale=length, load=load,
                            exact=design.case.thickness_order == "exact", held=held, loads=settings.loads,
-                           loads_follow_growth=not after, mount_later=mount)
+                           loads_follow_growth=not after, mount_later=mount, correction=correction_of(design))
 
 
 def _held_and_loaded(design, settings, path: str) -> tuple[np.ndarray, list, bool]:

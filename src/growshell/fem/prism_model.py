@@ -110,14 +110,18 @@ class PrismShellModel(ShellModel):
     exact : bool
         ``G = sqrt(C(Z))`` exact at each point's Z (``[design] thickness_order = "exact"``)
         instead of ``U0 + Z U1``.
+    correction : (MeshCorrectionGeometry, CorrectionBasis, coefficients) or None
+        The correction of a compensated design (:func:`growshell.growth.mesh_correction.correction_of`):
+        the growth is ``G (I + A + Z B)`` at every point, on the path too.
     (the others as for :class:`ShellModel`)
     """
 
     def __init__(self, prisms: PrismMesh, target_vertices, target_normals, order: int, mu: float, *, supports,
                  formulation: str = "displacement", pressure_order=None, compile: str = "real",
                  length_scale: float = 1.0, load: str = "linear", exact: bool = False, held=(), loads=None,
-                 loads_follow_growth: bool = True, mount_later: bool = False):
+                 loads_follow_growth: bool = True, mount_later: bool = False, correction=None):
         self.exact = bool(exact)
+        self.correction = correction
         self.target_vertices = np.asarray(target_vertices, float)
         self.target_normals = np.asarray(target_normals, float)
         super().__init__(prisms, None, None, order, mu, formulation=formulation, pressure_order=pressure_order,
@@ -155,10 +159,22 @@ class PrismShellModel(ShellModel):
         from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
 
         if self.exact if exact is None else exact:
-            return _root(shell_metric(*self._jac_ip, Zp))
-        if not hasattr(self, "U0_ip"):
-            self.U0_ip, self.U1_ip = stretch_of_metric(*metric_of_jacobians(*self._jac_ip))
-        return self.U0_ip + Zp[:, None, None] * self.U1_ip
+            G = _root(shell_metric(*self._jac_ip, Zp))
+        else:
+            if not hasattr(self, "U0_ip"):
+                self.U0_ip, self.U1_ip = stretch_of_metric(*metric_of_jacobians(*self._jac_ip))
+            G = self.U0_ip + Zp[:, None, None] * self.U1_ip
+        if self.correction is None:
+            return G
+        from growshell.growth.correction import corrected
+
+        if not hasattr(self, "_correction_ip"):
+            from growshell.fem.mesh_compensation import point_fields
+
+            geometry, basis, c = self.correction
+            xi, frame = point_fields(self, geometry)
+            self._correction_ip = basis.fields(c, xi[:, 0], xi[:, 1], frame)
+        return corrected(G, Zp, *self._correction_ip)
 
     def _vertex_field(self, values: np.ndarray) -> np.ndarray:
         """A per-vertex vector field (constant through the thickness), interpolated at the points."""

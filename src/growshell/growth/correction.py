@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["CorrectionBasis", "reference_frame", "corrected", "corrected_tables", "corrected_design",
-           "compensation_checks"]
+           "compensation_checks", "correction_of", "corrected_growth_function"]
 
 #: The tangential tensors of the correction, in the frame (a1, a2, n).
 COMPONENTS = ("11", "22", "12")
@@ -143,15 +143,27 @@ def corrected_design(design, basis: CorrectionBasis, coefficients, record: dict)
     G0c, G1c = corrected_tables(G0, G1, A, B)
     exact = design.exact
     if exact is not None:
-        exact = ExactGrowth("compensated", _corrected_function(exact.G, basis, coefficients, design.reference),
+        exact = ExactGrowth("compensated", corrected_growth_function(exact.G, basis, coefficients, design.reference),
                             first_order=None if exact.first_order is None else
-                            _corrected_function(exact.first_order, basis, coefficients, design.reference))
+                            corrected_growth_function(exact.first_order, basis, coefficients, design.reference))
     checks = compensation_checks(design.checks, G0, G0c, record)
     return replace(design, G0=G0c.reshape(shape), G1=G1c.reshape(shape), functions=None, symbolic_general=None,
                    G_exact=None, exact=exact, fields={}, metric_residual=None, checks=checks)
 
 
-def _corrected_function(G, basis: CorrectionBasis, coefficients, reference):
+def correction_of(design) -> tuple[CorrectionBasis, np.ndarray] | None:
+    """The basis and coefficients of a compensated formula design, from its checks'
+    ``compensation.correction`` record (a design read back from its files too), else None."""
+    record = design.checks.get("compensation", {}).get("correction")
+    if not record:
+        return None
+    case = design.case
+    basis = CorrectionBasis((tuple(case.domain.theta1), tuple(case.domain.theta2)),
+                            str(record["basis"]).startswith("Fourier"), int(record["degree"]), float(case.thickness))
+    return basis, np.asarray(record["values"], float)
+
+
+def corrected_growth_function(G, basis: CorrectionBasis, coefficients, reference):
     """``G(theta, Z) (I + A + Z B)`` of a growth function ``G(t1, t2, Z)``."""
     def corrected_G(t1, t2, Zv):
         t1, t2, Zv = np.broadcast_arrays(*(np.asarray(v, float) for v in (t1, t2, Zv)))

@@ -24,7 +24,7 @@ import numpy as np
 from growshell.geometry.triangle_mesh import MeshError, TriangleMesh
 from growshell.growth.correction import CorrectionBasis, compensation_checks, corrected_tables
 
-__all__ = ["MeshCorrectionGeometry", "corrected_mesh_design"]
+__all__ = ["MeshCorrectionGeometry", "corrected_mesh_design", "correction_of"]
 
 #: A reference whose vertices lie within this fraction of its diagonal of a plane is a plate.
 PLANAR = 1e-9
@@ -115,3 +115,14 @@ def corrected_mesh_design(design, geometry: MeshCorrectionGeometry, basis: Corre
     checks = compensation_checks(design.checks, design.G0_vertices, tables["G0_vertices"],
                                  {**record, "coordinates": geometry.source})
     return replace(design, checks=checks, **tables)
+
+
+def correction_of(design):
+    """``(geometry, basis, coefficients)`` of a compensated mesh design, from its checks'
+    ``compensation.correction`` record (a design read back from its files too), else None: the
+    geometry is recomputed from the reference mesh, as :func:`corrected_mesh_design` made it."""
+    record = design.checks.get("compensation", {}).get("correction")
+    if not record:
+        return None
+    geometry = MeshCorrectionGeometry.of(design.reference)
+    return geometry, geometry.basis(int(record["degree"]), design.case.thickness), np.asarray(record["values"], float)
