@@ -43,11 +43,11 @@ def figure(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    for name in sorted({r["case"] for r in rows}):
+    for k, name in enumerate(sorted({r["case"] for r in rows})):
         for order, style in (("first", "o-"), ("exact", "s--")):
             pts = sorted((r["thickness"], r["rms"]) for r in rows if r["case"] == name and r["order"] == order)
             if pts:
-                ax.loglog(*zip(*pts), style, label=f"{name}, {order}")
+                ax.loglog(*zip(*pts), style, color=f"C{k}", label=f"{name}, {order}")
     ax.axhline(1e-5, color="0.5", lw=0.8, ls=":", label="target of the exact design (1e-5)")
     ax.set_xlabel("thickness 2h")
     ax.set_ylabel("RMS shape error / bbox diagonal")
