@@ -34,7 +34,8 @@ from growshell.expressions import Z
 from growshell.geometry import ParametricSurface
 from growshell.growth.metric_design import shell_jacobians
 
-__all__ = ["ExactGrowth", "exact_stretch_function", "first_order_stretch_function", "exact_growth_of_surfaces", "exact_special_functions", "exact_special_tensor",
+__all__ = ["ExactGrowth", "exact_stretch_function", "first_order_stretch_function", "exact_growth_of_surfaces",
+           "exact_special_functions", "exact_special_tensor",
            "metric_through_thickness", "shell_metric", "THICKNESS_ORDERS"]
 
 #: ``[design] thickness_order``: the paper's first order, or exact at every Z.
