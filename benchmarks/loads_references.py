@@ -21,29 +21,15 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "src"))
 
 E, G, T = 906512.0, 9.81, 0.05
-HELD_STRIP = """[simulation]
-path = "direct"
-poisson_ratio = 0.3
-[simulation.supports]
-clamped = ["theta2 = 0"]
-"""
-HELD_TUBE = """[simulation]
-path = "direct"
-poisson_ratio = 0.0
-[simulation.supports]
-clamped = ["theta2 = 0", "theta2 = 12"]
-[simulation.loads]
-pressure = 100.0
-"""
 
 
 def cantilever(alpha: float, n: int) -> dict:
     import growshell as gs
-    from growshell.references import STRIP_CASE, cantilever_elastica
+    from growshell.references import CANTILEVER_CASE, cantilever_elastica
 
     density = alpha * E * T ** 2 / (12 * G)
     t0 = time.perf_counter()
-    sim = gs.simulate(gs.parse_case(STRIP_CASE + HELD_STRIP), elements=(1, n, 1), order=4,
+    sim = gs.simulate(gs.parse_case(CANTILEVER_CASE), elements=(1, n, 1), order=4,
                       loads=gs.Loads(gravity=(0.0, 0.0, -G), density=density))
     seconds = time.perf_counter() - t0
     tip = np.isclose(sim.theta2, 1.0)
@@ -56,14 +42,14 @@ def cantilever(alpha: float, n: int) -> dict:
 
 def tube() -> dict:
     import growshell as gs
-    from growshell.references import TUBE_CASE, lame_inner_displacement
+    from growshell.references import PRESSURISED_TUBE_CASE, TUBE_PRESSURE, lame_inner_displacement
 
     t0 = time.perf_counter()
-    sim = gs.simulate(gs.parse_case(TUBE_CASE + HELD_TUBE), elements=(8, 12, 1), order=4)
+    sim = gs.simulate(gs.parse_case(PRESSURISED_TUBE_CASE), elements=(8, 12, 1), order=4)
     seconds = time.perf_counter() - t0
     mid = np.isclose(sim.theta2, 6.0)
     u_r = float(np.mean(np.hypot(*sim.base_positions[mid, :2].T)) - 1.0)
-    lame = lame_inner_displacement(100.0, 1.0, 1.5, E, 0.0)
+    lame = lame_inner_displacement(TUBE_PRESSURE, 1.0, 1.5, E, 0.0)
     return {"fe": u_r, "lame": lame, "error": abs(u_r / lame - 1), "seconds": seconds}
 
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cantilever_elastica", "lame_inner_displacement", "STRIP_CASE", "TUBE_CASE"]
+__all__ = ["cantilever_elastica", "lame_inner_displacement", "STRIP_CASE", "TUBE_CASE", "CANTILEVER_CASE",
+           "PRESSURISED_TUBE_CASE", "TUBE_PRESSURE"]
 
 #: A flat strip grown into itself (no growth): L = 1 m along theta2, width = thickness = 0.05 m;
 #: append ``[simulation]``, supports and loads.
@@ -40,6 +41,30 @@ position = ["cos(theta1)", "sin(theta1)", "theta2"]
 position = ["cos(theta1)", "sin(theta1)", "theta2"]
 [shell]
 thickness = 0.5
+"""
+
+#: The strip as a cantilever: clamped at theta2 = 0, nu = 0.3, the requested law from the start;
+#: append ``[simulation.loads]``.
+CANTILEVER_CASE = STRIP_CASE + """[simulation]
+path = "direct"
+poisson_ratio = 0.3
+[simulation.supports]
+clamped = ["theta2 = 0"]
+"""
+
+#: The internal pressure of :data:`PRESSURISED_TUBE_CASE`, Pa.
+TUBE_PRESSURE = 100.0
+
+#: The tube clamped at both ends under the internal pressure :data:`TUBE_PRESSURE` on its base
+#: (inner) face, nu = 0: the ends' only effect is a bending layer that decays over about
+#: sqrt(R t), so at mid-length it is Lame's plane-strain tube.
+PRESSURISED_TUBE_CASE = TUBE_CASE + f"""[simulation]
+path = "direct"
+poisson_ratio = 0.0
+[simulation.supports]
+clamped = ["theta2 = 0", "theta2 = 12"]
+[simulation.loads]
+pressure = {TUBE_PRESSURE!r}
 """
 
 

@@ -9,7 +9,7 @@ import pytest
 import growshell as gs
 from growshell.errors import ConvergenceError
 from growshell.loads import Loads
-from growshell.references import STRIP_CASE, TUBE_CASE, lame_inner_displacement
+from growshell.references import CANTILEVER_CASE, PRESSURISED_TUBE_CASE, TUBE_PRESSURE, lame_inner_displacement
 from growshell.references import cantilever_elastica as elastica
 
 pytest.importorskip("ngsolve")
@@ -19,12 +19,7 @@ G = 9.81
 
 #: A flat strip, length L = 1 m along theta2, width = thickness = 0.05 m, clamped at theta2 = 0;
 #: its target is itself (no growth): only the weight deforms it.
-STRIP = STRIP_CASE + """[simulation]
-path = "direct"
-poisson_ratio = 0.3
-[simulation.supports]
-clamped = ["theta2 = 0"]
-"""
+STRIP = CANTILEVER_CASE
 T = 0.05
 
 
@@ -83,14 +78,7 @@ def test_a_load_path_that_fails_says_where():
 #: A thick tube, radii a = 1 and b = 1.5 (2h = 0.5, n outward: the base is the inner wall),
 #: 12 long and clamped at both ends; nu = 0, so that the ends' only effect is a bending layer
 #: that decays over about sqrt(R t) (e^-10 at mid-length).
-TUBE = TUBE_CASE + """[simulation]
-path = "direct"
-poisson_ratio = 0.0
-[simulation.supports]
-clamped = ["theta2 = 0", "theta2 = 12"]
-[simulation.loads]
-pressure = 100.0
-"""
+TUBE = PRESSURISED_TUBE_CASE
 
 
 @pytest.mark.slow
@@ -100,7 +88,7 @@ def test_thick_tube_under_internal_pressure_against_lame():
     mid = np.isclose(sim.theta2, 6.0)
     P = sim.base_positions[mid]
     u_r = np.hypot(P[:, 0], P[:, 1]) - 1.0
-    lame = lame_inner_displacement(100.0, 1.0, 1.5, E, 0.0)
+    lame = lame_inner_displacement(TUBE_PRESSURE, 1.0, 1.5, E, 0.0)
     assert u_r == pytest.approx(lame, rel=1e-3)
     assert np.allclose(P[:, 2], 6.0, atol=1e-9)
     assert sim.summary["loads"]["pressure"] == 100.0

@@ -21,7 +21,7 @@ import numpy as np
 
 from growshell.growth.correction import CorrectionBasis, corrected_design
 
-__all__ = ["Compensation", "compensate_growth", "compensation_summary"]
+__all__ = ["Compensation", "compensate_growth", "compensation_record", "compensation_summary"]
 
 log = logging.getLogger(__name__)
 
@@ -113,6 +113,13 @@ def compensation_summary(name: str, fit, basis, before, after, stress: dict, tim
     }
 
 
+def compensation_record(summary: dict, after) -> dict:
+    """The corrected design's ``checks.compensation`` record from ``compensation.json``; the
+    corrected simulation's ``simulation.json`` gets its ``compensation`` entry."""
+    after.summary["compensation"] = {k: summary[k] for k in ("reached", "reason", "shape_error", "stress_free")}
+    return {k: summary[k] for k in ("reached", "reason", "tolerance", "correction", "shape_error")}
+
+
 def compensate_growth(problem, settings, design, *, degree: int = 3, tolerance: float | None = None,
                       max_iterations: int = 8, progress=None) -> Compensation:
     """Correct the growth of ``design`` so that the shell, held and loaded as ``settings``
@@ -154,10 +161,8 @@ def compensate_growth(problem, settings, design, *, degree: int = 3, tolerance: 
         after = postprocess(run)
     timings["total"] = time.perf_counter() - t0
     summary = compensation_summary(problem.name, fit, basis, before, after, after.summary["energy"], timings)
-    after.summary["compensation"] = {k: summary[k] for k in ("reached", "reason", "shape_error", "stress_free")}
     after.summary["growth"]["kind"] = f"compensated ({after.summary['growth']['kind']} design corrected)"
-    record = {k: summary[k] for k in ("reached", "reason", "tolerance", "correction")}
-    record["shape_error"] = summary["shape_error"]
+    record = compensation_record(summary, after)
     return Compensation(uncorrected=before, corrected=after, design=corrected_design(design, basis,
                                                                                      fit.coefficients, record),
                         basis=basis, coefficients=fit.coefficients, summary=summary)

@@ -58,7 +58,7 @@ def compensate_mesh(design, settings, *, degree: int = 3, tolerance: float | Non
     and both states measured."""
     import ngsolve as ngs
 
-    from growshell.fem.compensated import Compensation, compensation_summary
+    from growshell.fem.compensated import Compensation, compensation_record, compensation_summary
     from growshell.fem.compensation import fit_correction
     from growshell.fem.mesh_simulation import grow_mesh, measure_mesh
     from growshell.fem.postprocess import final_measures
@@ -86,8 +86,7 @@ def compensate_mesh(design, settings, *, degree: int = 3, tolerance: float | Non
     timings["total"] = time.perf_counter() - t0
     summary = compensation_summary(design.case.name, fit, basis, before, after, stress, timings)
     summary["correction"]["coordinates"] = geometry.source
-    after.summary["compensation"] = {k: summary[k] for k in ("reached", "reason", "shape_error", "stress_free")}
-    record = {k: summary[k] for k in ("reached", "reason", "tolerance", "correction", "shape_error")}
+    record = compensation_record(summary, after)
     return Compensation(uncorrected=before, corrected=after,
                         design=corrected_mesh_design(design, geometry, basis, fit.coefficients, record),
                         basis=basis, coefficients=fit.coefficients, summary=summary)

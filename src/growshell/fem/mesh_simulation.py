@@ -111,16 +111,16 @@ class MeshSimulation:
 
 
 def _model(design, prisms, supports, order, formulation, settings, length, load, held=(), after=False,
-           mount=False):
-    """The prisms' model of ``design`` (a compensated design's correction applied)."""
+           mount=False, correction=None):
+    """The prisms' model of ``design``; ``correction``: a compensated design's
+    (:func:`growshell.growth.mesh_correction.correction_of`), applied at every point."""
     from growshell.fem.prism_model import PrismShellModel
-    from growshell.growth.mesh_correction import correction_of
 
     return PrismShellModel(prisms, design.target.vertices, design.target.normals, order, settings.shear_modulus,
                            supports=supports, formulation=formulation, pressure_order=settings.pressure_order,
                            compile=settings.compile, length_scale=length, load=load,
                            exact=design.case.thickness_order == "exact", held=held, loads=settings.loads,
-                           loads_follow_growth=not after, mount_later=mount, correction=correction_of(design))
+                           loads_follow_growth=not after, mount_later=mount, correction=correction)
 
 
 def _held_and_loaded(design, settings, path: str) -> tuple[np.ndarray, list, bool]:
@@ -241,6 +241,7 @@ def grow_mesh(design, settings, progress=None) -> MeshRun:
     TaskManager)."""
     from growshell.fem.prism_model import choose_mesh_supports, prism_mesh
     from growshell.fem.simulation_plan import mounted_later
+    from growshell.growth.mesh_correction import correction_of
 
     t_start = time.perf_counter()
     timings = {}
@@ -262,7 +263,8 @@ def grow_mesh(design, settings, progress=None) -> MeshRun:
         first = (min(settings.path_order or 3, settings.order), "displacement", settings.initial_poisson_ratio)
     held, held_words, after = _held_and_loaded(design, settings, path)
     mount = bool(held.size) and mounted_later(path, settings.loads.load_after_growth)
-    model = _model(design, prisms, supports, first[0], first[1], settings, L, settings.load, held, after, mount)
+    model = _model(design, prisms, supports, first[0], first[1], settings, L, settings.load, held, after, mount,
+                   correction_of(design))
     timings["setup_path"] = time.perf_counter() - t0
     log.info("simulate %s: %d prisms (%d layer(s)), order %d, %d dofs, path %s", design.case.name,
              prisms.mesh.ne, prisms.layers, first[0], model.fes.ndof, path)
@@ -364,7 +366,7 @@ def _final_solve(model, design, prisms, supports, settings, final, scales, glog,
     order, form, nu = final
     if (model.order, model.formulation) != (order, form):
         new = _model(design, prisms, supports, order, form, settings, scales.length, settings.load, held, after,
-                     mount)
+                     mount, model.correction)
         new.u.Set(model.u)
         model = new
     model.set_growth(1.0)
