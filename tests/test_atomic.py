@@ -10,6 +10,7 @@ from growshell.api import bundled_examples
 from growshell.cli.main import main
 from growshell.errors import GrowshellError
 from growshell.io import MARKER, OutputExistsError, atomic_output_dir, check_output_dir, write_new_file
+from growshell.io.atomic import FILES_MARKER
 
 MELON = bundled_examples()["sweet-melon"]
 
@@ -48,38 +49,56 @@ def test_replaces_an_empty_directory(tmp_path):
 
 
 @pytest.mark.parametrize("intruder", ["notes.txt", "sub/notes.txt"])
-def test_refuses_an_own_output_holding_a_users_file(tmp_path, intruder):
+@pytest.mark.parametrize("force", [False, True])
+def test_never_replaces_an_own_output_holding_a_users_file(tmp_path, intruder, force):
     final = tmp_path / "out"
     with atomic_output_dir(final, command="design") as tmp:
         (tmp / "sub").mkdir()
         (tmp / "sub" / "a.csv").write_text("a")
     (final / intruder).write_text("mine")
-    with pytest.raises(OutputExistsError, match="not an earlier output"):
-        with atomic_output_dir(final, command="design"):
+    with pytest.raises(OutputExistsError, match=f"holds {intruder}, which growshell did not write"):
+        with atomic_output_dir(final, command="design", force=force):
             pytest.fail("body must not run")
     assert (final / intruder).read_text() == "mine"
 
 
-def test_refuses_another_commands_output(tmp_path):
+def test_another_commands_output_is_replaced_only_with_force(tmp_path):
     final = tmp_path / "out"
     with atomic_output_dir(final, command="simulate") as tmp:
         (tmp / "a.txt").write_text("a")
-    with pytest.raises(OutputExistsError, match="growshell design"):
+    with pytest.raises(OutputExistsError, match="output of 'growshell simulate', not of 'growshell design'") as info:
         check_output_dir(final, command="design")
+    assert str(info.value).endswith("pass force=True to replace it")
+    assert info.value.command_line_message().endswith("use --force to replace it")
+    with atomic_output_dir(final, command="design", force=True) as tmp:
+        (tmp / "b.txt").write_text("b")
+    assert sorted(p.name for p in final.iterdir()) == [MARKER, "b.txt"]
 
 
-def test_refuses_a_foreign_directory_unless_forced(tmp_path):
+@pytest.mark.parametrize("force", [False, True])
+def test_never_replaces_a_foreign_directory(tmp_path, force):
+    """`design base.toml --out mine --force` once deleted mine/notes.txt."""
     final = tmp_path / "existing"
     final.mkdir()
     (final / "notes.txt").write_text("mine")
-    with pytest.raises(OutputExistsError) as info:
-        with atomic_output_dir(final, command="design"):
+    with pytest.raises(OutputExistsError, match="holds notes.txt, which growshell did not write") as info:
+        with atomic_output_dir(final, command="design", force=force):
             pytest.fail("body must not run")
-    assert isinstance(info.value, GrowshellError) and "--force" in str(info.value)
+    assert isinstance(info.value, GrowshellError) and not info.value.forceable
     assert (final / "notes.txt").read_text() == "mine"
-    with atomic_output_dir(final, command="design", force=True) as tmp:
-        (tmp / "new.txt").write_text("new")
-    assert sorted(p.name for p in final.iterdir()) == [MARKER, "new.txt"]
+
+
+def test_never_replaces_a_directory_holding_another_output(tmp_path):
+    """`design base.toml --out runs --force` once wiped the earlier design runs/strthick."""
+    runs = tmp_path / "runs"
+    with atomic_output_dir(runs / "strthick", command="design") as tmp:
+        (tmp / "summary.json").write_text("{}")
+    with pytest.raises(OutputExistsError, match="holds strthick/, which growshell did not write"):
+        check_output_dir(runs, command="design", force=True)
+    (runs / "strthick" / "empty").mkdir()  # an empty directory of the user's, inside an output
+    with pytest.raises(OutputExistsError, match="holds empty/, which"):
+        check_output_dir(runs / "strthick", command="design", force=True)
+    assert (runs / "strthick" / "summary.json").read_text() == "{}"
 
 
 def test_a_forged_marker_does_not_hide_user_files(tmp_path):
@@ -153,12 +172,26 @@ def test_write_new_file(tmp_path):
     path = tmp_path / "a" / "x.toml"
     write_new_file(path, "one")
     write_new_file(path, "one")  # the same text: nothing to refuse
-    with pytest.raises(OutputExistsError, match="--force"):
+    with pytest.raises(OutputExistsError, match="growshell wrote an earlier version") as info:
         write_new_file(path, "two")
+    assert "force=True" in str(info.value)
     assert path.read_text() == "one"
-    write_new_file(path, "two", force=True)
+    write_new_file(path, "two", force=True)  # growshell's own earlier file: replaced with force
     assert path.read_text() == "two"
-    assert sorted(p.name for p in path.parent.iterdir()) == ["x.toml"]
+    assert sorted(p.name for p in path.parent.iterdir()) == [FILES_MARKER, "x.toml"]
+
+
+@pytest.mark.parametrize("force", [False, True])
+def test_write_new_file_never_replaces_a_users_file(tmp_path, force):
+    path = tmp_path / "x.toml"
+    path.write_text("mine")
+    with pytest.raises(OutputExistsError, match="was not written by growshell"):
+        write_new_file(path, "two", force=force)
+    write_new_file(tmp_path / "y.toml", "one")
+    (tmp_path / "y.toml").write_text("edited")  # growshell's file, edited since
+    with pytest.raises(OutputExistsError, match="edited since"):
+        write_new_file(tmp_path / "y.toml", "two", force=force)
+    assert path.read_text() == "mine" and (tmp_path / "y.toml").read_text() == "edited"
 
 
 # --------------------------------------------------------------------------- the command line
@@ -181,19 +214,45 @@ def test_cli_out_cwd_keeps_the_users_files(tmp_path, monkeypatch, capsys):
     assert (tmp_path / "thesis.tex").read_text() == "mine"
 
 
-def test_cli_existing_directory_is_refused_then_forced(tmp_path, capsys):
+def test_cli_a_users_directory_is_refused_even_forced(tmp_path, capsys):
     case = tmp_path / "cup.toml"
     case.write_text(MELON)
     out = tmp_path / "myruns" / "existing"
     out.mkdir(parents=True)
     (out / "notes.txt").write_text("mine")
+    for flags in ((), ("--force",)):
+        assert _design(case, "--out", out, *flags) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and f"--out {out}: holds notes.txt, which growshell did not write" in err
+        assert "--force or force=True" in err
+    assert (out / "notes.txt").read_text() == "mine"
+    (out / "notes.txt").unlink()
+    assert _design(case, "--out", out) == 0  # an empty directory
+    assert _design(case, "--out", out) == 0  # its own output: replaced without --force
+
+
+def test_cli_another_commands_output_needs_force(tmp_path, capsys):
+    case = tmp_path / "cup.toml"
+    case.write_text(MELON)
+    out = tmp_path / "out"
+    with atomic_output_dir(out, command="simulate") as tmp:
+        (tmp / "simulation.json").write_text("{}")
     assert _design(case, "--out", out) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"{out}: exists and is not an earlier output" in err
-    assert (out / "notes.txt").read_text() == "mine"
+    assert err.count("\n") == 1 and err.strip().endswith("use --force to replace it")
     assert _design(case, "--out", out, "--force") == 0
-    assert not (out / "notes.txt").exists() and (out / "summary.json").is_file()
-    assert _design(case, "--out", out) == 0  # its own output: replaced without --force
+    assert (out / "summary.json").is_file() and not (out / "simulation.json").exists()
+
+
+def test_cli_out_equal_to_an_input_reads_plainly(tmp_path, capsys):
+    case = tmp_path / "cup.toml"
+    case.write_text(MELON)
+    design = tmp_path / "runs"
+    assert _design(case, "--out", design) == 0
+    capsys.readouterr()
+    assert main(["-q", "simulate", str(case), "--design", str(design), "--out", str(design)]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {design}: is an input of this run ({design}); growshell never replaces it" in err
 
 
 def test_cli_never_replaces_the_directory_of_the_case_file(tmp_path, capsys):
@@ -201,19 +260,56 @@ def test_cli_never_replaces_the_directory_of_the_case_file(tmp_path, capsys):
     cases.mkdir()
     (cases / "cup.toml").write_text(MELON)
     assert _design(cases / "cup.toml", "--out", cases, "--force") == 2
-    assert "cup.toml; growshell never replaces it" in capsys.readouterr().err
+    assert "holds an input of this run (" in (err := capsys.readouterr().err) and "cup.toml); growshell never" in err
     assert (cases / "cup.toml").read_text() == MELON
 
 
-def test_cli_examples_refuse_to_overwrite_a_users_edit(tmp_path, capsys):
+def test_cli_examples_never_overwrite_a_users_edit(tmp_path, capsys):
     out = tmp_path / "cases"
     assert main(["examples", "sweet-melon", "--out", str(out)]) == 0
     assert main(["examples", "sweet-melon", "--out", str(out)]) == 0  # unchanged: fine
     (out / "sweet-melon.toml").write_text("# my edit\n")
     capsys.readouterr()
-    assert main(["examples", "sweet-melon", "apple", "--out", str(out)]) == 2
-    assert "sweet-melon.toml exists and differs" in capsys.readouterr().err
-    assert (out / "sweet-melon.toml").read_text() == "# my edit\n"
-    assert not (out / "apple.toml").exists()  # all or nothing
+    for flags in ((), ("--force",)):
+        assert main(["examples", "sweet-melon", "apple", "--out", str(out), *flags]) == 2
+        assert "sweet-melon.toml exists, differs from the bundled example and was not written by growshell" \
+            in capsys.readouterr().err
+        assert (out / "sweet-melon.toml").read_text() == "# my edit\n"
+        assert not (out / "apple.toml").exists()  # all or nothing
+
+
+def test_cli_examples_force_replaces_an_earlier_version_growshell_wrote(tmp_path, capsys):
+    out = tmp_path / "cases"
+    write_new_file(out / "sweet-melon.toml", "# an earlier bundled version\n")
+    assert main(["examples", "sweet-melon", "--out", str(out)]) == 2
+    assert capsys.readouterr().err.strip().endswith("use --force to replace it")
     assert main(["examples", "sweet-melon", "--out", str(out), "--force"]) == 0
-    assert (out / "sweet-melon.toml").read_text() != "# my edit\n"
+    assert (out / "sweet-melon.toml").read_text() == MELON
+
+
+def test_cli_examples_list_every_file_written(tmp_path, capsys):
+    out = tmp_path / "cases"
+    assert main(["examples", "plate-saddle", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.split()
+    assert printed[0] == str(out / "plate-saddle.toml") and len(printed) >= 3
+    assert sorted(printed) == sorted(str(p) for p in out.iterdir() if p.name != FILES_MARKER)
+
+
+def test_python_save_says_force_true(tmp_path):
+    from growshell import api
+
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    case = tmp_path / "cup.toml"
+    case.write_text(MELON)
+    design = api.design(api.load_case(case), grid=(9, 9))
+    with pytest.raises(OutputExistsError, match="holds notes.txt") as info:
+        design.save(out, figures=False, force=True)
+    assert "--force or force=True" in str(info.value)
+    with atomic_output_dir(tmp_path / "sim", command="simulate") as tmp:
+        (tmp / "a.txt").write_text("a")
+    with pytest.raises(OutputExistsError, match="pass force=True to replace it"):
+        design.save(tmp_path / "sim", figures=False)
+    design.save(tmp_path / "sim", figures=False, force=True)
+    assert (tmp_path / "sim" / "summary.json").is_file()

@@ -82,8 +82,8 @@ class Supports:
             ok = (isinstance(entry, str) and entry.strip()) or (isinstance(entry, int) and not isinstance(entry, bool)
                                                                 and entry >= 0)
             if not ok:
-                raise LoadSettingError(f"supports.clamped[{i}]", "an edge such as \"theta2 = 0\" or a vertex number",
-                                       entry)
+                raise LoadSettingError(f"supports.clamped[{i}]",
+                                       "an edge such as \"theta2 = 0\" or a vertex number (from 0)", entry)
         object.__setattr__(self, "clamped", tuple(value))
 
     @classmethod
@@ -227,6 +227,8 @@ def mesh_clamped_vertices(supports: Supports, faces, n_vertices: int) -> tuple[n
     """
     import igl
 
+    from growshell.geometry.triangle_mesh import NUMBERING
+
     loops = sorted((np.asarray(loop, dtype=np.int64) for loop in igl.boundary_loop_all(np.ascontiguousarray(faces, dtype=np.int64))),
                    key=len, reverse=True)
     held, words = [], []
@@ -234,7 +236,7 @@ def mesh_clamped_vertices(supports: Supports, faces, n_vertices: int) -> tuple[n
         key = f"supports.clamped[{i}]"
         if isinstance(entry, int):
             if entry >= n_vertices:
-                raise LoadSettingError(key, f"a vertex number below {n_vertices}", entry)
+                raise LoadSettingError(key, f"a vertex number below {n_vertices} ({NUMBERING})", entry)
             held.append(np.array([entry]))
             words.append(f"vertex {entry}")
             continue
@@ -251,7 +253,7 @@ def mesh_clamped_vertices(supports: Supports, faces, n_vertices: int) -> tuple[n
             held.append(loops[k])
             words.append(f"boundary loop {k} ({len(loops[k])} vertices)")
         else:
-            raise LoadSettingError(key, "\"boundary\", \"loop K\" or a vertex number (mesh cases)", entry)
+            raise LoadSettingError(key, "\"boundary\", \"loop K\" or a vertex number (from 0; mesh cases)", entry)
     return (np.unique(np.concatenate(held)) if held else np.zeros(0, dtype=np.int64)), words
 
 

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from growshell.errors import CaseFileError, GrowshellError
-from growshell.geometry.triangle_mesh import MeshError, TriangleMesh, same_connectivity
+from growshell.geometry.triangle_mesh import MeshError, TriangleMesh, numbered, same_connectivity
 from growshell.settings import SimulationSettings
 
 __all__ = ["MeshCase", "is_mesh_case", "REFERENCE_KINDS"]
@@ -153,13 +153,14 @@ class MeshCase:
         theta = self._theta(target, data)
         bad = np.flatnonzero(~np.all(np.isfinite(theta), axis=1))
         if bad.size:
-            raise MeshError(f"{target.source}: vertex {bad[0]}: non-finite theta {theta[bad[0]].tolist()}")
+            raise MeshError(f"{target.source}: "
+                            + numbered(f"vertex {bad[0]}: non-finite theta {theta[bad[0]].tolist()}"))
         sample = ParametricSurface(self.reference).evaluate(theta[:, 0], theta[:, 1])
         P, n = np.asarray(sample.r, float), np.asarray(sample.n, float)
         bad = np.flatnonzero(~(np.all(np.isfinite(P), axis=1) & np.all(np.isfinite(n), axis=1)))
         if bad.size:
-            raise GrowshellError(f"{self.source}: reference.position: singular or undefined at vertex {bad[0]} "
-                                 f"(theta = {theta[bad[0]].tolist()})")
+            raise GrowshellError(f"{self.source}: reference.position: " + numbered(
+                f"singular or undefined at vertex {bad[0]} (theta = {theta[bad[0]].tolist()})"))
         if data.uv_corners is not None and self.theta is None:
             _check_seams(self, P, data, target.source)
         return TriangleMesh(P, target.faces, normals=n, source=f"{self.source}: reference.position", uv=theta)
@@ -185,9 +186,10 @@ def _check_seams(case: MeshCase, P: np.ndarray, data, source: str) -> None:
     scale = np.linalg.norm(np.ptp(P, axis=0)) or 1.0
     worst = int(np.argmax(gap))
     if gap[worst] > 1e-6 * scale:
-        raise MeshError(f"{source}: vertex {int(data.faces.ravel()[worst])}: its texture coordinates at face "
-                        f"{worst // 3} give a reference point {gap[worst]:.3g} away from the vertex's other corners "
-                        "(a seam the reference formula does not close)")
+        raise MeshError(f"{source}: " + numbered(
+            f"vertex {int(data.faces.ravel()[worst])}: its texture coordinates at face {worst // 3} give a "
+            f"reference point {gap[worst]:.3g} away from the vertex's other corners (a seam the reference "
+            "formula does not close)"))
 
 
 def _check_orientation(reference: TriangleMesh, target: TriangleMesh) -> None:
@@ -196,13 +198,14 @@ def _check_orientation(reference: TriangleMesh, target: TriangleMesh) -> None:
     ref_dot = np.einsum("ij,ij->i", reference.face_normals, reference.normals[reference.faces].mean(axis=1))
     if np.any(ref_dot <= 0):
         f = int(np.flatnonzero(ref_dot <= 0)[0])
-        raise MeshError(f"{reference.source}: face {f}: its winding disagrees with the normal of the reference "
-                        "surface (the orientations disagree)")
+        raise MeshError(f"{reference.source}: " + numbered(f"face {f}: its winding disagrees with the normal of "
+                                                            "the reference surface (the orientations disagree)"))
     for mesh in (reference, target):
         dot = np.einsum("ij,ij->i", mesh.face_normals, mesh.normals[mesh.faces].mean(axis=1))
         if np.any(dot <= 0):
             f = int(np.flatnonzero(dot <= 0)[0])
-            raise MeshError(f"{mesh.source}: face {f} is flipped (its normal opposes the normals of its vertices)")
+            raise MeshError(f"{mesh.source}: "
+                            + numbered(f"face {f} is flipped (its normal opposes the normals of its vertices)"))
 
 
 class _MeshReader:

@@ -221,8 +221,9 @@ def test_out_dir_is_written_atomically(tmp_path):
     with pytest.raises(OutputExistsError):
         sim.save(foreign)
     assert (foreign / "thesis.tex").read_text() == "mine"
-    sim.save(foreign, force=True)
-    assert (foreign / "simulation.json").is_file() and not (foreign / "thesis.tex").exists()
+    with pytest.raises(OutputExistsError, match="holds thesis.tex, which growshell did not write"):
+        sim.save(foreign, force=True)  # not even with force
+    assert (foreign / "thesis.tex").read_text() == "mine"
 
 
 def test_failure_max_steps(tmp_path):

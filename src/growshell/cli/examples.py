@@ -24,7 +24,9 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--all", action="store_true", help="write out every example")
     parser.add_argument("--out", type=Path, default=Path("."), metavar="DIR",
                         help="directory for the written case files (default: current)")
-    parser.add_argument("--force", action="store_true", help="overwrite existing case files of the same names")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an earlier version of an example that growshell wrote there "
+                             "(never a file growshell did not write or one edited since)")
 
 
 def _titles() -> dict[str, str]:
@@ -56,6 +58,5 @@ def run(args: argparse.Namespace) -> int:
         check_new_file(path, text, force=args.force, what="the bundled example")
     for path, text in targets.items():
         write_new_file(path, text, force=args.force)
-        if path.suffix == ".toml":
-            print(path, file=sys.stdout)
+        print(path, file=sys.stdout)  # the case file, then its meshes
     return 0

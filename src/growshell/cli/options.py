@@ -1,9 +1,10 @@
 """Options shared by the subcommands that write an output directory (the rules of :mod:`growshell.io.atomic`).
 
-``--out DIR`` must name a directory of its own; an existing non-empty one is refused
-unless it is an earlier output of the same command or ``--force`` is given, and even with
-``--force`` a directory holding the case file, the current directory or a parent of
-either is never removed (:func:`growshell.io.atomic_output_dir`).
+``--out DIR`` must name a directory of its own; an existing non-empty one is replaced only
+when it is an earlier output of growshell holding nothing its marker does not list: of the
+same command, or of another command with ``--force``. A directory holding a file growshell
+did not write, the case file, the current directory or a parent of either is never removed,
+with or without ``--force`` (:func:`growshell.io.atomic_output_dir`).
 """
 
 from __future__ import annotations
@@ -11,16 +12,18 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-OUT_RULES = ("refused if it exists and is not empty, unless it is an earlier output of this "
-             "command or --force is given; written completely or not at all")
+OUT_RULES = ("an existing one is replaced only when it is an earlier output of this command "
+             "(of another command with --force) holding nothing growshell did not write; "
+             "written completely or not at all")
 
 
 def add_output_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, type=Path, metavar="DIR",
                         help=f"output directory ({OUT_RULES})")
     parser.add_argument("--force", action="store_true",
-                        help="replace an existing output directory (never one holding the case file "
-                             "or the current directory)")
+                        help="also replace an earlier output of another growshell command (never "
+                             "a directory holding a file growshell did not write, the case file or "
+                             "the current directory)")
 
 
 def check_output(args: argparse.Namespace, *, command: str, protect: list) -> Path:
@@ -33,5 +36,5 @@ def check_output(args: argparse.Namespace, *, command: str, protect: list) -> Pa
     try:
         check_output_dir(args.out, command=command, force=args.force, protect=protect)
     except OutputExistsError as error:
-        raise OutputExistsError(f"--out {error}") from None
+        raise OutputExistsError(f"--out {error.message}", forceable=error.forceable) from None
     return Path(args.out)

@@ -5,8 +5,10 @@ The solver calls ``progress(s, info)``: after each accepted load step (``info["p
 (``info["done"]``), and after each Newton iteration of the long solves
 (``info["newton_iteration"]``, ``info["correction"]``, ``info["energy_change"]``).
 
-- :class:`TerminalProgress` (stderr is a terminal): one tqdm bar over the growth parameter
-  s, one frame per event, log lines written above it.
+- :class:`TerminalProgress` (stderr is a terminal): one tqdm bar, one frame per event, log
+  lines written above it.  The bar fills over each phase whose progress is known (the growth
+  parameter s, the load factor, a final solve that is done) and is left out while it is not
+  (the transfer, the thickness continuation, a final solve under way, the compensation).
 - :class:`LogProgress` (a log file, a batch job): plain log lines, no ``\\r``: one when a
   phase starts, and at most one per load step or Newton iteration, only once ``heartbeat``
   seconds have passed since the last line (every one with ``-v``), so a log stays short and a
@@ -28,6 +30,18 @@ PHASES = {"growth": "growth", "transfer": "transfer to the final mesh", "thickne
 
 def phase_label(phase: str) -> str:
     return PHASES.get(phase, phase)
+
+
+def phase_fraction(s: float, info: dict) -> float | None:
+    """How far the event's phase has come, in [0, 1], or None where that is not known."""
+    phase = info.get("phase", "growth")
+    if phase == "growth":
+        return s
+    if phase == "load" and info.get("value") is not None:
+        return info["value"]
+    if phase == "final" and info.get("done"):
+        return 1.0
+    return None
 
 
 def step_text(s: float, info: dict) -> str:
@@ -87,9 +101,14 @@ class LogProgress:
 
 
 class TerminalProgress:
-    """One tqdm bar over s on ``stream`` (one frame per event); log records go above it."""
+    """One tqdm bar on ``stream`` (one frame per event); log records go above it.  The bar starts
+    empty in each phase and shows only while the phase's progress is known
+    (:func:`phase_fraction`): a phase under way with no measure of progress is its name, the
+    latest step and the elapsed time, never a full bar."""
 
     STEPS = 1000
+    KNOWN = "{desc} {percentage:3.0f}%|{bar}| {postfix[0]} [{elapsed}]"
+    UNKNOWN = "{desc}: {postfix[0]} [{elapsed}]"
 
     def __init__(self, name: str, stream: TextIO):
         from tqdm import tqdm
@@ -97,19 +116,26 @@ class TerminalProgress:
 
         self.name = name
         self.bar = tqdm(total=self.STEPS, desc=f"{name}: growth", file=stream, leave=True,
-                        bar_format="{desc} {percentage:3.0f}%|{bar}| {postfix[0]} [{elapsed}]", postfix=[""])
+                        bar_format=self.KNOWN, postfix=[""])
         self._redirect = logging_redirect_tqdm()  # the root handler's format kept
         self._redirect.__enter__()
         self._phase = None
+        self._known = True
 
     def __call__(self, s: float, info: dict) -> None:
         phase = info.get("phase", "growth")
         if phase != self._phase:
-            self._phase = phase
+            self._phase, self._known = phase, False
+            self.bar.n = 0
             log.info("%s: %s", self.name, phase_label(phase))
+        fraction = phase_fraction(s, info)
+        if fraction is not None:
+            self._known = True
+            self.bar.n = max(self.bar.n, min(self.STEPS, int(round(self.STEPS * fraction))))
+        # a Newton iteration keeps the bar of its phase's last step
+        self.bar.bar_format = self.KNOWN if self._known else self.UNKNOWN
         self.bar.set_description_str(f"{self.name}: {phase_label(phase)}", refresh=False)
         self.bar.postfix[0] = step_text(s, info)
-        self.bar.n = max(self.bar.n, min(self.STEPS, int(round(self.STEPS * s))))
         self.bar.refresh()
 
     def close(self) -> None:

@@ -123,9 +123,9 @@ def _execute(problem, settings, the_plan, progress, restart=None) -> Simulation:
     ngs.SetNumThreads(int(settings.threads))
     with ngs.TaskManager():
         run = _new_run(problem, settings, the_plan, progress, restart)
-        log.info("simulate %s: elements %s order %d (path %s order %d, %s), periodic=%s", problem.name,
+        log.info("simulate %s: elements %s order %d (path %s order %d, %s), theta1 %s", problem.name,
                  the_plan.final.elements, the_plan.final.order, the_plan.growth.elements, the_plan.growth.order,
-                 the_plan.path, the_plan.periodic)
+                 the_plan.path, "closed (periodic)" if the_plan.periodic else "open")
         run_phases(run)
         result = postprocess(run)
     run.timings["total"] = time.perf_counter() - t_start

@@ -209,6 +209,8 @@ def fit_correction(comp: Compensator, *, tolerance: float, max_iterations: int, 
     out.history.append(CompensationStep(0, rms, mx, math.nan, math.nan, 0, 0.0))
     mu = 1e-3
     trial, saved = model.new_vector(), model.new_vector()
+    if progress is not None:  # the phase opens (its heading) before the first, long, iteration
+        progress(1.0, {"phase": "compensate", "step": 0, "value": rms})
     for it in range(1, max_iterations + 1):
         if rms <= tolerance:
             out.reached, out.reason = True, f"shape error {rms:.3e} <= tolerance {tolerance:g}"
@@ -242,8 +244,10 @@ def fit_correction(comp: Compensator, *, tolerance: float, max_iterations: int, 
         gain = (rms - rms_new) / rms
         rms = rms_new
         out.history.append(CompensationStep(it, rms, mx, math.nan, mu, res.iterations, time.perf_counter() - t0))
-        log.info("compensate: iteration %d, shape error RMS %.3e (max %.3e), gradient %.2e, damping %.1e",
-                 it, rms, mx, grad, mu)
+        # the gradient is that of the iterate the step started from (history[it - 1], as recorded);
+        # this iterate's own is computed by the next iteration, if any
+        log.info("compensate: iteration %d, shape error RMS %.3e (max %.3e), damping %.1e; "
+                 "stepped from iteration %d (gradient %.2e)", it, rms, mx, mu, it - 1, grad)
         if progress is not None:
             progress(1.0, {"phase": "compensate", "step": it, "newton": res.iterations, "value": rms})
         if gain < 0.01:

@@ -59,30 +59,30 @@ def _pvd(result, directory: Path, picks: int = 8) -> list[str]:
     return ["growth.pvd", *files]
 
 
-def _figure(result, path: Path) -> None:
-    import matplotlib
+def shape_error_figure(result):
+    """The figure of ``shape_error.png``: the grown base surface coloured per face by the
+    distance to the target over the bounding-box diagonal (axes x, y, z, a labelled colour bar)."""
+    from matplotlib.colors import Normalize
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib import cm, colors
+    from growshell.plot.figures import _new_figure, mesh_field_panel
 
     d = result.design
     P, F = result.base_positions, d.reference.faces
     values = result.distance[F].mean(axis=1) / d.target.diagonal
-    fig = plt.figure(figsize=(7, 5.5))
-    ax = fig.add_subplot(1, 1, 1, projection="3d")
-    norm = colors.Normalize(vmin=0.0, vmax=float(np.max(values)) or 1.0)
-    poly = ax.plot_trisurf(P[:, 0], P[:, 1], P[:, 2], triangles=F, linewidth=0, antialiased=False)
-    poly.set_facecolor(cm.magma(norm(values)))
-    lo, hi = P.min(axis=0), P.max(axis=0)
-    ax.set_box_aspect(np.maximum(hi - lo, 1e-3 * np.max(hi - lo)))
-    fig.colorbar(cm.ScalarMappable(norm=norm, cmap="magma"), ax=ax, shrink=0.6,
-                 label="distance to the target / bbox diagonal")
+    fig = _new_figure(7, 5.5, layout=None)
+    fig.subplots_adjust(left=0.02, right=0.92, bottom=0.04, top=0.88)
     err = result.shape_error
-    ax.set_title(f"{d.case.name}: grown base surface\nRMS {err.rms:.2e}, max {err.max:.2e} of the bounding-box diagonal",
-                 fontsize=10)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    mesh_field_panel(fig, (1, 1, 1), P, F, values, colour_label="distance to the target / bbox diagonal",
+                       cmap="magma", norm=Normalize(vmin=0.0, vmax=float(np.max(values)) or 1.0))
+    fig.suptitle(f"{d.case.name}: grown base surface\nRMS {err.rms:.2e}, max {err.max:.2e} of the "
+                 "bounding-box diagonal", fontsize=10)
+    return fig
+
+
+def _figure(result, path: Path) -> None:
+    from growshell.plot.figures import _save
+
+    _save(shape_error_figure(result), path)
 
 
 def write_mesh_outputs(result, directory) -> list[str]:

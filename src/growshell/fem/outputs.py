@@ -11,8 +11,8 @@
 - ``growth.pvd`` and ``growth_NNNN.vtu`` (meshio): the growth stages (volume of the shell, the
   positions moved by the same rigid motion) with the displacement, the growth tensor
   ``G_s``, the Cauchy stress, its von Mises value and ``det A``;
-- ``final_shape.png`` (grown base surface coloured by the distance to the target, over the
-  semi-transparent target) and ``growth_stages.png``.
+- ``final_shape.png`` (grown base surface coloured by the distance to the target, the target
+  drawn over it as a black wireframe) and ``growth_stages.png``.
 
 The caller provides the directory (:meth:`Simulation.save` writes into an atomic
 temporary directory, see :func:`growshell.io.atomic_output_dir`).
@@ -27,8 +27,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-__all__ = ["write_outputs", "write_base_csv", "write_pvd", "plot_final_shape", "plot_growth_stages",
-           "CSV_COLUMNS"]
+__all__ = ["write_outputs", "write_base_csv", "write_pvd", "plot_final_shape", "final_shape_figure",
+           "plot_growth_stages", "CSV_COLUMNS"]
 
 log = logging.getLogger(__name__)
 
@@ -113,35 +113,54 @@ def _equal_axes(ax, pts):
         pass
 
 
-def plot_final_shape(path, result, title: str = "") -> Path:
-    """Grown base surface coloured by distance/diagonal over the semi-transparent target."""
+#: About how many lines of each family the target's wireframe in ``final_shape.png`` has.
+TARGET_WIRES = 16
+TARGET_WIRE_COLOUR = "black"
+
+
+def final_shape_figure(result, title: str = ""):
+    """The figure of ``final_shape.png``: the grown base surface coloured by distance/diagonal,
+    the target drawn over it as a wireframe (visible however close the fit), with a legend."""
     from matplotlib import colormaps
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
+    from matplotlib.lines import Line2D
 
     n1, n2 = result.base_shape
     P = result.base_positions
     Q = result.target_positions
     err = result.distance / result.shape_error.bbox_diagonal
     fig = _figure(7.5, 6.2)
-    ax = fig.add_subplot(111, projection="3d")
+    # fixed drawing order (surface, then wireframe): mplot3d's depth sorting of whole
+    # collections would hide the target behind (or inside) a well-fitting grown surface
+    ax = fig.add_subplot(111, projection="3d", computed_zorder=False)
     Pg, Qg, Eg = P.reshape(n1, n2, 3), Q.reshape(n1, n2, 3), err.reshape(n1, n2)
     norm = Normalize(vmin=0.0, vmax=max(float(err.max()), 1e-16))
     cmap = colormaps["viridis"]
     cell = 0.25 * (Eg[:-1, :-1] + Eg[1:, :-1] + Eg[:-1, 1:] + Eg[1:, 1:])
-    ax.plot_surface(Qg[..., 0], Qg[..., 1], Qg[..., 2], color="0.6", alpha=0.25, linewidth=0,
-                    shade=False, zorder=1)
     ax.plot_surface(Pg[..., 0], Pg[..., 1], Pg[..., 2], facecolors=cmap(norm(cell)), linewidth=0,
-                    shade=False, rstride=1, cstride=1, zorder=2)
-    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.7, label="distance to target / bbox diagonal")
+                    shade=False, rstride=1, cstride=1, zorder=1)
+    ax.plot_wireframe(Qg[..., 0], Qg[..., 1], Qg[..., 2], rcount=min(n1, TARGET_WIRES), ccount=min(n2, TARGET_WIRES),
+                      color=TARGET_WIRE_COLOUR, linewidth=0.6, alpha=0.8, zorder=2, label="target (black wireframe)")
+    fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.7, pad=0.1,
+                 label="distance to target / bbox diagonal")
     _equal_axes(ax, np.vstack([P, Q]))
     se = result.summary["shape_error"]
     ax.set_title((title + "\n" if title else "") +
-                 f"grown (colour) vs target (grey): RMS {se['rms']:.2e}, max {se['max']:.2e}", fontsize=9)
+                 f"grown (colour) vs target (black wireframe): RMS {se['rms']:.2e}, max {se['max']:.2e}", fontsize=9)
+    grown = Line2D([], [], marker="s", ls="", markersize=8, color=cmap(0.6))
+    target = Line2D([], [], color=TARGET_WIRE_COLOUR, lw=0.8)
+    ax.legend([grown, target], ["grown base surface (colour: distance)", "target (black wireframe, drawn on top)"],
+              loc="upper left", fontsize=8, framealpha=0.85)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_zlabel("z")
-    fig.savefig(path)
+    return fig
+
+
+def plot_final_shape(path, result, title: str = "") -> Path:
+    """Write :func:`final_shape_figure` of ``result`` to ``path``."""
+    final_shape_figure(result, title).savefig(path)
     return Path(path)
 
 

@@ -25,7 +25,18 @@ import numpy as np
 from growshell.errors import DegenerateSurfaceError, GrowshellError
 
 __all__ = ["TriangleMesh", "MeshError", "check_triangle_mesh", "face_jacobians", "angle_weighted_normals",
-           "tip_angles", "same_connectivity", "bounding_box_diagonal"]
+           "tip_angles", "same_connectivity", "bounding_box_diagonal", "NUMBERING", "numbered"]
+
+#: How growshell numbers a mesh's vertices and faces, everywhere: in messages, in the vertex
+#: numbers of ``[simulation.supports] clamped`` and in the output tables.  Vertex 0 is the
+#: file's first vertex (an OBJ's first ``v`` line), face 0 its first face (first ``f`` line).
+NUMBERING = "vertices and faces numbered from 0 in file order"
+
+
+def numbered(message: str) -> str:
+    """``message``, which names vertices or faces by number, with the numbering said once."""
+    return f"{message} [{NUMBERING}]"
+
 
 #: a face is degenerate when its area is below this fraction of the squared bbox diagonal
 AREA_FLOOR = 1e-14
@@ -69,6 +80,11 @@ def _fail(source: str, message: str):
     raise MeshError(f"{source}: {message}")
 
 
+def _fail_at(source: str, message: str):
+    """:func:`_fail` for a message naming vertices or faces by number."""
+    _fail(source, numbered(message))
+
+
 def _check_edges(faces: np.ndarray, source: str) -> None:
     """Every undirected edge in one or two faces, traversed in opposite directions by the two."""
     nf = len(faces)
@@ -81,7 +97,7 @@ def _check_edges(faces: np.ndarray, source: str) -> None:
     if over.size:
         f = owner[over].min()
         edge = undirected[over[owner[over] == f][0]]
-        _fail(source, f"face {f}: edge ({edge[0]}, {edge[1]}) is shared by {counts[inverse[over[0]]]} faces "
+        _fail_at(source, f"face {f}: edge ({edge[0]}, {edge[1]}) is shared by {counts[inverse[over[0]]]} faces "
                       "(a non-manifold edge)")
     _, dinv, dcounts = np.unique(directed, axis=0, return_inverse=True, return_counts=True)
     dinv = dinv.ravel()
@@ -90,7 +106,7 @@ def _check_edges(faces: np.ndarray, source: str) -> None:
         same = np.flatnonzero(dinv == dinv[twice[0]])
         f, g = np.sort(owner[same])[:2]
         a, b = directed[twice[0]]
-        _fail(source, f"faces {f} and {g} are oriented oppositely (both traverse edge ({a}, {b}) in the same "
+        _fail_at(source, f"faces {f} and {g} are oriented oppositely (both traverse edge ({a}, {b}) in the same "
                       "direction): a flipped face or a non-orientable mesh")
 
 
@@ -113,32 +129,32 @@ def check_triangle_mesh(vertices, faces, source: str = "mesh") -> tuple[np.ndarr
         _fail(source, "no triangle faces")
     bad = np.flatnonzero(~np.all(np.isfinite(V), axis=1))
     if bad.size:
-        _fail(source, f"vertex {bad[0]}: non-finite coordinates {V[bad[0]].tolist()}")
+        _fail_at(source, f"vertex {bad[0]}: non-finite coordinates {V[bad[0]].tolist()}")
     if not np.issubdtype(F.dtype, np.integer):
         _fail(source, "face indices are not integers")
     F = F.astype(np.int64)
     out = np.flatnonzero(np.any((F < 0) | (F >= len(V)), axis=1))
     if out.size:
-        _fail(source, f"face {out[0]}: vertex index out of range 0..{len(V) - 1} ({F[out[0]].tolist()})")
+        _fail_at(source, f"face {out[0]}: vertex index out of range 0..{len(V) - 1} ({F[out[0]].tolist()})")
     unused = np.setdiff1d(np.arange(len(V)), F.ravel())
     if unused.size:
-        _fail(source, f"vertex {unused[0]} belongs to no face ({unused.size} such vertices)")
+        _fail_at(source, f"vertex {unused[0]} belongs to no face ({unused.size} such vertices)")
     repeated = np.flatnonzero((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2]))
     if repeated.size:
-        _fail(source, f"face {repeated[0]}: a repeated vertex {F[repeated[0]].tolist()} (degenerate face)")
+        _fail_at(source, f"face {repeated[0]}: a repeated vertex {F[repeated[0]].tolist()} (degenerate face)")
     diag = bounding_box_diagonal(V)
     area = _face_areas(V, F)
     flat = np.flatnonzero(~(area > AREA_FLOOR * diag ** 2))
     if flat.size:
-        _fail(source, f"face {flat[0]}: zero area (degenerate face, {flat.size} such faces)")
+        _fail_at(source, f"face {flat[0]}: zero area (degenerate face, {flat.size} such faces)")
     _check_edges(F, source)
     manifold = igl.is_vertex_manifold(F)
     if not np.all(manifold):
-        _fail(source, f"vertex {int(np.flatnonzero(~manifold)[0])}: non-manifold vertex (two fans of faces meet)")
+        _fail_at(source, f"vertex {int(np.flatnonzero(~manifold)[0])}: non-manifold vertex (two fans of faces meet)")
     count, component = igl.facet_components(F)
     if count > 1:
         second = int(np.flatnonzero(component != component[0])[0])
-        _fail(source, f"{count} connected components (face {second} is not connected to face 0); "
+        _fail_at(source, f"{count} connected components (face {second} is not connected to face 0); "
                       "a shell is one piece")
     return np.ascontiguousarray(V), np.ascontiguousarray(F)
 
@@ -178,7 +194,8 @@ class TriangleMesh:
             n = n / np.linalg.norm(n, axis=1, keepdims=True)
         if n.shape != V.shape or not np.all(np.isfinite(n)):
             bad = int(np.flatnonzero(~np.all(np.isfinite(n), axis=1))[0]) if n.shape == V.shape else 0
-            raise DegenerateSurfaceError(f"{self.source}: vertex {bad}: no normal (degenerate neighbourhood)")
+            raise DegenerateSurfaceError(f"{self.source}: "
+                                         + numbered(f"vertex {bad}: no normal (degenerate neighbourhood)"))
         object.__setattr__(self, "normals", n)
 
     @property
@@ -269,7 +286,7 @@ def same_connectivity(reference: TriangleMesh, target: TriangleMesh) -> None:
     for shift in range(3):
         reversed_ |= np.all(np.roll(T[:, ::-1], shift, axis=1) == R, axis=1)
     if np.all(reversed_):
-        _fail(target.source, f"face {f}: the faces are wound opposite to the reference's ({T[f].tolist()} vs "
+        _fail_at(target.source, f"face {f}: the faces are wound opposite to the reference's ({T[f].tolist()} vs "
                              f"{R[f].tolist()}): the orientations disagree (reverse the winding of one mesh)")
-    _fail(target.source, f"face {f}: vertices {T[f].tolist()}, the reference {reference.source} has "
+    _fail_at(target.source, f"face {f}: vertices {T[f].tolist()}, the reference {reference.source} has "
                          f"{R[f].tolist()} (the meshes must have the same faces in the same order)")

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from growshell.errors import GrowshellError, ShellTooThickError
-from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians
+from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians, numbered
 from growshell.growth.exact_thickness import _root, shell_metric
 
 __all__ = ["metric_identity", "exact_metric_identity", "curvature_consistency", "thin_shell_margin", "growth_positivity",
@@ -129,15 +129,18 @@ def thin_shell_margin(mesh: TriangleMesh, thickness: float, role: str) -> dict:
         if ratio[f] < worst:
             worst, where = float(ratio[f]), (f, int(mesh.faces[f, k]))
     if not worst > 0:
-        raise ShellTooThickError(
-            f"{mesh.source}: face {where[0]} (vertex {where[1]}): the {role} shell of thickness {thickness:g} "
+        raise ShellTooThickError(f"{mesh.source}: " + numbered(
+            f"face {where[0]} (vertex {where[1]}): the {role} shell of thickness {thickness:g} "
             f"folds over (1 - kappa Z = {worst:.3g} <= 0 at Z = 2h): the shell is too thick for its curvature "
-            "or the mesh's normals turn too fast")
+            "or the mesh's normals turn too fast"))
     return {"min_ratio": worst, "face": where[0], "vertex": where[1]}
 
 
-def growth_positivity(G0, G1, thickness: float) -> dict:
-    """Smallest eigenvalue of the symmetric growth at Z = 0 and 2h; GrowshellError if <= 0."""
+def growth_positivity(G0, G1, thickness: float, where: str = "face", source: str = "") -> dict:
+    """Smallest eigenvalue of the symmetric growth at Z = 0 and 2h; GrowshellError if <= 0.
+
+    ``G0, G1 (n, 3, 3)`` per face or per vertex (``where``: ``"face"`` or ``"vertex"``, the word
+    of the message); ``source``: the mesh's name in the message."""
     low = []
     for Z in (0.0, thickness):
         G = G0 + Z * G1
@@ -146,6 +149,7 @@ def growth_positivity(G0, G1, thickness: float) -> dict:
     low = np.minimum(*low)
     f = int(np.nanargmin(np.where(np.isfinite(low), low, -np.inf)))
     if not low[f] > 0:
-        raise GrowshellError(f"face {f}: the growth tensor is not positive definite through the thickness "
-                             f"(smallest stretch {low[f]:.3g}): the target is singular there or the shell too thick")
-    return {"min_stretch": float(np.min(low)), "face": f}
+        raise GrowshellError((f"{source}: " if source else "") + numbered(
+            f"{where} {f}: the growth tensor is not positive definite through the thickness "
+            f"(smallest stretch {low[f]:.3g}): the target is singular there or the shell too thick"))
+    return {"min_stretch": float(np.min(low)), where: f}

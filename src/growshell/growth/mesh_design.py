@@ -176,10 +176,10 @@ def design_mesh(case) -> MeshDesign:
                                   parts["C1"], case.thickness),
         "curvature": {"target": curvature_consistency(target), "reference": curvature_consistency(reference)},
         "thin_shell": thin,
-        "positivity": growth_positivity(parts["G0_faces"], parts["G1_faces"], case.thickness),
+        "positivity": growth_positivity(parts["G0_faces"], parts["G1_faces"], case.thickness, "face", target.source),
         "growth_range": _growth_range(parts, reference, case),
     }
-    growth_positivity(parts["G0_vertices"], parts["G1_vertices"], case.thickness)
+    growth_positivity(parts["G0_vertices"], parts["G1_vertices"], case.thickness, "vertex", target.source)
     if case.thickness_order == "exact":
         from growshell.growth.exact_thickness import z_values
         from growshell.growth.mesh_checks import exact_metric_identity

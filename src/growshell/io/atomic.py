@@ -10,16 +10,24 @@ wrote it and the list of files it wrote). An existing directory ``--out DIR`` is
 only when
 
 - it is empty, or
-- its marker names the same command and it holds no file that growshell did not write, or
-- ``force`` is given,
+- its marker lists every file and directory in it (nothing growshell did not write) and
+  names the same command, or another command and ``force`` is given.
 
-and never (not even with ``force``) when it is the current directory, a parent of it, or
-contains (at any depth) one of the ``protect`` paths, e.g. the case file being read.
+A directory holding anything its marker does not list (a user's file, an empty directory,
+another growshell output in a subdirectory), or with no marker at all, is never replaced,
+not even with ``force``: the refusal names the first foreign entry. Nor is the current
+directory, a parent of it, or a directory containing (at any depth) one of the ``protect``
+paths, e.g. the case file being read.
+
+Single files (the case files ``growshell examples`` writes) follow the same rule through
+:data:`FILES_MARKER`, which records the SHA-256 of every file growshell wrote into a
+directory: a file is replaced only while it still holds what growshell wrote there.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import secrets
@@ -32,9 +40,30 @@ from growshell.errors import GrowshellError
 #: Name of the marker file in every output directory growshell writes.
 MARKER = ".growshell.json"
 
+#: Name of the marker of single files written into a directory (``growshell examples``).
+FILES_MARKER = ".growshell-files.json"
+
 
 class OutputExistsError(GrowshellError, FileExistsError):
-    """The output path exists and may not be replaced."""
+    """The output path exists and may not be replaced.
+
+    ``forceable``: the path is growshell's own earlier output, which ``force`` replaces; the
+    message then ends with the remedy in the caller's terms, ``force=True`` from Python
+    (``str``) and ``--force`` on the command line (:meth:`command_line_message`).
+    """
+
+    def __init__(self, message: str, *, forceable: bool = False):
+        self.message, self.forceable = message, forceable
+        super().__init__(message)
+
+    def __str__(self) -> str:
+        return self._with_remedy("pass force=True")
+
+    def command_line_message(self) -> str:
+        return self._with_remedy("use --force")
+
+    def _with_remedy(self, remedy: str) -> str:
+        return f"{self.message}; {remedy} to replace it" if self.forceable else self.message
 
 
 def _fresh_sibling(final: Path, tag: str, create: bool) -> Path:
@@ -70,7 +99,8 @@ def atomic_output_dir(final: str | os.PathLike, *, command: str, force: bool = F
         What writes it (``"design"``, ``"simulate"``): recorded in the marker; an existing
         output of another command is not replaced without ``force``.
     force : bool
-        Replace an existing directory that is not a previous output of ``command``.
+        Also replace an earlier output of another command (still only when its marker lists
+        everything in it).
     protect : iterable of path-like
         Paths that must survive (the case file): a directory holding one is never replaced.
 
@@ -119,22 +149,69 @@ def check_output_dir(final: str | os.PathLike, *, command: str, force: bool = Fa
     if final.name in ("", ".", ".."):
         raise OutputExistsError(f"{final}: the output directory needs a name of its own "
                                 f"(growshell writes a new directory there)")
-    where = final.resolve()
-    for path in (Path.cwd(), *(Path(p) for p in protect)):
-        kept = path.resolve()
-        if where == kept or where in kept.parents:
-            what = "the current directory" if kept == Path.cwd().resolve() else str(path)
-            raise OutputExistsError(f"{final}: holds {what}; growshell never replaces it "
-                                    f"(not even with --force): choose another output directory")
+    _refuse_protected(final, protect)
     if not os.path.lexists(final):
         return
     if final.is_symlink() or not final.is_dir():
         raise OutputExistsError(f"{final}: exists and is not a directory; not replacing it")
-    if force or _is_own_output(final, command):
+    if not any(final.iterdir()):
         return
-    raise OutputExistsError(f"{final}: exists and is not an earlier output of 'growshell {command}' "
-                            f"(or holds files growshell did not write); choose another directory "
-                            f"or use --force")
+    marker = _read_marker(final)
+    foreign = _foreign_entries(final, None if marker is None else set(marker["files"]))
+    if foreign:
+        raise OutputExistsError(f"{final}: holds {foreign[0]}, which growshell did not write; "
+                                f"growshell never removes it (not even with --force or force=True): "
+                                f"move it away or choose another output directory")
+    if marker["command"] != command and not force:
+        raise OutputExistsError(f"{final}: is an earlier output of 'growshell {marker['command']}', "
+                                f"not of 'growshell {command}'", forceable=True)
+
+
+def _refuse_protected(final: Path, protect: Iterable[str | os.PathLike]) -> None:
+    """Refuse ``final`` when it is, or holds, the current directory or one of the ``protect`` inputs."""
+    where = final.resolve()
+    for path in (Path.cwd(), *(Path(p) for p in protect)):
+        kept = path.resolve()
+        if where != kept and where not in kept.parents:
+            continue
+        what = "the current directory" if kept == Path.cwd().resolve() else f"an input of this run ({path})"
+        relation = "is" if where == kept else "holds"
+        raise OutputExistsError(f"{final}: {relation} {what}; growshell never replaces it "
+                                f"(not even with --force): choose another output directory")
+
+
+def _read_marker(directory: Path) -> dict | None:
+    """The marker of ``directory`` (``command``, ``files``), or None when missing or malformed."""
+    try:
+        marker = json.loads((directory / MARKER).read_text(encoding="utf-8"))
+        files, command = marker["files"], marker["command"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if "growshell" not in marker or not isinstance(command, str) or not isinstance(files, list) \
+            or not all(isinstance(f, str) for f in files):
+        return None
+    return marker
+
+
+def _foreign_entries(directory: Path, written: set[str] | None) -> list[str]:
+    """Entries below ``directory`` (relative, POSIX, sorted; directories with a trailing ``/``)
+    that growshell did not write: files and links not in ``written``, directories that hold
+    none of the ``written`` files. Without a marker (``None``) every entry is foreign."""
+    if written is None:
+        return sorted(p.name + ("/" if p.is_dir() and not p.is_symlink() else "") for p in directory.iterdir())
+    written = written | {MARKER}
+    parents = {parent.as_posix() for f in written for parent in Path(f).parents}
+    foreign = []
+    for root, dirs, files in os.walk(directory):
+        rel = Path(root).relative_to(directory)
+        foreign += [(rel / name).as_posix() for name in files if (rel / name).as_posix() not in written]
+        for name in dirs:
+            entry = (rel / name).as_posix()
+            link = (Path(root) / name).is_symlink()
+            if (link and entry not in written) or (not link and entry not in parents):
+                foreign.append(entry + ("" if link else "/"))
+        dirs[:] = [d for d in dirs if (rel / d).as_posix() in parents]  # foreign ones named once
+    return sorted(foreign)
 
 
 def _files_below(directory: Path) -> list[str]:
@@ -155,18 +232,17 @@ def _write_marker(directory: Path, command: str) -> None:
     (directory / MARKER).write_text(json.dumps(marker, indent=1) + "\n", encoding="utf-8")
 
 
-def _is_own_output(directory: Path, command: str) -> bool:
-    """Empty, or marked as written by ``command`` and holding nothing but what it wrote."""
-    present = _files_below(directory)
-    if not present and not any(directory.iterdir()):
-        return True
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _files_written(directory: Path) -> dict[str, str]:
+    """``{file name: sha256}`` of the single files growshell wrote into ``directory``."""
     try:
-        marker = json.loads((directory / MARKER).read_text(encoding="utf-8"))
-        written = set(marker["files"]) | {MARKER}
-        same = marker.get("command") == command and "growshell" in marker
+        record = json.loads((directory / FILES_MARKER).read_text(encoding="utf-8"))["files"]
     except (OSError, ValueError, KeyError, TypeError):
-        return False
-    return same and set(present) <= written
+        return {}
+    return record if isinstance(record, dict) else {}
 
 
 def check_new_file(path: str | os.PathLike, text: str, *, force: bool = False,
@@ -174,42 +250,59 @@ def check_new_file(path: str | os.PathLike, text: str, *, force: bool = False,
     """Whether ``path`` must be written to hold ``text``; raise where that may not be done.
 
     A missing path is written; a file already holding exactly ``text`` counts as
-    growshell's own and is left as it is (False); another file is replaced only with
-    ``force``, and anything but a file never.
+    growshell's own and is left as it is (False); a file that still holds what growshell
+    wrote there earlier (:data:`FILES_MARKER`) is replaced with ``force``; anything else (a
+    user's file, a file edited since, anything but a file) never.
 
     Raises
     ------
     OutputExistsError
-        ``path`` exists and differs from ``what`` (and ``force`` is off, or it is no file).
+        ``path`` exists, differs from ``what`` and may not be replaced.
     """
     path = Path(path)
     if not os.path.lexists(path):
         return True
     try:
-        if path.is_file() and path.read_text(encoding="utf-8") == text:
-            return False
-    except (OSError, UnicodeDecodeError):
-        pass
-    if force and path.is_file():
+        data = path.read_bytes() if path.is_file() and not path.is_symlink() else None
+    except OSError:
+        data = None
+    if data is not None and data == text.encode("utf-8"):
+        return False
+    if data is None or _files_written(path.parent).get(path.name) != _sha256(data):
+        raise OutputExistsError(f"{path} exists, differs from {what} and was not written by growshell "
+                                f"(or was edited since); growshell never replaces it (not even with "
+                                f"--force or force=True): move it away or choose another directory")
+    if force:
         return True
-    raise OutputExistsError(f"{path} exists and differs from {what} (use --force to overwrite)")
+    raise OutputExistsError(f"{path} exists and differs from {what} (growshell wrote an earlier version)",
+                            forceable=True)
 
 
 def write_new_file(path: str | os.PathLike, text: str, *, force: bool = False) -> Path:
-    """Write ``text`` to ``path`` atomically where :func:`check_new_file` allows it."""
+    """Write ``text`` to ``path`` atomically where :func:`check_new_file` allows it, and record
+    it in the directory's :data:`FILES_MARKER`."""
     path = Path(path)
     if not check_new_file(path, text, force=force):
         return path
     path.parent.mkdir(parents=True, exist_ok=True)
+    _write_atomically(path, text)
+    from growshell import __version__
+
+    record = {**_files_written(path.parent), path.name: _sha256(text.encode("utf-8"))}
+    marker = {"growshell": __version__, "files": dict(sorted(record.items()))}
+    _write_atomically(path.parent / FILES_MARKER, json.dumps(marker, indent=1) + "\n")
+    return path
+
+
+def _write_atomically(path: Path, text: str) -> None:
     tmp = path.parent / f".{path.name}.tmp-{secrets.token_hex(4)}"
     try:
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_bytes(text.encode("utf-8"))
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
-    return path
 
 
 def _replace(tmp: Path, final: Path) -> None:

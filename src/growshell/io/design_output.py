@@ -119,8 +119,8 @@ def growth_stretch_panels(design) -> dict[str, np.ndarray]:
         E_r, _, G_r = design.reference.evaluate(T1, T2).first_fundamental_form
         f = design.fields
         for label, Zvalue in (("Z = 0", 0.0), (f"Z = 2h = {h2:g}", h2)):
-            panels[f"λ₁/√E_r at {label} (along θ¹)"] = (f["lambda1_0"] + Zvalue * f["lambda1_1"]) / np.sqrt(E_r)
-            panels[f"λ₂/√G_r at {label} (along θ²)"] = (f["lambda2_0"] + Zvalue * f["lambda2_1"]) / np.sqrt(G_r)
+            panels[f"λ₁/|g_r1| at {label} (along θ¹)"] = (f["lambda1_0"] + Zvalue * f["lambda1_1"]) / np.sqrt(E_r)
+            panels[f"λ₂/|g_r2| at {label} (along θ²)"] = (f["lambda2_0"] + Zvalue * f["lambda2_1"]) / np.sqrt(G_r)
         return panels
     T1, T2 = design.grid
     n = design.reference.evaluate(T1, T2).n

@@ -112,31 +112,32 @@ def _vtu(design, directory: Path) -> list[str]:
     return out
 
 
-def _figure(design, path: Path) -> None:
-    import matplotlib
+STRETCH_PANELS = (("lambda1", "λ₁: larger in-plane principal growth stretch"),
+                  ("lambda2", "λ₂: smaller in-plane principal growth stretch"))
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib import cm, colors
+
+def stretch_figure(design):
+    """The figure of ``growth_stretches.png``: the in-plane principal growth stretches at Z = 0,
+    per face, on the target mesh (one 3D panel each, axes x, y, z, a labelled colour bar)."""
+    from growshell.plot.figures import _new_figure, mesh_field_panel
 
     p = design.principal("faces")
     tgt = design.target
-    fig = plt.figure(figsize=(11, 4.8))
-    for k, (key, label) in enumerate((("lambda1", "λ1 (larger in-plane stretch)"),
-                                      ("lambda2", "λ2 (smaller in-plane stretch)"))):
-        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
-        values = p[key]
-        norm = colors.Normalize(vmin=float(np.min(values)), vmax=float(np.max(values)) + 1e-12)
-        poly = ax.plot_trisurf(tgt.vertices[:, 0], tgt.vertices[:, 1], tgt.vertices[:, 2], triangles=tgt.faces,
-                               linewidth=0, antialiased=False)
-        poly.set_facecolor(cm.viridis(norm(values)))
-        lo, hi = tgt.vertices.min(axis=0), tgt.vertices.max(axis=0)
-        ax.set_box_aspect(np.maximum(hi - lo, 1e-3 * np.max(hi - lo)))
-        ax.set_title(label, fontsize=10)
-        fig.colorbar(cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, shrink=0.6)
-    fig.suptitle(f"{design.case.name}: growth stretches at Z = 0 on the target (per face)", fontsize=11)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig = _new_figure(11, 4.8, layout=None)
+    fig.subplots_adjust(left=0.02, right=0.95, bottom=0.04, top=0.86, wspace=0.12)
+    for k, (key, label) in enumerate(STRETCH_PANELS):
+        symbol = label.split(":")[0]
+        mesh_field_panel(fig, (1, 2, k + 1), tgt.vertices, tgt.faces, p[key],
+                           colour_label=f"principal growth stretch {symbol}\n(grown length / reference length)",
+                           title=label)
+    fig.suptitle(f"{design.case.name}: principal growth stretches at Z = 0 on the target (per face)", fontsize=11)
+    return fig
+
+
+def _figure(design, path: Path) -> None:
+    from growshell.plot.figures import _save
+
+    _save(stretch_figure(design), path)
 
 
 def mesh_design_summary(design, files: list[str]) -> dict:

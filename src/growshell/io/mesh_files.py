@@ -48,38 +48,54 @@ def _fail(path: str, message: str):
 
 
 @contextlib.contextmanager
-def _captured_stderr():
-    """Route the readers' messages (libigl's C-level stderr, meshio's prints) into the debug log."""
+def _captured_output():
+    """Route the readers' messages into the debug log: meshio's Python prints and libigl's C++
+    output, which goes to file descriptors 1 and 2 (e.g. "Failed to cast F to matrix" on stdout)."""
     import io
 
     chatter = io.StringIO()
     with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
-        with _captured_fd2():
+        with _captured_fd(1), _captured_fd(2):
             yield
     if chatter.getvalue().strip():
         log.debug("mesh reader: %s", chatter.getvalue().strip().splitlines()[0])
 
 
-@contextlib.contextmanager
-def _captured_fd2():
+def _flush_c_stdio() -> None:
+    """Flush the C library's stdio buffers (C++ ``std::cout`` writes through them, fully buffered
+    when stdout is a pipe or a file), so that nothing the reader wrote leaks out later."""
     try:
-        fd = os.dup(2)
-    except OSError:  # pragma: no cover - no stderr
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # pragma: no cover - no C library to flush
+        pass
+
+
+@contextlib.contextmanager
+def _captured_fd(fd: int):
+    """Send what is written to file descriptor ``fd`` (1 or 2) to a temporary file, then log it."""
+    try:
+        saved = os.dup(fd)
+    except OSError:  # pragma: no cover - no such descriptor
         yield
         return
     with tempfile.TemporaryFile() as tmp:
-        sys.stderr.flush()
-        os.dup2(tmp.fileno(), 2)
+        for stream in (sys.__stdout__, sys.__stderr__, sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        _flush_c_stdio()
+        os.dup2(tmp.fileno(), fd)
         try:
             yield
         finally:
-            sys.stderr.flush()
-            os.dup2(fd, 2)
-            os.close(fd)
+            _flush_c_stdio()
+            os.dup2(saved, fd)
+            os.close(saved)
             tmp.seek(0)
             text = tmp.read(4000).decode("utf-8", "replace").strip()
             if text:
-                log.debug("mesh reader: %s", text.splitlines()[0])
+                log.debug("mesh reader (fd %d): %s", fd, text.splitlines()[0])
 
 
 def _read_obj(path: Path, shown: str) -> MeshFile:
@@ -93,7 +109,7 @@ def _read_obj(path: Path, shown: str) -> MeshFile:
         if exc.start < len(head) - 4:  # not a cut multi-byte character at the end
             _fail(shown, f"not a text OBJ file (invalid byte at offset {exc.start})")
     try:
-        with _captured_stderr():
+        with _captured_output():
             V, TC, _N, F, FTC, _FN = igl.readOBJ(str(path))
     except RuntimeError:  # libigl refuses the file: meshio's reader tells what is in it (e.g. nan)
         return _read_meshio(path, shown)
@@ -117,7 +133,7 @@ def _read_meshio(path: Path, shown: str) -> MeshFile:
 
     fmt = {".ply": "ply", ".stl": "stl", ".off": "off", ".vtu": "vtu", ".obj": "obj"}[path.suffix.lower()]
     try:
-        with _captured_stderr(), np.errstate(all="ignore"):
+        with _captured_output(), np.errstate(all="ignore"):
             m = meshio.read(str(path), file_format=fmt)
     except (Exception, SystemExit) as exc:  # meshio raises many kinds (and exits) for a corrupt file
         detail = "" if isinstance(exc, SystemExit) else f" ({type(exc).__name__}: {str(exc).splitlines()[0][:120]})" \

@@ -4,7 +4,8 @@ Figures are built with :class:`matplotlib.figure.Figure` on an Agg canvas, never
 ``pyplot``: nothing is registered with a GUI backend, no global backend is switched and
 no figure outlives its function, so the functions are safe headless, in threads and
 inside a user's interactive session.  The file format follows the path's suffix (PNG
-recommended); images are written at 150 dpi.
+recommended); images are written at 150 dpi (``DPI``), the residual maps at 200 dpi
+(``RESIDUAL_DPI``).
 """
 
 from __future__ import annotations
@@ -22,6 +23,10 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import FixedLocator, MaxNLocator
 
 DPI = 150
+RESIDUAL_DPI = 200  #: the residual maps show grid-point noise: drawn cell by cell, at a finer resolution
+#: Magnitudes (relative residuals) below this are round-off: ``log10 |r|`` is clipped there, so that
+#: exact zeros do not stretch the colour scale to -300 or -32.
+ROUND_OFF = 1e-16
 #: Colours of the theta1-curves (theta2 fixed) and theta2-curves (theta1 fixed).
 NET_COLOURS = ("tab:blue", "tab:red")
 THETA_LABELS = ("θ¹", "θ²")
@@ -35,9 +40,9 @@ def _new_figure(width: float, height: float, layout: str | None = "constrained")
     return fig
 
 
-def _save(fig: Figure, path) -> Path:
+def _save(fig: Figure, path, dpi: float = DPI) -> Path:
     path = Path(path)
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=dpi)
     fig.clear()
     return path
 
@@ -91,16 +96,17 @@ def _net_legend(owner, labels: tuple[str, str], **kwargs) -> None:
                  **kwargs)
 
 
-def _color_map(fig, ax, T1, T2, values, title, xlabel, ylabel, min_span=0.0, note_constant=True):
+def _color_map(fig, ax, T1, T2, values, title, xlabel, ylabel, min_span=0.0, note_constant=True,
+               smooth=True, colour_label=""):
     values = np.ma.masked_invalid(np.asarray(values, dtype=float))
     finite = values.compressed()
     constant = _constant_value(finite) if finite.size and note_constant else None
     if constant is not None:
         title = f"{title}\n(constant {constant:.6g})"
-    shading = "gouraud" if not np.ma.is_masked(values) else "nearest"
+    shading = "gouraud" if smooth and not np.ma.is_masked(values) else "nearest"
     mesh = ax.pcolormesh(T1, T2, values, shading=shading, cmap="viridis", norm=_norm(values.filled(np.nan), min_span),
                          rasterized=True)
-    fig.colorbar(mesh, ax=ax)
+    fig.colorbar(mesh, ax=ax, label=colour_label)
     ax.set_title(title)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -122,14 +128,19 @@ def _panel_figure(theta1, theta2, fields: Mapping[str, np.ndarray], what: str):
     return _new_figure(4.8 * ncols, 3.9 * nrows + 0.4), T1, T2, (nrows, ncols)
 
 
-def _panels(path, theta1, theta2, fields: Mapping[str, np.ndarray], title: str, what: str, draw) -> Path:
+def _draw_panels(theta1, theta2, fields: Mapping[str, np.ndarray], title: str, what: str, draw) -> Figure:
     """One colour-map panel per field; ``draw(fig, ax, T1, T2, name, values)`` fills one."""
     fig, T1, T2, (nrows, ncols) = _panel_figure(theta1, theta2, fields, what)
     for k, (name, value) in enumerate(fields.items()):
         draw(fig, fig.add_subplot(nrows, ncols, k + 1), T1, T2, name, _check_field(name, value, T1.shape))
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return fig
+
+
+def _panels(path, theta1, theta2, fields: Mapping[str, np.ndarray], title: str, what: str, draw) -> Path:
+    """:func:`_draw_panels` written to ``path``."""
+    return _save(_draw_panels(theta1, theta2, fields, title, what, draw), path)
 
 
 def plot_growth_functions(path, theta1, theta2, fields: Mapping[str, np.ndarray], title: str = "") -> Path:
@@ -173,6 +184,72 @@ def _axis_limits(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     flat = extent < floor
     pad = np.where(flat, (floor - extent) / 2, 0.0)
     return lo - pad, np.maximum(extent, floor), flat
+
+
+def _box_3d(ax, points: np.ndarray, zoom: float = 0.9) -> None:
+    """Equal scales on x, y and z (box aspect from the ranges of ``points`` (..., 3)), about four
+    ticks per axis (one on a flat direction), axes labelled x, y, z."""
+    lo, extent, flat = _axis_limits(np.asarray(points, dtype=float))
+    for axis, setter, a in zip((ax.xaxis, ax.yaxis, ax.zaxis), (ax.set_xlim, ax.set_ylim, ax.set_zlim), range(3)):
+        setter(lo[a], lo[a] + extent[a])
+        axis.set_major_locator(FixedLocator([lo[a] + extent[a] / 2]) if flat[a] else MaxNLocator(4))
+    ax.set_box_aspect(extent, zoom=zoom)
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    ax.tick_params(labelsize=7)
+
+
+#: Gap between a 3D panel and its colour bar (fraction of the panel's width): room for the
+#: z-axis tick labels and label, which mplot3d draws outside the panel's box.
+COLOURBAR_PAD_3D = 0.14
+
+
+def mesh_field_panel(fig: Figure, position, vertices: np.ndarray, faces: np.ndarray, face_values: np.ndarray,
+                       colour_label: str, title: str = "", cmap: str = "viridis", norm: Normalize | None = None):
+    """One 3D panel of a triangle mesh coloured per face, with a labelled colour bar.
+
+    Parameters
+    ----------
+    fig : Figure
+    position : tuple
+        ``add_subplot`` arguments, e.g. ``(1, 2, 1)``.
+    vertices : ndarray, shape (nv, 3)
+    faces : ndarray of int, shape (nf, 3)
+    face_values : ndarray, shape (nf,)
+        The field, one value per face.
+    colour_label : str
+        Label of the colour bar: the quantity and its units.
+    title : str
+        Panel title.
+    cmap, norm
+        Colour map; colour scale (default: the range of ``face_values``, as in
+        :func:`plot_growth_functions` for a constant field).
+
+    Returns
+    -------
+    (Axes3D, Colorbar)
+
+    Notes
+    -----
+    Equal scales on x, y and z, axes labelled; the colour bar sits clear of the z-axis tick
+    labels (``COLOURBAR_PAD_3D``).
+    """
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    P = np.asarray(vertices, dtype=float)
+    F = np.asarray(faces, dtype=int)
+    values = _check_field("face_values", face_values, (len(F),))
+    mappable = ScalarMappable(norm=_norm(values) if norm is None else norm, cmap=cmap)
+    ax = fig.add_subplot(*position, projection="3d")
+    ax.add_collection3d(Poly3DCollection(P[F], facecolors=mappable.to_rgba(values), linewidths=0,
+                                         antialiased=False))
+    _box_3d(ax, P)
+    if title:
+        ax.set_title(title, fontsize=10)
+    colourbar = fig.colorbar(mappable, ax=ax, shrink=0.6, pad=COLOURBAR_PAD_3D, label=colour_label)
+    colourbar.ax.tick_params(labelsize=8)
+    return ax, colourbar
 
 
 def _two_sided_shading(points: np.ndarray, colour) -> np.ndarray:
@@ -249,15 +326,7 @@ def plot_surfaces_3d(path, surfaces: Mapping[str, np.ndarray], title: str = "", 
             ax.plot(X[:, j], Y[:, j], Z[:, j], color=NET_COLOURS[0], lw=0.7, zorder=2)
         for i in _net_indices(n1, net_lines):
             ax.plot(X[i, :], Y[i, :], Z[i, :], color=NET_COLOURS[1], lw=0.7, zorder=2)
-        lo, extent, flat = _axis_limits(pts)
-        for axis, setter, a in zip((ax.xaxis, ax.yaxis, ax.zaxis), (ax.set_xlim, ax.set_ylim, ax.set_zlim), range(3)):
-            setter(lo[a], lo[a] + extent[a])
-            axis.set_major_locator(FixedLocator([lo[a] + extent[a] / 2]) if flat[a] else MaxNLocator(4))
-        ax.set_box_aspect(extent, zoom=0.9)
-        ax.set_xlabel("x")
-        ax.set_ylabel("y")
-        ax.set_zlabel("z")
-        ax.tick_params(labelsize=7)
+        _box_3d(ax, pts)
         ax.set_title(name)
     _net_legend(fig, THETA_LABELS, loc="lower center", ncols=2)
     if title:
@@ -333,25 +402,37 @@ def plot_parameter_domains(path, panels: Mapping[str, tuple[np.ndarray, np.ndarr
     return _save(fig, path)
 
 
-def plot_check_residuals(path, theta1, theta2, residuals: Mapping[str, np.ndarray], title: str = "") -> Path:
-    """Colour maps of ``log10 |r|`` for residual fields over Omega_r.
+def check_residuals_figure(theta1, theta2, residuals: Mapping[str, np.ndarray], title: str = "",
+                           floor: float = ROUND_OFF) -> Figure:
+    """The figure of :func:`plot_check_residuals` (same arguments less ``path``)."""
+    if not floor > 0:
+        raise ValueError(f"floor must be positive, got {floor!r}")
+    clipped = f"{math.log10(floor):.3g}".replace("-", "−")
+    note = f"log₁₀|r|\n(|r| < {floor:.0e}, round-off or 0, shown at {clipped})"
 
-    As :func:`plot_growth_functions`, with one panel per entry of ``residuals`` (each
-    (n1, n2)) titled ``log₁₀|name|`` and the maximum of ``|r|``.  Exact zeros are shown at
-    the smallest nonzero magnitude of the field (1e-16 if the field is all zero);
-    non-finite values are left blank.  Returns the path.
-    """
     def draw(fig, ax, T1, T2, name, values):
         mag = np.abs(values)
-        positive = mag[np.isfinite(mag) & (mag > 0)]
-        floor = positive.min() if positive.size else 1e-16
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore"):
             logmag = np.where(np.isfinite(mag), np.log10(np.maximum(mag, floor)), np.nan)
         peak = np.nanmax(np.where(np.isfinite(mag), mag, np.nan)) if np.isfinite(mag).any() else np.nan
         _color_map(fig, ax, T1, T2, logmag, f"log₁₀|{name}|  (max {peak:.2e})", *THETA_LABELS, min_span=1.0,
-                   note_constant=False)
+                   note_constant=False, smooth=False, colour_label=note)
 
-    return _panels(path, theta1, theta2, residuals, title, "residuals", draw)
+    return _draw_panels(theta1, theta2, residuals, title, "residuals", draw)
+
+
+def plot_check_residuals(path, theta1, theta2, residuals: Mapping[str, np.ndarray], title: str = "",
+                         floor: float = ROUND_OFF) -> Path:
+    """Colour maps of ``log10 |r|`` for (relative) residual fields over Omega_r.
+
+    As :func:`plot_growth_functions`, with one panel per entry of ``residuals`` (each
+    (n1, n2)) titled ``log₁₀|name|`` and the maximum of ``|r|``, each grid point drawn as
+    its own cell (no smoothing of the noise) at ``RESIDUAL_DPI``.  Magnitudes below
+    ``floor`` (round-off, default ``ROUND_OFF`` = 1e-16; exact zeros included) are shown at
+    ``floor``, as the colour-bar label says, so the colour range is that of the real
+    residuals; non-finite values are left blank.  Returns the path.
+    """
+    return _save(check_residuals_figure(theta1, theta2, residuals, title, floor), path, dpi=RESIDUAL_DPI)
 
 
 def plot_change_of_variables(path, theta1, theta2, eta1: np.ndarray, eta2: np.ndarray,
