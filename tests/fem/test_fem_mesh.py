@@ -42,7 +42,8 @@ def test_plate_grows_into_the_saddle(tmp_path):
     # each integration point makes the target prisms reachable, up to the O(Z^2) the design leaves
     assert np.max(np.linalg.norm(grown[:, 1:] - target, axis=1)) < 2e-5 * summary["shape_error"]["bbox_diagonal"]
     assert summary["shape_error"]["rms"] < 1e-5
-    assert summary["path_thickness_factor"] == 5.0 and summary["newton_iterations"]["thickness"] > 0
+    assert summary["thickness_continuation"]["thickness_factor_used"] == 5.0
+    assert summary["settings"]["path_thickness_factor"] == 5.0 and summary["newton_iterations"]["thickness"] > 0
     assert (out / "growth.pvd").is_file() and (out / "grown_base.vtu").is_file() and (out / "shape_error.png").is_file()
 
 

@@ -21,11 +21,12 @@ from pathlib import Path
 
 from growshell.cli.options import add_output_args, check_output
 from growshell.cli.progress import progress_renderer
+from growshell.cli.verdict import EXIT_FAILED, report_verdict
 
 log = logging.getLogger("growshell.cli.compensate")
 
 #: Exit status when the correction does not reach its tolerance.
-EXIT_NOT_REACHED = 3
+EXIT_NOT_REACHED = EXIT_FAILED
 
 
 def _positive_float(text: str) -> float:
@@ -71,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
     api.require_fem()
     design = (api.read_design(args.design, case=case) if args.design is not None
               else api.design(case, grid=tuple(args.grid)))
+    if not design.passed:  # nothing to correct: the design itself is wrong
+        return report_verdict(case.name, False, f"design {design.verdict}", "not simulated; nothing written")
     progress = progress_renderer(case.name, enabled=not (args.no_progress or args.quiet), stream=sys.stderr)
     try:
         result = api.compensate(design, degree=args.degree, tolerance=args.tolerance,
@@ -79,12 +82,9 @@ def run(args: argparse.Namespace) -> int:
         if progress is not None:
             progress.close()
     result.save(out, force=args.force, protect=protect)
-    err = result.summary["shape_error"]
-    log.info("%s: shape error RMS %.2e uncorrected, %.2e corrected (%s); wrote %s in %.1f s", case.name,
-             err["uncorrected"]["rms"], err["corrected"]["rms"], result.summary["reason"], out,
-             time.perf_counter() - start)
-    if not result.reached:
-        log.warning("%s: the corrected shell misses the tolerance %g: best RMS shape error %.2e", case.name,
-                    result.summary["tolerance"], err["corrected"]["rms"])
-        return EXIT_NOT_REACHED
-    return 0
+    err, tol = result.summary["shape_error"], result.summary["tolerance"]
+    rms = err["corrected"]["rms"]
+    verdict = (f"{'PASSED' if result.reached else 'FAILED'}: corrected shape error RMS {rms:.2e} "
+               f"{'<=' if rms <= tol else '>'} tolerance {tol:.0e} (uncorrected {err['uncorrected']['rms']:.2e}; "
+               f"{result.summary['reason']})")
+    return report_verdict(case.name, result.reached, verdict, f"wrote {out} in {time.perf_counter() - start:.1f} s")

@@ -1,4 +1,8 @@
-"""``growshell design CASE.toml --out DIR [--grid N1 N2] [--no-figures] [--force]``."""
+"""``growshell design CASE.toml --out DIR [--grid N1 N2] [--no-figures] [--force]``.
+
+Exit status 0 when every self-check passed, 3 when one failed (the design is written and
+``summary.json`` says which).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,7 @@ import logging
 import time
 
 from growshell.cli.options import add_output_args, check_output
+from growshell.cli.verdict import report_verdict
 
 log = logging.getLogger("growshell.cli.design")
 
@@ -30,5 +35,5 @@ def run(args: argparse.Namespace) -> int:
     log.info("%s: scheme %s, metric check residual %.2e (Z^0) %.2e (Z^1)", case.name,
              result.scheme, result.checks["metric"]["order0"], result.checks["metric"]["order1"])
     result.save(out, figures=not args.no_figures, force=args.force, protect=protect)
-    log.info("%s: wrote %s in %.1f s", case.name, out, time.perf_counter() - start)
-    return 0
+    return report_verdict(case.name, result.passed, result.verdict,
+                          f"wrote {out} in {time.perf_counter() - start:.1f} s")

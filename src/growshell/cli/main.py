@@ -1,7 +1,9 @@
 """``growshell`` entry point: argument parsing, logging and the one error boundary.
 
-Exit status: 0 success; 2 an error caused by the user's data or flags, reported as one
-line ``growshell: error: <case file>: <field>: <problem>`` on stderr with no output
+Exit status: 0 success (the result passed its own verdict); 3 a result that failed its verdict
+(a design's self-check, a simulation's shape error or convergence, compensate's tolerance: the
+outputs are written and say so); 2 an error caused by the user's data or flags, reported as
+one line ``growshell: error: <case file>: <field>: <problem>`` on stderr with no output
 directory left behind; 1 a bug in growshell (one line, or the traceback with ``--debug``);
 130 Ctrl-C (no output left behind).  ``--debug`` shows the traceback of any error.
 """

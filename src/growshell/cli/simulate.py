@@ -3,7 +3,9 @@
 Designs the growth tensor of the case (or reuses the output of an earlier
 ``growshell design`` run), simulates the growth with NGSolve and writes
 ``deformed_base.csv``, ``simulation.json``, ``growth.pvd`` (+ ``.vtu``) and PNG figures
-into ``--out`` (completely or not at all).
+into ``--out`` (completely or not at all).  Exit status 0 when the simulation passed its
+verdict (converged, shape error within the tolerance), 3 when it did not (the outputs are
+written and say so) or when the design failed a self-check (nothing simulated or written).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from pathlib import Path
 
 from growshell.cli.options import add_output_args, check_output
 from growshell.cli.progress import progress_renderer
+from growshell.cli.verdict import report_verdict
 
 log = logging.getLogger("growshell.cli.simulate")
 
@@ -44,6 +47,8 @@ def run(args: argparse.Namespace) -> int:
         log.info("%s: growth from %s", case.name, args.design)
     else:
         design = api.design(case, grid=tuple(args.grid))
+    if not design.passed:  # nothing to verify: the design itself is wrong
+        return report_verdict(case.name, False, f"design {design.verdict}", "not simulated; nothing written")
     progress = progress_renderer(case.name, enabled=not (args.no_progress or args.quiet), stream=sys.stderr)
     try:
         sim = api.simulate(design, progress=progress)
@@ -51,6 +56,4 @@ def run(args: argparse.Namespace) -> int:
         if progress is not None:
             progress.close()
     sim.save(out, force=args.force, protect=protect)
-    log.info("%s: shape error RMS %.2e (of the bounding-box diagonal); wrote %s in %.1f s", case.name,
-             sim.shape_error.rms, out, time.perf_counter() - start)
-    return 0
+    return report_verdict(case.name, sim.passed, sim.verdict, f"wrote {out} in {time.perf_counter() - start:.1f} s")

@@ -83,6 +83,13 @@ class MeshSimulation:
         return bool(self.summary["passed"])
 
     @property
+    def verdict(self) -> str:
+        """``"PASSED: ..."`` or ``"FAILED: ..."``: the shape error against its tolerance, in one line."""
+        from growshell.fem.shape_error import simulation_verdict
+
+        return simulation_verdict(self.summary)
+
+    @property
     def rms_error(self) -> float:
         return self.shape_error.rms
 
@@ -328,7 +335,9 @@ def measure_mesh(run: MeshRun) -> MeshSimulation:
     err, moved, dist, grown, (R, t) = _shape_error(model, design, settings.shape_tolerance)
     summary = _summary(design, settings, run.prisms, model, run.res, err, run.path, run.path_end, run.logs,
                        run.timings, distortion(model), run.supports)
-    summary["path_thickness_factor"] = run.factor
+    from growshell.fem.report import thickness_factor_record
+
+    summary["thickness_continuation"] = thickness_factor_record(run.factor)
     summary.update(_held_summary(model, settings, run.held_words, run.after, run.logs))
     run.timings["total"] = time.perf_counter() - run.t_start
     summary["timings_s"] = {k: round(v, 3) for k, v in run.timings.items()}

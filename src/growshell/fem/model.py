@@ -52,6 +52,8 @@ def real_compile(cf):
     environment; when that directory is not on ``PATH`` (a console script called by its full
     path) it is put there.  Without a working C++ compiler the coefficient function is
     compiled without code generation (slower assembly, same numbers) and a warning logged once.
+    Ctrl-C while the compiler runs is a :class:`KeyboardInterrupt`, not a failed compilation
+    (:func:`growshell.fem.interrupts.watch_interrupts`).
     """
     global _REAL_COMPILE_FAILED
     if not _REAL_COMPILE_FAILED:
@@ -60,7 +62,8 @@ def real_compile(cf):
         if os.path.exists(os.path.join(bindir, "ngscxx")) and bindir not in path.split(os.pathsep):
             os.environ["PATH"] = bindir + (os.pathsep + path if path else "")
         try:
-            return cf.Compile(realcompile=True, wait=True)
+            with watch_interrupts():
+                return cf.Compile(realcompile=True, wait=True)
         except Exception as exc:  # NgException: no compiler / failed compilation
             _REAL_COMPILE_FAILED = True
             log.warning("C++ compilation of the energy failed (%s); using the interpreted form",

@@ -201,6 +201,13 @@ class Simulation:
         return bool(self.summary["passed"])
 
     @property
+    def verdict(self) -> str:
+        """``"PASSED: ..."`` or ``"FAILED: ..."``: the shape error against its tolerance, in one line."""
+        from growshell.fem.shape_error import simulation_verdict
+
+        return simulation_verdict(self.summary)
+
+    @property
     def rms_error(self) -> float:
         return self.shape_error.rms
 

@@ -23,6 +23,17 @@ log = logging.getLogger(__name__)
 #: from the target (another equilibrium); the growth path warns at the same level.
 FAR = 0.05
 
+#: What ``thickness_continuation.thickness_factor_used`` of simulation.json is, beside the
+#: requested ``settings.path_thickness_factor`` (the case file's key).
+THICKNESS_FACTOR_NOTE = ("the factor the growth path's shell was thickened by: settings.path_thickness_factor, "
+                         "or its square root or 1 where that thicker shell would fold over (1: none; only the "
+                         "compressible-start path thickens)")
+
+
+def thickness_factor_record(used: float) -> dict:
+    """The thickness factor a run used, for simulation.json (formula and mesh cases alike)."""
+    return {"thickness_factor_used": float(used), "note": THICKNESS_FACTOR_NOTE}
+
 
 def ramp_text(load: str) -> str:
     return "G_s = I + s (G - I)" if load == "linear" else "U_s = I + s (U - I), U = sqrt(G^T G)"
@@ -116,7 +127,7 @@ def _steps(run) -> dict:
                   "s": [round(v, 6) for v in glog.s_history], "newton_per_step": glog.its_history,
                   "augmented_lagrangian_updates": glog.outer, "snap_throughs": glog.snaps,
                   "end_shape_error": run.path_end},
-        "thickness_continuation": {"path_thickness_factor": run.thickness_factor, "steps": tlog.steps,
+        "thickness_continuation": {**thickness_factor_record(run.thickness_factor), "steps": tlog.steps,
                                    "cutbacks": tlog.cutbacks, "newton": tlog.newton},
         "newton_iterations": {"path": glog.newton, "transfer": run.logs["transfer"].newton,
                               "thickness": tlog.newton, "load": run.logs["load"].newton,

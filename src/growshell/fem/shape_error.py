@@ -6,7 +6,7 @@ import numpy as np
 
 from growshell.geometry.rigid_motion import kabsch
 
-__all__ = ["kabsch", "shape_error", "mirror_error", "bounding_box_diagonal", "self_contact"]
+__all__ = ["kabsch", "shape_error", "mirror_error", "bounding_box_diagonal", "self_contact", "simulation_verdict"]
 
 
 def bounding_box_diagonal(points) -> float:
@@ -104,3 +104,14 @@ def self_contact(simulated, target, shape, far: float = 4.0) -> dict:
     return {"pairs": int(len(dp)), "fraction": involved / P.shape[0],
             "closest": float(dp.min()) if len(dp) else None,
             "target_distance": float(dq.max()) if len(dq) else None}
+
+
+def simulation_verdict(summary: dict) -> str:
+    """The verdict of a simulation in one line, from its ``simulation.json`` record:
+    ``"PASSED: shape error RMS 9.5e-06 <= tolerance 5e-04 (max 2.4e-05)"``, or ``"FAILED: ..."``
+    with the error and the tolerance, or the final solve that did not converge."""
+    err, tol = summary["shape_error"], summary["tolerance"]
+    measured = f"shape error RMS {err['rms']:.2e} {'<=' if err['rms'] <= tol else '>'} tolerance {tol:.0e} (max {err['max']:.2e})"
+    if not summary["converged"]:
+        return f"FAILED: the final solve did not converge; {measured}"
+    return ("PASSED: " if summary["passed"] else "FAILED: ") + measured

@@ -53,7 +53,9 @@ def design(case: Case, grid: tuple[int, int] = (101, 101)) -> Design:
     GrowshellError
         For singular surfaces, a reference that is not a curvature-line net, a shell too
         thick for its curvature, non-positive growth stretches, umbilic points, a wrong
-        change of variables, a formula that cannot be computed with, or a failed self-check.
+        change of variables or a formula that cannot be computed with.  A failed self-check
+        is no error: the design says so (``passed`` False, a warning logged), and the command
+        line writes it and exits with status 3.
     """
     try:
         with np.errstate(all="ignore"):  # every result is checked for finite values; no RuntimeWarning noise
@@ -145,7 +147,7 @@ def _design_special(case: Case, base: BaseSurfaces, timings: dict, net_info: dic
                                                       history=case.growth_path is not None,
                                                       exact=case.thickness_order == "exact"))
     fields = {name: values[name] for name in ("lambda1_0", "lambda1_1", "lambda2_0", "lambda2_1")}
-    validity.require_passed(result_checks)
+    validity.report_failed_checks(case.name, result_checks)
     return Design(
         case=case, scheme="special", theta1=base.theta1, theta2=base.theta2, G0=G0, G1=G1,
         fields=fields, surfaces={"reference": ref.r, "target": tgt.r}, checks=result_checks,

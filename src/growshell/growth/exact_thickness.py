@@ -180,7 +180,7 @@ def attach_exact(design):
     ``z_samples``)."""
     from dataclasses import replace
 
-    from growshell.growth.validity import require_passed, verdict
+    from growshell.growth.validity import report_failed_checks, verdict
 
     case = design.case
     if design.functions is not None:
@@ -198,5 +198,5 @@ def attach_exact(design):
     residuals = metric_through_thickness(exact.G, design.reference, design.target, design.theta1, design.theta2,
                                          Zs, mask=finite)
     checks = {**design.checks, "metric_exact": verdict({f"Z={k}": v for k, v in residuals.items()})}
-    require_passed({"metric_exact": checks["metric_exact"]})
+    report_failed_checks(case.name, {"metric_exact": checks["metric_exact"]})
     return replace(design, exact=exact, checks=checks)

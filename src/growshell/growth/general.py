@@ -60,6 +60,7 @@ from growshell.growth.validity import (
     design_warnings,
     record_warnings,
     require_finite,
+    report_failed_checks,
     require_passed,
     validity_margins,
     verdict,
@@ -383,6 +384,7 @@ def _design_general(case, base: BaseSurfaces, timings: dict, net_info: dict, res
         timings["symbolic"] = time.perf_counter() - start
     if strict:
         require_passed(result_checks)
+    report_failed_checks(case.name, result_checks)
     return Design(
         case=case, scheme="general", theta1=base.theta1, theta2=base.theta2, G0=G0, G1=G1,
         fields={"eta1": eta[..., 0], "eta2": eta[..., 1]},

@@ -29,6 +29,7 @@ from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians
 from growshell.growth.mesh_checks import (CORNERS, curvature_consistency, growth_positivity, metric_identity,
                                           thin_shell_margin)
 from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
+from growshell.growth.validity import design_verdict, report_failed_checks
 
 __all__ = ["MeshDesign", "design_mesh", "mesh_growth", "principal_stretches"]
 
@@ -100,6 +101,11 @@ class MeshDesign:
     @property
     def passed(self) -> bool:
         return all(c.get("passed", True) for c in self.checks.values() if isinstance(c, dict))
+
+    @property
+    def verdict(self) -> str:
+        """``"PASSED: ..."`` or ``"FAILED: ..."``: the self-checks in one line."""
+        return design_verdict(self.checks)
 
     @property
     def warnings(self) -> list[str]:
@@ -189,6 +195,7 @@ def design_mesh(case) -> MeshDesign:
     checks["warnings"] = _warnings(checks, exact=case.thickness_order == "exact")
     for message in checks["warnings"]:
         log.warning("%s: %s", case.name, message)
+    report_failed_checks(case.name, checks)
     timings = {"read_meshes": t_read, "design": t_design, "checks": time.perf_counter() - t2}
     return MeshDesign(case=case, reference=reference, target=target, G0_faces=parts["G0_faces"],
                       G1_faces=parts["G1_faces"], G0_vertices=parts["G0_vertices"],

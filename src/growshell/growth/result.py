@@ -23,6 +23,7 @@ from growshell.case import Case, parse_case
 from growshell.errors import GrowshellError
 from growshell.geometry import ParametricSurface
 from growshell.growth.special import GrowthFunctions, growth_tensor_special_symbolic
+from growshell.growth.validity import design_verdict
 
 __all__ = ["Design", "GrowthDesign", "CoordinateChange", "GeneralSymbolic"]
 
@@ -169,6 +170,11 @@ class Design:
     def passed(self) -> bool:
         """Whether every self-check is within its tolerance."""
         return all(c.get("passed", True) for c in self.checks.values() if isinstance(c, dict))
+
+    @property
+    def verdict(self) -> str:
+        """``"PASSED: ..."`` or ``"FAILED: ..."``: the self-checks in one line."""
+        return design_verdict(self.checks)
 
     @property
     def warnings(self) -> list[str]:

@@ -24,7 +24,7 @@ from growshell.growth.tensor_algebra import masked_max, outer
 from growshell.tolerances import TOL
 
 __all__ = ["SelfCheckError", "principal_growth_stretches", "validity_margins", "design_warnings", "verdict",
-           "require_passed", "record_warnings", "require_finite", "INSIDE_OUT_WARNING", "INSIDE_OUT_WHOLE", "STRETCH_DEFINITION"]
+           "require_passed", "report_failed_checks", "failed_checks", "design_verdict", "check_failure", "record_warnings", "require_finite", "INSIDE_OUT_WARNING", "INSIDE_OUT_WHOLE", "STRETCH_DEFINITION"]
 
 # share of a closed shell turned inside out above which the design warns (checks.inside_out_fraction),
 # and above which it advises reversing the target's orientation (the shell turned over as a whole)
@@ -173,12 +173,55 @@ def verdict(residuals: dict, tol: float = TOL.self_check, keys=None) -> dict:
     return {**residuals, "tolerance": tol, "passed": bool(all(residuals[k] <= tol for k in keys))}
 
 
+def _residuals(check: dict) -> dict:
+    """The residuals of one self-check: its numbers but the tolerance (and the mesh checks'
+    O(Z^2) remainder, a measure of the design and not judged against the tolerance)."""
+    return {k: v for k, v in check.items() if isinstance(v, float) and k != "tolerance"
+            and not k.startswith("remainder")}
+
+
+def check_failure(name: str, check: dict) -> str:
+    """``"self-check 'metric' failed: order1 = 3.1e-06 > tolerance 1e-08"``: the largest residual."""
+    residuals = _residuals(check)
+    if not residuals:
+        return f"self-check '{name}' failed"
+    key = max(residuals, key=lambda k: residuals[k])
+    return f"self-check '{name}' failed: {key} = {residuals[key]:.3g} > tolerance {check.get('tolerance', TOL.self_check):g}"
+
+
+def failed_checks(design_checks: dict) -> list[str]:
+    """One line (:func:`check_failure`) per failed self-check of ``design_checks``."""
+    return [check_failure(name, check) for name, check in design_checks.items()
+            if isinstance(check, dict) and not check.get("passed", True)]
+
+
+def design_verdict(design_checks: dict) -> str:
+    """The verdict of a design in one line: ``"PASSED: ..."`` with the largest self-check residual
+    and its tolerance, or ``"FAILED: ..."`` with the first failed check."""
+    failed = failed_checks(design_checks)
+    if failed:
+        return "FAILED: " + failed[0] + (f" (and {len(failed) - 1} more)" if len(failed) > 1 else "")
+    judged = {name: c for name, c in design_checks.items() if isinstance(c, dict) and "passed" in c}
+    worst = max(((v, name, c.get("tolerance", TOL.self_check)) for name, c in judged.items()
+                 for v in _residuals(c).values()), default=None)
+    if worst is None:
+        return "PASSED: every self-check within its tolerance"
+    return (f"PASSED: {len(judged)} self-checks within their tolerance (largest residual {worst[0]:.2e} "
+            f"in '{worst[1]}', tolerance {worst[2]:g})")
+
+
 def require_passed(design_checks: dict) -> None:
     """Raise :class:`SelfCheckError` for the first failed check of ``design_checks``."""
-    for name, check in design_checks.items():
-        if isinstance(check, dict) and not check.get("passed", True):
-            worst = {k: v for k, v in check.items() if isinstance(v, float)}
-            raise SelfCheckError(f"self-check '{name}' failed: {worst} exceeds {TOL.self_check:g}")
+    failed = failed_checks(design_checks)
+    if failed:
+        raise SelfCheckError(failed[0])
+
+
+def report_failed_checks(name: str, design_checks: dict) -> None:
+    """Log a warning for each failed self-check (the design keeps ``passed = False``; the command
+    line writes it and exits with status 3)."""
+    for line in failed_checks(design_checks):
+        log.warning("%s: %s", name, line)
 
 
 def record_warnings(name: str, design_checks: dict, warnings: list[str]) -> None:
