@@ -131,8 +131,10 @@ def test_design_growth_functions_png_shows_dimensionless_stretches(tmp_path):
     panels = growth_stretch_panels(result)
     T2 = result.grid[1]
     # the parallel of radius 2 + theta2/4 from one of radius 4; the meridian sqrt(1 + 1/16)
-    np.testing.assert_allclose(panels["λ₁/√E_r at Z = 0 (along θ¹)"], (2 + T2 / 4) / 4, rtol=1e-12)
-    np.testing.assert_allclose(panels["λ₂/√G_r at Z = 0 (along θ²)"], np.sqrt(17 / 16), rtol=1e-12)
+    np.testing.assert_allclose(panels["λ₁/|g_r1| at Z = 0 (along θ¹)"], (2 + T2 / 4) / 4, rtol=1e-12)
+    np.testing.assert_allclose(panels["λ₂/|g_r2| at Z = 0 (along θ²)"], np.sqrt(17 / 16), rtol=1e-12)
     assert len(panels) == 4
+    # G is the growth tensor: the reference's metric coefficient G_r is not named in a title
+    assert not [name for name in panels if "G_r" in name or "√" in name]
     plot_growth_functions(tmp_path / "g.png", result.theta1, result.theta2, panels, "stretches")
     assert png_size(tmp_path / "g.png")[0] >= 1000

@@ -73,7 +73,7 @@ def shape_error_figure(result):
     fig.subplots_adjust(left=0.02, right=0.92, bottom=0.04, top=0.88)
     err = result.shape_error
     mesh_field_panel(fig, (1, 1, 1), P, F, values, colour_label="distance to the target / bbox diagonal",
-                       cmap="magma", norm=Normalize(vmin=0.0, vmax=float(np.max(values)) or 1.0))
+                     cmap="magma", norm=Normalize(vmin=0.0, vmax=float(np.max(values)) or 1.0))
     fig.suptitle(f"{d.case.name}: grown base surface\nRMS {err.rms:.2e}, max {err.max:.2e} of the "
                  "bounding-box diagonal", fontsize=10)
     return fig

@@ -141,7 +141,7 @@ def final_shape_figure(result, title: str = ""):
     ax.plot_surface(Pg[..., 0], Pg[..., 1], Pg[..., 2], facecolors=cmap(norm(cell)), linewidth=0,
                     shade=False, rstride=1, cstride=1, zorder=1)
     ax.plot_wireframe(Qg[..., 0], Qg[..., 1], Qg[..., 2], rcount=min(n1, TARGET_WIRES), ccount=min(n2, TARGET_WIRES),
-                      color=TARGET_WIRE_COLOUR, linewidth=0.6, alpha=0.8, zorder=2, label="target (black wireframe)")
+                      color=TARGET_WIRE_COLOUR, linewidth=0.6, alpha=0.8, zorder=2)
     fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.7, pad=0.1,
                  label="distance to target / bbox diagonal")
     _equal_axes(ax, np.vstack([P, Q]))

@@ -32,6 +32,7 @@ from growshell import __version__
 from growshell.growth.validity import principal_growth_stretches
 from growshell.io.tables import write_grid_tables, write_growth_table, write_json
 from growshell.io.vtk import write_surfaces_vtu
+from growshell.settings import DEFAULT_THICKNESS_ORDER
 
 __all__ = ["write_design", "design_summary", "reference_frame_components", "case_toml"]
 
@@ -199,7 +200,7 @@ def case_toml(case) -> str:
         lines += [f"{k} = {_toml_value(getattr(case.change_of_variables, k))}" for k in ("eta1", "eta2")]
     if case.growth_path is not None:
         lines += ["", "[growth_path]", f"position = {_toml_value(case.growth_path)}"]
-    if case.thickness_order != "first" or case.z_samples != 3:
+    if case.thickness_order != DEFAULT_THICKNESS_ORDER or case.z_samples != 3:
         lines += ["", "[design]", f"thickness_order = {_toml_value(case.thickness_order)}",
                   f"z_samples = {case.z_samples}"]
     if case.simulation is not None and (case.simulation.given or case.growth_path is None):
@@ -224,7 +225,7 @@ def mesh_case_toml(case) -> str:
     if case.theta is not None:
         lines.append(f"theta = {_toml_value(case.theta)}")
     lines += ["", "[shell]", f"thickness = {case.thickness!r}"]
-    if case.thickness_order != "first" or case.z_samples != 3:
+    if case.thickness_order != DEFAULT_THICKNESS_ORDER or case.z_samples != 3:
         lines += ["", "[design]", f"thickness_order = {_toml_value(case.thickness_order)}",
                   f"z_samples = {case.z_samples}"]
     if case.simulation is not None and case.simulation.given:

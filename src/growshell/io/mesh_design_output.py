@@ -112,8 +112,9 @@ def _vtu(design, directory: Path) -> list[str]:
     return out
 
 
-STRETCH_PANELS = (("lambda1", "λ₁: larger in-plane principal growth stretch"),
-                  ("lambda2", "λ₂: smaller in-plane principal growth stretch"))
+#: The panels of ``growth_stretches.png``: key of ``MeshDesign.principal``, symbol, description.
+STRETCH_PANELS = (("lambda1", "λ₁", "larger in-plane principal growth stretch"),
+                  ("lambda2", "λ₂", "smaller in-plane principal growth stretch"))
 
 
 def stretch_figure(design):
@@ -125,11 +126,10 @@ def stretch_figure(design):
     tgt = design.target
     fig = _new_figure(11, 4.8, layout=None)
     fig.subplots_adjust(left=0.02, right=0.95, bottom=0.04, top=0.86, wspace=0.12)
-    for k, (key, label) in enumerate(STRETCH_PANELS):
-        symbol = label.split(":")[0]
+    for k, (key, symbol, description) in enumerate(STRETCH_PANELS):
         mesh_field_panel(fig, (1, 2, k + 1), tgt.vertices, tgt.faces, p[key],
-                           colour_label=f"principal growth stretch {symbol}\n(grown length / reference length)",
-                           title=label)
+                         colour_label=f"principal growth stretch {symbol}\n(grown length / reference length)",
+                         title=f"{symbol}: {description}")
     fig.suptitle(f"{design.case.name}: principal growth stretches at Z = 0 on the target (per face)", fontsize=11)
     return fig
 

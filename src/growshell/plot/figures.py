@@ -2,8 +2,9 @@
 
 Figures are built with :class:`matplotlib.figure.Figure` on an Agg canvas, never through
 ``pyplot``: nothing is registered with a GUI backend, no global backend is switched and
-no figure outlives its function, so the functions are safe headless, in threads and
-inside a user's interactive session.  The file format follows the path's suffix (PNG
+no figure outlives the ``plot_*`` function that writes it (a ``*_figure`` builder returns
+its Figure to the caller), so the functions are safe headless, in threads and inside a
+user's interactive session.  The file format follows the path's suffix (PNG
 recommended); images are written at 150 dpi (``DPI``), the residual maps at 200 dpi
 (``RESIDUAL_DPI``).
 """
