@@ -50,7 +50,7 @@ def test_mesh_example_is_written_and_loaded(tmp_path):
     case = gs.load_example("plate-saddle", tmp_path)
     assert isinstance(case, gs.MeshCase) and case.reference_kind == "mesh"
     assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "plate-saddle-reference.obj", "plate-saddle-target.obj", "plate-saddle.toml"]
+        ".growshell-files.json", "plate-saddle-reference.obj", "plate-saddle-target.obj", "plate-saddle.toml"]
     reference, target = case.meshes()
     assert reference.n_faces == target.n_faces == 2 * 63 ** 2
 

@@ -95,12 +95,12 @@ def test_examples_list_and_write(tmp_path, capsys):
     assert {line.split()[0] for line in out.splitlines()} == set(bundled_examples()) | set(MESH_EXAMPLES)
     assert len(bundled_examples()) == 9 and len(MESH_EXAMPLES) == 4
     status, out, _ = run_cli(capsys, "examples", "--all", "--out", str(tmp_path))
-    assert status == 0 and len(list(tmp_path.glob("*.toml"))) == 13 and len(out.splitlines()) == 13
+    assert status == 0 and len(list(tmp_path.glob("*.toml"))) == 13 and len(out.splitlines()) == 13 + 6  # + meshes
     # a mesh example brings its meshes (the formula reference of the melon needs none)
     assert len(list(tmp_path.glob("*.obj"))) == 6
     (tmp_path / "sweet-melon.toml").write_text("# edited\n")
     status, _, err = run_cli(capsys, "examples", "sweet-melon", "--out", str(tmp_path))
-    assert status == 2 and "sweet-melon.toml exists and differs from the bundled example" in err
+    assert status == 2 and "sweet-melon.toml exists, differs from the bundled example and was not written" in err
     status, _, err = run_cli(capsys, "examples", "banana")
     assert status == 2 and "unknown example 'banana'" in err
 
@@ -386,6 +386,6 @@ def test_apple_pole_is_admitted_with_one_warning_line(tmp_path, capsys):
     status, _, err = run_cli(capsys, "-q", "design", str(case), "--out", str(tmp_path / "out"), "--grid", "9", "9",
                              "--no-figures")
     assert status == 0, err
-    pole = [line for line in err.splitlines() if "pole" in line]
+    pole = [line for line in err.splitlines() if "has a pole" in line]
     assert len(pole) == 1 and "theta2 = 2" in pole[0], err
     assert (tmp_path / "out" / "growth.npz").is_file()

@@ -282,11 +282,13 @@ def test_a_cone_apex_in_the_domain_is_one_error_line_naming_the_target_and_where
 
 def test_a_thick_shell_is_warned_about(caplog):
     radius2 = ["2*cos(theta1)", "2*sin(theta1)", "theta2"]
-    thick = design(parse_case(case_text(radius2, radius2, thickness=3)), grid=(9, 9))
+    first = '\n[design]\nthickness_order = "first"\n'
+    thick = design(parse_case(case_text(radius2, radius2, thickness=3) + first), grid=(9, 9))
     expected = "shell.thickness: 2h max|kappa| = 1.5 for the reference at theta = ("
     assert thick.passed and [w[:len(expected)] for w in thick.warnings] == [expected]
     assert any(r.levelname == "WARNING" and expected in r.getMessage() for r in caplog.records)
-    thin = design(parse_case(case_text(radius2, radius2, thickness=0.19)), grid=(9, 9))
+    assert design(parse_case(case_text(radius2, radius2, thickness=3)), grid=(9, 9)).warnings == []  # exact
+    thin = design(parse_case(case_text(radius2, radius2, thickness=0.19) + first), grid=(9, 9))
     assert thin.warnings == [] and thin.checks["validity"]["thickness_curvature_reference"] == pytest.approx(0.095)
 
 

@@ -117,6 +117,6 @@ def test_design_table_errors(extra, message):
         _case("sweet-melon", extra=extra)
 
 
-def test_first_order_stays_the_default():
+def test_exact_is_the_default():
     case = gs.load_example("sweet-melon")
-    assert case.thickness_order == "first" and gs.design(case, grid=(11, 11)).exact is None
+    assert case.thickness_order == "exact" and gs.design(case, grid=(11, 11)).exact is not None

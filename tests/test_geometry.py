@@ -182,21 +182,3 @@ def test_fundamental_forms_are_invariant_under_rigid_motions(angles, shift):
                     s1.first_fundamental_form + s1.second_fundamental_form):
         assert np.allclose(a, b, atol=1e-11)
     assert np.allclose(s0.principal_curvatures, s1.principal_curvatures, atol=1e-11)
-
-
-def test_a_simplification_that_takes_too_long_is_given_up():
-    import signal
-    import time
-
-    from growshell.geometry.simplification import simplify_within
-
-    def endless(expr):
-        while True:
-            time.sleep(0.01)
-
-    expr = sin(t1) ** 2 + cos(t1) ** 2
-    start = time.perf_counter()
-    assert simplify_within(expr, endless, seconds=0.2) is expr
-    assert time.perf_counter() - start < 2.0
-    assert simplify_within(expr) == 1
-    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)  # no timer left behind

@@ -55,7 +55,7 @@ from growshell.errors import CaseFileError, GrowshellError
 from growshell.mesh_case import is_mesh_case, parse_mesh_case
 from growshell.expressions import S, THETA, THETA1, THETA2, parse_constant, parse_formula
 from growshell.loads import check_formula_supports
-from growshell.settings import CASE_KEYS, SettingError, SimulationSettings
+from growshell.settings import CASE_KEYS, DEFAULT_THICKNESS_ORDER, THICKNESS_ORDERS, SettingError, SimulationSettings
 from growshell.tolerances import TOL
 
 __all__ = ["Domain", "ChangeOfVariables", "SimulationSettings", "Case", "load_case", "parse_case"]
@@ -112,8 +112,9 @@ class Case:
         The targets ``x_s(theta1, theta2)`` of a growth history in THETA1, THETA2 and
         :data:`growshell.expressions.S` (checked by :mod:`growshell.growth.history`).
     thickness_order : str
-        ``[design] thickness_order``: ``"first"`` (the paper's, default) or ``"exact"``
-        (:mod:`growshell.growth.exact_thickness`).
+        ``[design] thickness_order``: ``"exact"`` (default: ``G^T G`` the target shell
+        metric at every Z, :mod:`growshell.growth.exact_thickness`) or ``"first"`` (the
+        paper's, first order in Z).
     z_samples : int
         ``[design] z_samples``: values of Z in ``growth_z.csv`` (``0 .. 2h``, at least 3).
     text : str
@@ -131,7 +132,7 @@ class Case:
     change_of_variables: ChangeOfVariables | None = None
     simulation: SimulationSettings | None = None
     growth_path: tuple[sympy.Expr, sympy.Expr, sympy.Expr] | None = None
-    thickness_order: str = "first"
+    thickness_order: str = DEFAULT_THICKNESS_ORDER
     z_samples: int = 3
     text: str = field(default="", compare=False, repr=False)
 
@@ -284,11 +285,9 @@ class _Reader:
             self.fail(str(exc))
 
     def design_options(self, table: dict | None) -> tuple[str, int]:
-        """``[design] thickness_order`` (``"first"``/``"exact"``) and ``z_samples`` (an int >= 3)."""
-        from growshell.growth.exact_thickness import THICKNESS_ORDERS
-
+        """``[design] thickness_order`` (``"exact"``, the default, or ``"first"``) and ``z_samples`` (an int >= 3)."""
         table = table or {}
-        order = table.get("thickness_order", "first")
+        order = table.get("thickness_order", DEFAULT_THICKNESS_ORDER)
         if order not in THICKNESS_ORDERS:
             self.fail(f"design.thickness_order: expected one of {', '.join(map(repr, THICKNESS_ORDERS))}, "
                       f"found {_show(order)}")

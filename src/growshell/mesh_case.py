@@ -35,7 +35,7 @@ import numpy as np
 
 from growshell.errors import CaseFileError, GrowshellError
 from growshell.geometry.triangle_mesh import MeshError, TriangleMesh, numbered, same_connectivity
-from growshell.settings import SimulationSettings
+from growshell.settings import DEFAULT_THICKNESS_ORDER, SimulationSettings
 
 __all__ = ["MeshCase", "is_mesh_case", "REFERENCE_KINDS"]
 
@@ -74,7 +74,7 @@ class MeshCase:
     thickness : float
     simulation : SimulationSettings or None
     thickness_order : str
-        ``[design] thickness_order``: ``"first"`` or ``"exact"`` (the FE's growth
+        ``[design] thickness_order``: ``"exact"`` (default) or ``"first"`` (the FE's exact growth
         ``sqrt(C(Z))`` at each integration point; checked at the ``z_samples``).
     z_samples : int
     base : str
@@ -94,7 +94,7 @@ class MeshCase:
     reference: tuple | None = None
     theta: str | None = None
     simulation: SimulationSettings | None = None
-    thickness_order: str = "first"
+    thickness_order: str = DEFAULT_THICKNESS_ORDER
     z_samples: int = 3
     base: str = "."
     text: str = field(default="", compare=False, repr=False)

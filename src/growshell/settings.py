@@ -19,7 +19,13 @@ from growshell.errors import GrowshellError, SettingError
 from growshell.loads import Loads, Supports
 
 __all__ = ["SimulationSettings", "SettingError", "settings_from_case", "DEFAULTS", "PATHS", "HISTORY_PATHS", "LOADS",
-           "CASE_KEYS"]
+           "CASE_KEYS", "THICKNESS_ORDERS", "DEFAULT_THICKNESS_ORDER"]
+
+#: ``[design] thickness_order``: the paper's first order in Z (``Eq:GT1``, ``Eq:GT2``: a thick
+#: shell keeps an O(Z^2) remainder), or exact at every Z (:mod:`growshell.growth.exact_thickness`).
+THICKNESS_ORDERS = ("first", "exact")
+#: The default: exact, whose ``G0``, ``G1`` (value and Z-derivative at Z = 0) are the paper's.
+DEFAULT_THICKNESS_ORDER = "exact"
 
 #: Load paths: ``"compressible-start"`` grows with a compressible law (Poisson ratio
 #: ``initial_poisson_ratio``) and then re-solves the fully grown state with the requested law;

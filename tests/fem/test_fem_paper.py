@@ -23,7 +23,10 @@ def test_design_matches_the_printed_growth_functions():
     from growshell.fem.api import problem_from_design
     from growshell.growth.design import design
 
+    import dataclasses
+
     case = load_case(files("growshell") / "examples" / "morning-glory.toml")
+    case = dataclasses.replace(case, thickness_order="first")  # the paper's scheme (exact: the default)
     p = problem_from_design(case, design(case, grid=(41, 41)))
     q = paper_problem("morning-glory")
     assert p.is_symbolic

@@ -35,7 +35,7 @@ from growshell.fem.simulation_plan import Discretisation, plan
 from growshell.fem.mesh import choose_supports  # noqa: F401  (re-exported)
 from growshell.fem.problem import GrowthProblem, Simulation
 from growshell.fem.shape_error import bounding_box_diagonal
-from growshell.settings import DEFAULTS, SimulationSettings
+from growshell.settings import DEFAULT_THICKNESS_ORDER, DEFAULTS, SimulationSettings
 
 __all__ = ["simulate_growth", "resolve_on_mesh", "problem_from_design", "choose_supports"]
 
@@ -67,13 +67,13 @@ def problem_from_design(case, design, prefer_symbolic: bool = True, history=None
                          domain=(tuple(dom.theta1), tuple(dom.theta2)), thickness=case.thickness,
                          growth_symbolic=sym, growth_table=table, name=getattr(case, "name", "shell"),
                          history=history, growth_exact=exact, growth_thickened=thickened,
-                         thickness_order=getattr(case, "thickness_order", "first"))
+                         thickness_order=getattr(case, "thickness_order", DEFAULT_THICKNESS_ORDER))
 
 
 def _exact_growth(case, design):
     """The exact-in-thickness growth of ``design`` (``[design] thickness_order = "exact"``): its
     own, or for a design read back from its files the numeric root from the case's surfaces."""
-    if getattr(case, "thickness_order", "first") != "exact":
+    if getattr(case, "thickness_order", DEFAULT_THICKNESS_ORDER) != "exact":
         return None
     exact = getattr(design, "exact", None)
     if exact is None:

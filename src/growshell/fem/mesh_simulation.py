@@ -134,6 +134,7 @@ def _held_and_loaded(design, settings, path: str) -> tuple[np.ndarray, list, boo
     """The held reference vertices, their description, and whether the loads ramp after the
     growth; a loaded shell must be held, and a pressure face's boundary held throughout."""
     from growshell.errors import GrowshellError
+    from growshell.geometry.triangle_mesh import numbered
     from growshell.loads import free_boundary_vertices, mesh_clamped_vertices
 
     held, words = mesh_clamped_vertices(settings.supports, design.reference.faces, design.reference.n_vertices)
@@ -144,9 +145,10 @@ def _held_and_loaded(design, settings, path: str) -> tuple[np.ndarray, list, boo
     if loads.pressure:
         free = free_boundary_vertices(held, design.reference.faces)
         if free.size:
-            raise GrowshellError(f"simulation.loads.pressure: {free.size} boundary vertices of the {loads.pressure_face} "
-                                 f"face are free (vertex {int(free[0])}, ...): a follower pressure is a potential "
-                                 f"load only where the face's boundary is clamped or closed")
+            raise GrowshellError(numbered(
+                f"simulation.loads.pressure: {free.size} boundary vertices of the {loads.pressure_face} face are "
+                f"free (vertex {int(free[0])}, ...): a follower pressure is a potential load only where the face's "
+                f"boundary is clamped or closed"))
     after = loads.any and (loads.load_after_growth or path in ("from-target", "compressible-start"))
     return held, words, after
 

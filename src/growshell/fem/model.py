@@ -21,6 +21,7 @@ import numpy as np
 
 from growshell.errors import GrowshellError
 from growshell.fem.coefficients import matrix_to_cf
+from growshell.fem.interrupts import watch_interrupts
 from growshell.fem.loading import HeldShellMixin
 from growshell.fem.thickened import ThickenedShellMixin
 from growshell.fem.material import compressible_density, mixed_density

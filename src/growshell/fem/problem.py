@@ -16,6 +16,7 @@ import sympy
 
 from growshell.errors import GrowshellError
 from growshell.fem.reference import rename_symbols
+from growshell.settings import DEFAULT_THICKNESS_ORDER
 
 __all__ = ["GrowthProblem", "Simulation", "SimulationResult", "ShapeError"]
 
@@ -64,7 +65,7 @@ class GrowthProblem:
     name: str = "shell"
     history: Any = None
     growth_exact: Any = None
-    thickness_order: str = "first"
+    thickness_order: str = DEFAULT_THICKNESS_ORDER
     growth_thickened: Any = None
 
     def __post_init__(self):

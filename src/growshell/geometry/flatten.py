@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from growshell.geometry.triangle_mesh import MeshError, TriangleMesh
+from growshell.geometry.triangle_mesh import MeshError, TriangleMesh, numbered
 
 __all__ = ["FLATTENINGS", "flatten"]
 
@@ -83,8 +83,8 @@ def flatten(target: TriangleMesh, method: str, scale: float = 1.0) -> TriangleMe
         signed = -signed
     folded = np.flatnonzero(signed <= 0)
     if folded.size:
-        raise MeshError(f"{target.source}: reference.flatten = {method!r}: face {folded[0]} is folded over in "
-                        f"the plate ({folded.size} faces); try another method")
+        raise MeshError(numbered(f"{target.source}: reference.flatten = {method!r}: face {folded[0]} is folded "
+                                 f"over in the plate ({folded.size} faces); try another method"))
     factor = float(scale) * np.sqrt(np.sum(target.face_areas) / np.sum(signed))
     plate = np.column_stack([factor * (uv - uv.mean(axis=0)), np.zeros(len(uv))])
     normals = np.tile([0.0, 0.0, 1.0], (len(uv), 1))

@@ -17,28 +17,40 @@ generator, an ``__exit__`` or a ``__del__``, where the exception could be swallo
 skip a clean-up; SymPy's global parameters (``evaluate``, ...) are restored all the same.
 SymPy's cache stays consistent: ``lru_cache`` stores only results that were returned.
 
-The count is deterministic for a given SymPy version and sequence of work in a process
-(the SymPy cache makes a repeated simplification cheaper); it varies a little with the
-string hash seed.  Calls needed by the bundled examples (SymPy 1.14, Python 3.11, largest
-single simplification, over ``PYTHONHASHSEED`` 0..4):
+The count is deterministic for a given SymPy and Python version and sequence of work in a
+process (SymPy's cache makes a repeated simplification cheaper); it varies by a few tenths
+of a percent with the string hash seed.  Calls the bundled examples need (``growshell
+design --grid 41 41``, SymPy 1.14, Python 3.11, ``PYTHONHASHSEED`` 0, 1, 2):
 
-=========================  =======================  ===============
-example                    largest simplification   simplifications
-=========================  =======================  ===============
-sweet-melon                 ~225,000                 14
-apple                       ~190,000                 15
-cereus-forbesii-spiralis    ~115,000                 32
-=========================  =======================  ===============
+========================  ===============  =========================  ==============
+example                   simplifications  largest one                all of them
+========================  ===============  =========================  ==============
+sweet-melon (-gravity)    24 (27)          2.12 M (target surface)    8.4 M (9.0 M)
+apple                     24               0.76 M (growth function)   3.5 M
+cereus-forbesii-spiralis  39               0.49 M (growth function)   3.0 M
+trachea (-pressure)       27               0.97 M                     3.9 M
+morning-glory             24               0.26 M                     1.2 M
+========================  ===============  =========================  ==============
 
-``SIMPLIFY_CALLS`` (5,000,000) leaves a margin of more than 20 times.  At the measured
-rate of about 1.3 million calls per second a runaway simplification is cut off after a
-few seconds; counting adds about 10 % to the time spent in the simplifier.
+``SIMPLIFY_CALLS`` (20 M) is 9 times the largest.  Counting runs a Python function at
+every call (an empty trace function alone costs nearly as much), so a counted
+simplification takes about 2.5 times as long; Python 3.11 offers no cheaper hook.  A
+simplification is therefore first run untraced for :data:`UNTRACED_SECONDS` (SIGALRM, where
+it can be set): one that finishes within it made fewer calls than the budget on any
+machine up to 7 times faster per core than these, so taking its result changes nothing;
+only a longer one (on a busy or slow machine, or a runaway) is run again, counted, and
+decided by its count alone.  ``growshell design`` of the sweet melon takes 3.7 s so (4.3 s
+with the earlier timer, 8.9 s counting every simplification).  Traced SymPy makes about a
+million calls a second there, so a runaway simplification is cut off after about 21 s.
 """
 
 from __future__ import annotations
 
+import inspect
 import logging
+import signal
 import sys
+import threading
 from collections.abc import Callable
 
 import sympy
@@ -49,56 +61,98 @@ __all__ = ["simplify_within", "SIMPLIFY_CALLS"]
 log = logging.getLogger(__name__)
 
 #: Python function calls one simplification may make (see the module docstring).
-SIMPLIFY_CALLS = 5_000_000
+SIMPLIFY_CALLS = 20_000_000
+#: Wall seconds a simplification may run untraced before it is counted: untraced SymPy makes
+#: about 2.8 M calls a second on the 2-core machines here, so a run that finishes within this
+#: made at most ~2.8 M calls here and below the 20 M budget on a machine 7 times faster.
+UNTRACED_SECONDS = 1.0
+#: Budgets below this are always counted (a quarter second may exceed them).
+_UNTRACED_FLOOR = 4_000_000
 
-_NO_RAISE_FLAGS = 0x20 | 0x80 | 0x200  # CO_GENERATOR | CO_COROUTINE | CO_ASYNC_GENERATOR
+_NO_RAISE_FLAGS = inspect.CO_GENERATOR | inspect.CO_COROUTINE | inspect.CO_ASYNC_GENERATOR
 _NO_RAISE_NAMES = frozenset({"__exit__", "__aexit__", "__del__"})
 _PARAMETERS = ("evaluate", "distribute", "exp_is_pow")
 
 
 class _OverBudget(BaseException):
-    """Raised by :class:`_CallCounter` past its budget; carries the counter that raised."""
+    """Raised by a counting trace function past its budget; carries that trace function."""
 
 
-class _CallCounter:
-    """A global trace function counting ``'call'`` events, raising past ``budget``."""
+def _counting_tracer(budget: int, chained: Callable | None) -> tuple[Callable, Callable[[], int]]:
+    """``(tracer, spent)``: a global trace function raising past ``budget`` calls, and its count."""
+    calls = 0
 
-    def __init__(self, budget: int, chained: Callable | None):
-        self.budget = budget
-        self.chained = chained
-        self.calls = 0
-        self.over = False
+    def tracer(frame, event, arg):
+        nonlocal calls
+        calls += 1
+        if calls > budget and not (frame.f_code.co_flags & _NO_RAISE_FLAGS
+                                   or frame.f_code.co_name in _NO_RAISE_NAMES):
+            raise _OverBudget(tracer)
+        return None if chained is None else chained(frame, event, arg)
 
-    def __call__(self, frame, event, arg):
-        self.calls += 1
-        if self.calls > self.budget and not (frame.f_code.co_flags & _NO_RAISE_FLAGS
-                                             or frame.f_code.co_name in _NO_RAISE_NAMES):
-            self.over = True
-            raise _OverBudget(self)
-        return None if self.chained is None else self.chained(frame, event, arg)
+    return tracer, lambda: calls
+
+
+class _Unfinished(BaseException):
+    """Raised by the alarm of :func:`_untraced_quickly`."""
+
+
+def _raise_unfinished(signum, frame):
+    raise _Unfinished
+
+
+def _untraced_quickly(expr: sympy.Expr, simplifier: Callable, seconds: float):
+    """``(True, simplifier(expr))`` when that finishes untraced within ``seconds`` (SIGALRM), else
+    ``(False, None)`` with SymPy's parameters restored; ``(False, None)`` at once where no alarm
+    can be set (another thread, a timer pending, a trace function installed)."""
+    if not (hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+            and sys.gettrace() is None and signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)):
+        return False, None
+    parameters = {name: getattr(global_parameters, name) for name in _PARAMETERS}
+    previous = signal.signal(signal.SIGALRM, _raise_unfinished)
+    try:
+        try:
+            signal.setitimer(signal.ITIMER_REAL, seconds)
+            return True, simplifier(expr)
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+    except _Unfinished:
+        for name, value in parameters.items():
+            if getattr(global_parameters, name) != value:
+                setattr(global_parameters, name, value)
+        return False, None
+    finally:
+        signal.signal(signal.SIGALRM, previous)
 
 
 def simplify_within(expr: sympy.Expr, simplifier: Callable = sympy.simplify,
                     calls: int = SIMPLIFY_CALLS) -> sympy.Expr:
-    """``simplifier(expr)``, or ``expr`` unchanged when that needs more than ``calls`` function calls."""
+    """``simplifier(expr)``, or ``expr`` unchanged when that needs more than ``calls`` function calls.
+
+    A simplification that finishes untraced within :data:`UNTRACED_SECONDS` is taken as it is
+    (on any machine it made far fewer than ``calls`` calls); only a longer one is counted.
+    """
+    done, result = _untraced_quickly(expr, simplifier, UNTRACED_SECONDS) if calls >= _UNTRACED_FLOOR else (False, None)
+    if done:
+        return result
     previous = sys.gettrace()
     parameters = {name: getattr(global_parameters, name) for name in _PARAMETERS}
-    counter = _CallCounter(calls, previous)
+    tracer, spent = _counting_tracer(calls, previous)
     try:
-        sys.settrace(counter)
+        sys.settrace(tracer)
         try:
             result = simplifier(expr)
         finally:
             sys.settrace(previous)
     except _OverBudget as exc:
-        if exc.args[0] is not counter:  # an enclosing simplify_within's budget
+        if exc.args[0] is not tracer:  # an enclosing simplify_within's budget
             raise
-        result = expr
-    if counter.over:  # also where the exception was swallowed on the way
-        for name, value in parameters.items():
-            if getattr(global_parameters, name) != value:
-                setattr(global_parameters, name, value)
-        log.debug("simplifying an expression of %d operations took more than %d calls; kept as it is",
-                  sympy.count_ops(expr), calls)
-        return expr
-    return result
+    if spent() <= calls:
+        return result
+    # Over budget, also where the exception was swallowed on the way or never raised.
+    for name, value in parameters.items():
+        if getattr(global_parameters, name) != value:
+            setattr(global_parameters, name, value)
+    log.debug("simplifying an expression of %d operations took more than %d calls; kept as it is",
+              sympy.count_ops(expr), calls)
+    return expr

@@ -88,6 +88,11 @@ def _design(case: Case, grid: tuple[int, int]) -> Design:
         with numeric_failures_as("design.thickness_order"):
             result = attach_exact(result)
         timings["exact_thickness"] = time.perf_counter() - start
+    else:
+        from growshell.growth.exact_thickness import attach_first_order_estimate
+
+        with numeric_failures_as("design.thickness_order"):
+            result = attach_first_order_estimate(result)
     return result
 
 

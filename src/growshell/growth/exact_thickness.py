@@ -24,6 +24,7 @@ function of Z,
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import Callable
 
@@ -32,14 +33,17 @@ import sympy
 
 from growshell.expressions import Z
 from growshell.geometry import ParametricSurface
+from growshell.geometry.simplification import simplify_within
 from growshell.growth.metric_design import shell_jacobians
+from growshell.settings import THICKNESS_ORDERS
+
+log = logging.getLogger(__name__)
 
 __all__ = ["ExactGrowth", "exact_stretch_function", "first_order_stretch_function", "exact_growth_of_surfaces",
            "exact_special_functions", "exact_special_tensor",
-           "metric_through_thickness", "shell_metric", "THICKNESS_ORDERS"]
+           "metric_through_thickness", "shell_metric", "THICKNESS_ORDERS", "first_order_misfit",
+           "first_order_shape_error", "first_order_remainder", "attach_first_order_estimate", "shape_tolerance_of"]
 
-#: ``[design] thickness_order``: the paper's first order, or exact at every Z.
-THICKNESS_ORDERS = ("first", "exact")
 
 
 @dataclass(frozen=True)
@@ -122,10 +126,10 @@ def exact_special_functions(reference: ParametricSurface, functions) -> dict[str
     """``lambda1(Z)``, ``lambda2(Z)`` of the special case, exact in Z (module docstring)."""
     E_r, _, G_r = reference.first_fundamental_form
     L_r, _, N_r = reference.second_fundamental_form
-    kappa1, kappa2 = sympy.simplify(L_r / E_r), sympy.simplify(N_r / G_r)
+    kappa1, kappa2 = simplify_within(L_r / E_r), simplify_within(N_r / G_r)
     lam1 = (functions.lambda1_0 + Z * (functions.lambda1_1 - kappa1 * functions.lambda1_0)) / (1 - kappa1 * Z)
     lam2 = (functions.lambda2_0 + Z * (functions.lambda2_1 - kappa2 * functions.lambda2_0)) / (1 - kappa2 * Z)
-    return {"lambda1(Z)": sympy.simplify(lam1), "lambda2(Z)": sympy.simplify(lam2)}
+    return {"lambda1(Z)": simplify_within(lam1), "lambda2(Z)": simplify_within(lam2)}
 
 
 def exact_special_tensor(reference: ParametricSurface, exact: dict[str, sympy.Expr]) -> sympy.Matrix:
@@ -156,9 +160,9 @@ def metric_through_thickness(G: Callable, reference: ParametricSurface, target: 
 
 
 def _lambdify_tensor(tensor: sympy.Matrix) -> Callable:
-    from growshell.expressions import THETA1, THETA2
+    from growshell.expressions import THETA1, THETA2, numeric_function
 
-    entries = [sympy.lambdify((THETA1, THETA2, Z), e, "numpy") for e in tensor]
+    entries = [numeric_function((THETA1, THETA2, Z), e) for e in tensor]
 
     def G(t1, t2, Zv):
         t1, t2, Zv = np.broadcast_arrays(*(np.asarray(a, float) for a in (t1, t2, Zv)))
@@ -200,3 +204,106 @@ def attach_exact(design):
     checks = {**design.checks, "metric_exact": verdict({f"Z={k}": v for k, v in residuals.items()})}
     report_failed_checks(case.name, {"metric_exact": checks["metric_exact"]})
     return replace(design, exact=exact, checks=checks)
+
+
+#: Gauss-Legendre points and weights on [0, 1]: the moments of the misfit through the thickness.
+_GAUSS_POINTS = 0.5 * (1.0 + np.polynomial.legendre.leggauss(4)[0])
+_GAUSS_WEIGHTS = 0.5 * np.polynomial.legendre.leggauss(4)[1]
+
+
+def first_order_misfit(C: Callable, G_first: Callable, thickness: float) -> tuple[np.ndarray, np.ndarray]:
+    """Membrane and bending misfit of a first-order design, per point: ``(|e_m|, |e_b|)``.
+
+    ``C(Z)`` is the target shell metric and ``G_first(Z) = G0 + Z G1`` the design's growth,
+    both ``(..., 3, 3)``.  The misfit strain ``e(Z) = (C - G^T G) / 2`` is O(Z^2); a thin shell
+    takes its thickness average ``e_m = <e>`` as a strain of its base surface and its first
+    moment ``e_b = 12 <(Z - h) e> / (2h)^2`` (a curvature, 1/length) as a change of its second
+    fundamental form.  Frobenius norms; 4-point Gauss-Legendre quadrature over ``[0, 2h]``.
+    """
+    e_m, e_b = 0.0, 0.0
+    for t, w in zip(_GAUSS_POINTS, _GAUSS_WEIGHTS):
+        Zv = t * thickness
+        Gz = G_first(Zv)
+        e = 0.5 * (C(Zv) - np.swapaxes(Gz, -1, -2) @ Gz)
+        e_m = e_m + w * e
+        e_b = e_b + w * 12.0 * (Zv - 0.5 * thickness) / thickness ** 2 * e
+    return np.linalg.norm(e_m, axis=(-2, -1)), np.linalg.norm(e_b, axis=(-2, -1))
+
+
+#: ``shape error <~ FIRST_ORDER_SHAPE_FACTOR * (rms|e_b| D + rms|e_m|)`` of a first-order design
+#: (D the target's bounding-box diagonal): a curvature misfit e_b bends a free shell by
+#: ``e_b l^2 / 8`` over a span l; over the half diagonal l = D/2 that is ``e_b D / 32`` of D.
+#: Measured against the FE (docs/benchmarks.md, "The first-order remainder"): an open half
+#: cylinder grown into a vase 1.1 times below the estimate (6.1e-4 against 6.6e-4), the closed
+#: Cereus 1.6-4 times, the morning glory 6-18 times and the trachea 18-30 times below it: an
+#: upper estimate, closest for open shells, which bend freely.
+FIRST_ORDER_SHAPE_FACTOR = 1.0 / 32.0
+
+
+def first_order_shape_error(e_membrane: np.ndarray, e_bending: np.ndarray, diagonal: float,
+                            weights: np.ndarray | None = None) -> float:
+    """Estimated RMS shape error (of the bounding-box ``diagonal``) that the O(Z^2) remainder of a
+    first-order design leaves (:func:`first_order_misfit`); ``weights``: area weights of the points."""
+    ok = np.isfinite(e_membrane) & np.isfinite(e_bending)
+    w = np.ones_like(e_membrane) if weights is None else np.asarray(weights, float)
+    w = np.where(ok, w, 0.0)
+    if not w.sum() > 0:
+        return float("nan")
+
+    def rms(a):
+        return float(np.sqrt(np.sum(w * np.where(ok, a, 0.0) ** 2) / np.sum(w)))
+
+    return FIRST_ORDER_SHAPE_FACTOR * (rms(e_bending) * diagonal + rms(e_membrane))
+
+
+def first_order_remainder(C: Callable, G_first: Callable, thickness: float, diagonal: float,
+                          weights: np.ndarray | None, tolerance: float) -> tuple[dict, list[str]]:
+    """The check ``first_order_remainder`` of a ``thickness_order = "first"`` design and its warning.
+
+    Returns the record (the RMS membrane and bending misfit, the estimated shape error, the
+    ``shape_tolerance`` it is compared with) and a warning, naming the fix, when the estimate
+    exceeds the tolerance.
+    """
+    e_m, e_b = first_order_misfit(C, G_first, thickness)
+    estimate = first_order_shape_error(e_m, e_b, diagonal, weights)
+    record = {"membrane_misfit_max": float(np.nanmax(e_m)), "bending_misfit_max": float(np.nanmax(e_b)),
+              "shape_error_estimate": estimate, "shape_tolerance": tolerance,
+              "note": "upper estimate of the RMS shape error (of the bounding-box diagonal) that the O(Z^2) "
+                      "remainder of the first-order design leaves: the FE errors measured 1 to 30 times "
+                      "below it (closest for open shells)"}
+    if not estimate > tolerance:
+        return record, []
+    return record, [f"design.thickness_order = \"first\": the design's O(Z^2) remainder may leave a shape error "
+                    f"of up to about {estimate:.1e}, above simulation.shape_tolerance = {tolerance:g}: "
+                    f"[design] thickness_order = \"exact\" (the default) removes it"]
+
+
+def shape_tolerance_of(case) -> float:
+    """The case's ``simulation.shape_tolerance`` (the default where it has no ``[simulation]``)."""
+    from growshell.settings import DEFAULTS
+
+    return (case.simulation or DEFAULTS).shape_tolerance
+
+
+def attach_first_order_estimate(design):
+    """A ``thickness_order = "first"`` formula design with the check ``first_order_remainder``
+    (:func:`first_order_remainder` on its grid, poles skipped) and its warning."""
+    from dataclasses import replace
+
+    T1, T2 = design.grid
+    ref, tgt = design.reference.evaluate(T1, T2), design.target.evaluate(T1, T2)
+    X0, X1 = shell_jacobians(ref)
+    x0, x1 = shell_jacobians(tgt)
+    area = ref.area_element
+    weights = np.where(np.all(np.isfinite(design.G0), axis=(-2, -1)) & (area > 1e-6 * np.nanmax(area)), area, 0.0)
+    diagonal = float(np.linalg.norm(np.ptp(tgt.r.reshape(-1, 3), axis=0)))
+    with np.errstate(all="ignore"):
+        record, warnings = first_order_remainder(lambda Zv: shell_metric(X0, X1, x0, x1, Zv), design.G_at,
+                                                 design.case.thickness, diagonal, weights,
+                                                 shape_tolerance_of(design.case))
+    checks = {**design.checks, "first_order_remainder": record}
+    if warnings:
+        checks["warnings"] = [*design.warnings, *warnings]
+        for line in warnings:
+            log.warning("%s: %s", design.case.name, line)
+    return replace(design, checks=checks)

@@ -128,7 +128,7 @@ def _limit_at_zero(expr: sympy.Expr, field: str) -> sympy.Expr:
 
 
 def _same_symbolically(a: sympy.Expr, b: sympy.Expr) -> bool:
-    diff = simplify_within(a - b, lambda e: sympy.simplify(e), seconds=2.0)
+    diff = simplify_within(a - b, lambda e: sympy.simplify(e), calls=12_000_000)
     return diff == 0
 
 

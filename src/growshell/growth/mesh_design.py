@@ -164,6 +164,18 @@ def _warnings(checks: dict, exact: bool = False) -> list[str]:
     return out
 
 
+def _first_order_remainder(case, reference: TriangleMesh, target: TriangleMesh, parts: dict) -> tuple[dict, list[str]]:
+    """The estimated shape error of the first-order design's O(Z^2) remainder, per face
+    (:func:`growshell.growth.exact_thickness.first_order_remainder`)."""
+    from growshell.growth.exact_thickness import first_order_remainder, shape_tolerance_of, shell_metric
+
+    X0, X1 = face_jacobians(reference)
+    x0, x1 = face_jacobians(target)
+    G0, G1 = parts["G0_faces"], parts["G1_faces"]
+    return first_order_remainder(lambda Zv: shell_metric(X0, X1, x0, x1, Zv), lambda Zv: G0 + Zv * G1,
+                                 case.thickness, target.diagonal, reference.face_areas, shape_tolerance_of(case))
+
+
 def design_mesh(case) -> MeshDesign:
     """The checked growth design of a :class:`growshell.mesh_case.MeshCase`."""
     t0 = time.perf_counter()
@@ -193,6 +205,9 @@ def design_mesh(case) -> MeshDesign:
         Zs = sorted(set(z_values(case.thickness, case.z_samples)) | {case.thickness / 2})
         checks["metric_exact"] = exact_metric_identity(reference, target, Zs)
     checks["warnings"] = _warnings(checks, exact=case.thickness_order == "exact")
+    if case.thickness_order == "first":
+        checks["first_order_remainder"], more = _first_order_remainder(case, reference, target, parts)
+        checks["warnings"] += more
     for message in checks["warnings"]:
         log.warning("%s: %s", case.name, message)
     report_failed_checks(case.name, checks)

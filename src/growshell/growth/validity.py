@@ -206,8 +206,8 @@ def design_verdict(design_checks: dict) -> str:
                  for v in _residuals(c).values()), default=None)
     if worst is None:
         return "PASSED: every self-check within its tolerance"
-    return (f"PASSED: {len(judged)} self-checks within their tolerance (largest residual {worst[0]:.2e} "
-            f"in '{worst[1]}', tolerance {worst[2]:g})")
+    counted = f"{len(judged)} self-checks within their tolerance" if len(judged) > 1 else "1 self-check within its tolerance"
+    return f"PASSED: {counted} (largest residual {worst[0]:.2e} in '{worst[1]}', tolerance {worst[2]:g})"
 
 
 def require_passed(design_checks: dict) -> None:

@@ -278,7 +278,7 @@ def write_design(design, directory: Path, figures: bool = True) -> dict:
     abaqus = directory / "abaqus"
     files.append("abaqus/README.txt")
     for path in write_grid_tables(abaqus, design.theta1, design.theta2, tables,
-                                  frame_name="reference orthonormal frame {ghat1, ghat2, n}"):
+                                  frame_name="reference orthonormal {ghat1, ghat2, n}"):
         files.append(str(Path(path).relative_to(directory)))
     if getattr(design, "exact", None) is not None:
         files.append(write_growth_z(design, directory / "growth_z.csv"))
