@@ -53,6 +53,12 @@ def test_design_writes_every_output(melon_run):
     assert not [p for p in melon_run.parent.iterdir() if p.name.startswith(".out")]
 
 
+def test_abaqus_readme_names_the_frame_once(melon_run):
+    first = (melon_run / "abaqus" / "README.txt").read_text().splitlines()[0]
+    assert first.startswith("Growth tensor components in the reference orthonormal {ghat1, ghat2, n} frame,")
+    assert first.count("frame") == 1
+
+
 def test_growth_csv_columns_and_values(melon_run):
     with open(melon_run / "growth.csv") as fh:
         rows = list(csv.reader(fh))

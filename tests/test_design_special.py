@@ -45,6 +45,10 @@ def example(name: str) -> str:
     return (resources.files("growshell") / "examples" / f"{name}.toml").read_text()
 
 
+#: the paper's first-order scheme: the property tests of G0, G1 need no exact growth (exact: the default)
+FIRST_ORDER = '[design]\nthickness_order = "first"\n'
+
+
 def case_text(reference, target, theta1=(0.0, "pi"), theta2=(0.0, 4.0), thickness=0.02, name="t"):
     fmt = lambda v: f'"{v}"' if isinstance(v, str) else repr(v)  # noqa: E731
     return (
@@ -146,7 +150,7 @@ def test_random_surfaces_of_revolution_match_eq_gfrevo(a, b, c, d):
     u, v = f"({a} + ({b})*sin(({c})*theta2))", f"({d})*theta2"
     text = case_text(["4*cos(theta1)", "4*sin(theta1)", "theta2"],
                      [f"{u}*cos(theta1)", f"{u}*sin(theta1)", v], theta1=(0.0, 3.0), theta2=(0.0, 2.0))
-    result = design(parse_case(text), grid=(7, 21))
+    result = design(parse_case(text + FIRST_ORDER), grid=(7, 21))
     a, b, c, d = (float(x) for x in (a, b, c, d))
     T2 = result.grid[1]
     uu = a + b * np.sin(c * T2)
@@ -174,7 +178,7 @@ def _cylinder_to_torus(move_reference=None, move_target=None):
         return [" + ".join(f"({Q[i, j]})*({formulas[j]})" for j in range(3)) + f" + ({shift[i]})" for i in range(3)]
 
     text = case_text(moved(CYLINDER, move_reference), moved(TORUS, move_target), theta1=(0.0, 3.0), theta2=(0.0, 3.0))
-    return design(parse_case(text), grid=(9, 9))
+    return design(parse_case(text + FIRST_ORDER), grid=(9, 9))
 
 
 _unmoved = functools.lru_cache(maxsize=None)(_cylinder_to_torus)
