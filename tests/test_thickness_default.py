@@ -10,7 +10,8 @@ import pytest
 
 import growshell as gs
 from growshell.case import parse_case
-from growshell.growth.exact_thickness import FIRST_ORDER_SHAPE_FACTOR, first_order_misfit, first_order_shape_error
+from growshell.growth.exact_thickness import (FIRST_ORDER_SHAPE_FACTOR, attach_first_order_estimate,
+                                             first_order_misfit, first_order_shape_error)
 
 # a half cylinder grown into a vase of revolution, 2h max|kappa| = 0.018: the first-order design
 # misses 5e-4 in the FE (6.1e-4), the exact one reaches 4.1e-7 (docs/benchmarks.md)
@@ -38,11 +39,15 @@ def test_exact_is_the_default_for_formula_and_mesh_cases(tmp_path):
     assert gs.load_case(tmp_path / "ex" / "plate-saddle.toml").thickness_order == "exact"
 
 
-def test_the_exact_default_keeps_the_papers_growth_functions_and_G0_G1():
-    """lambda^(0), lambda^(1) in summary.json and G0, G1 are the exact design's value and Z-derivative at 0."""
+@pytest.fixture(scope="module")
+def vase_designs():
     case = parse_case(VASE, "vase.toml")
-    exact = gs.design(case, grid=(9, 9))
-    first = gs.design(dataclasses.replace(case, thickness_order="first"), grid=(9, 9))
+    return gs.design(case, grid=(41, 41)), gs.design(dataclasses.replace(case, thickness_order="first"), grid=(41, 41))
+
+
+def test_the_exact_default_keeps_the_papers_growth_functions_and_G0_G1(vase_designs):
+    """lambda^(0), lambda^(1) in summary.json and G0, G1 are the exact design's value and Z-derivative at 0."""
+    exact, first = vase_designs
     assert exact.exact is not None and first.exact is None
     np.testing.assert_allclose(exact.G0, first.G0, rtol=0, atol=1e-14)
     np.testing.assert_allclose(exact.G1, first.G1, rtol=0, atol=1e-14)
@@ -50,13 +55,16 @@ def test_the_exact_default_keeps_the_papers_growth_functions_and_G0_G1():
     assert "first_order_remainder" not in exact.checks
 
 
-def test_a_first_order_design_warns_of_its_remainder_naming_the_fix():
-    case = dataclasses.replace(parse_case(VASE, "vase.toml"), thickness_order="first")
-    design = gs.design(case, grid=(41, 41))
+def test_a_first_order_design_warns_of_its_remainder_naming_the_fix(vase_designs):
+    design = vase_designs[1]
     record = design.checks["first_order_remainder"]
     assert 5e-4 < record["shape_error_estimate"] < 2e-3  # the FE: 6.1e-4
     assert any('thickness_order = "exact"' in w and "shape_tolerance = 0.0005" in w for w in design.warnings)
-    thin = gs.design(dataclasses.replace(case, thickness=0.002), grid=(41, 41))  # 10 x thinner: O(h)
+    # 10 times thinner (G0, G1 do not depend on 2h): the estimate is O(h), and no warning
+    thin_case = dataclasses.replace(design.case, thickness=0.002)
+    bare = dataclasses.replace(design, case=thin_case, checks={k: v for k, v in design.checks.items()
+                                                               if k not in ("first_order_remainder", "warnings")})
+    thin = attach_first_order_estimate(bare)
     assert thin.checks["first_order_remainder"]["shape_error_estimate"] == pytest.approx(
         record["shape_error_estimate"] / 10, rel=0.05)
     assert not any("thickness_order" in w for w in thin.warnings)

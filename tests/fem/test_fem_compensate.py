@@ -70,6 +70,7 @@ def test_sensitivities_match_finite_differences_of_the_equilibrium():
     comp.apply(np.zeros(comp.basis.size))
 
 
+@pytest.mark.slow
 def test_a_cantilever_pre_bent_by_its_growth_is_flat_under_its_weight(tmp_path):
     """Uncorrected, the strip sags by 1.7 % of its diagonal; corrected (degree 2, 54 coefficients)
     to the tolerance 1e-4 (measured: 9.2e-5 after 5 iterations, 182 times smaller), asserted at

@@ -59,6 +59,7 @@ def test_two_layers_from_the_target_and_a_saved_design(tmp_path):
     assert summary["shape_error"]["rms"] < 1e-5 and summary["passed"]
 
 
+@pytest.mark.slow
 def test_exact_thickness_reaches_the_discrete_target_to_round_off(tmp_path):
     """With G = sqrt(C(Z)) at every integration point the target prisms are a stress-free
     state of the growth: the grown base vertices are the target's to round-off."""
