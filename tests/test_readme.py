@@ -70,7 +70,7 @@ def test_main_job_simulates_as_written(tmp_path, monkeypatch):
     # the grown sphere of radius 4: within 0.01 % of its bounding-box diagonal (issue target)
     simulation = json.loads((tmp_path / "runs" / "sweet-melon-fem" / "simulation.json").read_text())
     assert simulation["final"]["converged"]
-    assert simulation["shape_error"]["rms"] < 1e-4 and simulation["growth"]["kind"] == "table"
+    assert simulation["shape_error"]["rms"] < 1e-4 and simulation["growth"]["kind"] == "exact"  # read back
 
 
 def _options(parser) -> set[str]:

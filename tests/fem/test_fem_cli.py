@@ -48,7 +48,8 @@ def test_simulate_reuses_a_design_and_writes_every_output(case_file, tmp_path, c
     # per-step solver logs are DEBUG: the default output is the bar and one line per phase
     assert "final solve" in err and "growth: s = 0." not in err
     summary = json.loads((out / "simulation.json").read_text())
-    assert summary["growth"]["kind"] == "table"
+    # a design read back from its files: the exact default's growth, the root of C(Z) from the case's surfaces
+    assert summary["growth"]["kind"] == "exact" and summary["growth"]["thickness_order"] == "exact"
     assert summary["mesh"]["elements"] == [4, 2, 1] and summary["mesh"]["order"] == 3
     assert summary["final"]["converged"] and summary["shape_error"]["rms"] < 1e-4
     rows = np.loadtxt(out / "deformed_base.csv", delimiter=",", skiprows=1)

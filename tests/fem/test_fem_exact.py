@@ -14,8 +14,8 @@ def test_thick_morning_glory_exact_against_first_order():
     """2h = 0.08: the first-order design misses the target by O(h) (3.85e-4 RMS), the exact one
     only by the discretisation (measured 1.3e-6)."""
     text = gs.bundled_examples()["morning-glory"].replace("thickness = 0.02", "thickness = 0.08")
-    first = gs.simulate(gs.design(gs.parse_case(text), grid=(41, 41)))
-    exact_case = gs.parse_case(text + '\n[design]\nthickness_order = "exact"\n')
+    first = gs.simulate(gs.design(gs.parse_case(text + '\n[design]\nthickness_order = "first"\n'), grid=(41, 41)))
+    exact_case = gs.parse_case(text)  # exact: the default
     exact = gs.simulate(gs.design(exact_case, grid=(41, 41)))
     assert exact.summary["growth"]["thickness_order"] == "exact"
     assert first.shape_error.rms > 1e-4
