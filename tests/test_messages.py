@@ -1,5 +1,5 @@
 """User-facing messages of mesh cases: one line on stderr, nothing on stdout, and vertex and
-face numbers that say how they count (README, "Mesh targets")."""
+face numbers that say how they count (docs/guide/meshes.md)."""
 
 from __future__ import annotations
 
