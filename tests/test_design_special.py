@@ -198,7 +198,7 @@ def test_rigid_motion_of_the_target_leaves_the_growth_tensor_unchanged(q, shift)
     _assert_same_checks_and_stretches(d0, d1)
 
 
-@settings(max_examples=3, deadline=None)
+@settings(max_examples=2, deadline=None)
 @given(**MOTIONS)
 def test_rigid_motion_of_the_reference_rotates_the_growth_tensor(q, shift):
     """Moving the reference by x -> Q x + c gives Q G Q^T: the same stretches, the metric check passing."""

@@ -118,5 +118,6 @@ def test_design_table_errors(extra, message):
 
 
 def test_exact_is_the_default():
-    case = gs.load_example("sweet-melon")
-    assert case.thickness_order == "exact" and gs.design(case, grid=(11, 11)).exact is not None
+    """Every bundled formula example designs exact in Z unless it says otherwise (the designs
+    themselves: tests/test_thickness_default.py)."""
+    assert all(gs.parse_case(text, name).thickness_order == "exact" for name, text in gs.bundled_examples().items())

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
+import functools
 import json
 
 import meshio
@@ -151,8 +153,11 @@ def test_layers_are_only_for_mesh_cases():
 
 
 # ---------------------------------------------------------------- the design
+@functools.lru_cache(maxsize=None)
 def _analytic(case_name):
-    design = gs.design(gs.load_example(case_name), grid=(11, 11))
+    """Eq:GT1 of the formula case (the paper's first-order scheme), as NumPy functions."""
+    case = dataclasses.replace(gs.load_example(case_name), thickness_order="first")
+    design = gs.design(case, grid=(11, 11))
     return (sympy.lambdify((THETA1, THETA2), design.G0_symbolic, "numpy"),
             sympy.lambdify((THETA1, THETA2), design.G1_symbolic, "numpy"))
 
