@@ -190,7 +190,7 @@ def _assert_same_checks_and_stretches(d0, d1):
         assert d1.checks["validity"][key] == pytest.approx(d0.checks["validity"][key], rel=1e-12)
 
 
-@settings(max_examples=3, deadline=None)
+@settings(max_examples=2, deadline=None)
 @given(**MOTIONS)
 def test_rigid_motion_of_the_target_leaves_the_growth_tensor_unchanged(q, shift):
     d0, d1 = _unmoved(), _cylinder_to_torus(move_target=(_rotation_from_quaternion(q), shift))

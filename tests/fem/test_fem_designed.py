@@ -48,6 +48,7 @@ def test_a_uniform_growth_family_reproduces_the_scaled_shell_at_every_step():
     json.dumps(summary)  # JSON-ready
 
 
+@pytest.mark.slow
 def test_the_blend_path_is_refused_with_the_s_where_it_breaks():
     from growshell.errors import GrowshellError
 

@@ -36,7 +36,7 @@ def test_identity_growth_keeps_the_shell():
 
 @pytest.mark.parametrize("settings", [
     dict(),                                        # compressible path, nu = 0.4995 final solve
-    dict(path="direct"),                           # nu = 0.4995 throughout (mixed, augmented Lagrangian)
+    pytest.param(dict(path="direct"), marks=pytest.mark.slow),  # nu = 0.4995 throughout (mixed, augmented Lagrangian)
     dict(incompressible=True),                     # exactly incompressible final state
     dict(path="from-target"),                      # no growth path: Newton from the target shell
 ], ids=["compressible-start", "direct", "incompressible", "from-target"])
