@@ -11,21 +11,9 @@ from growshell.cli.main import main
 from growshell.errors import GrowshellError
 from growshell.io import MARKER, OutputExistsError, atomic_output_dir, check_output_dir, write_new_file
 from growshell.io.atomic import FILES_MARKER
+from growshell.references import WIDER_CYLINDER_CASE
 
 MELON = bundled_examples()["sweet-melon"]
-# a quarter cylinder grown uniformly by 10 % (G = 1.1 I): a design in a second, for the CLI's file rules
-WIDER = """\
-name = "wider-cylinder"
-[domain]
-theta1 = [0.0, "pi/2"]
-theta2 = [0.0, 2.0]
-[reference]
-position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
-[target]
-position = ["4.4*cos(theta1)", "4.4*sin(theta1)", "1.1*theta2"]
-[shell]
-thickness = 0.02
-"""
 
 
 # --------------------------------------------------------------------------- the context manager
@@ -229,7 +217,7 @@ def test_cli_out_cwd_keeps_the_users_files(tmp_path, monkeypatch, capsys):
 
 def test_cli_a_users_directory_is_refused_even_forced(tmp_path, capsys):
     case = tmp_path / "cup.toml"
-    case.write_text(WIDER)
+    case.write_text(WIDER_CYLINDER_CASE)
     out = tmp_path / "myruns" / "existing"
     out.mkdir(parents=True)
     (out / "notes.txt").write_text("mine")
@@ -246,7 +234,7 @@ def test_cli_a_users_directory_is_refused_even_forced(tmp_path, capsys):
 
 def test_cli_another_commands_output_needs_force(tmp_path, capsys):
     case = tmp_path / "cup.toml"
-    case.write_text(WIDER)
+    case.write_text(WIDER_CYLINDER_CASE)
     out = tmp_path / "out"
     with atomic_output_dir(out, command="simulate") as tmp:
         (tmp / "simulation.json").write_text("{}")
@@ -259,7 +247,7 @@ def test_cli_another_commands_output_needs_force(tmp_path, capsys):
 
 def test_cli_out_equal_to_an_input_reads_plainly(tmp_path, capsys):
     case = tmp_path / "cup.toml"
-    case.write_text(WIDER)
+    case.write_text(WIDER_CYLINDER_CASE)
     design = tmp_path / "runs"
     assert _design(case, "--out", design) == 0
     capsys.readouterr()
@@ -315,7 +303,7 @@ def test_python_save_says_force_true(tmp_path):
     out.mkdir()
     (out / "notes.txt").write_text("mine")
     case = tmp_path / "cup.toml"
-    case.write_text(WIDER)
+    case.write_text(WIDER_CYLINDER_CASE)
     design = api.design(api.load_case(case), grid=(9, 9))
     with pytest.raises(OutputExistsError, match="holds notes.txt") as info:
         design.save(out, figures=False, force=True)

@@ -11,20 +11,7 @@ from growshell.cli.main import main
 from growshell.cli.verdict import EXIT_FAILED
 from growshell.fem.shape_error import simulation_verdict
 from growshell.growth.validity import design_verdict
-
-# a quarter cylinder grown uniformly by 10 % (G = 1.1 I): a design in a second
-WIDER = """\
-name = "wider-cylinder"
-[domain]
-theta1 = [0.0, "pi/2"]
-theta2 = [0.0, 2.0]
-[reference]
-position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
-[target]
-position = ["4.4*cos(theta1)", "4.4*sin(theta1)", "1.1*theta2"]
-[shell]
-thickness = 0.02
-"""
+from growshell.references import WIDER_CYLINDER_CASE
 
 
 def _last_line(text: str) -> str:
@@ -33,7 +20,7 @@ def _last_line(text: str) -> str:
 
 def test_a_passing_design_says_passed_even_quiet(tmp_path, capsys):
     case = tmp_path / "wider.toml"
-    case.write_text(WIDER)
+    case.write_text(WIDER_CYLINDER_CASE)
     assert main(["-q", "design", str(case), "--out", str(tmp_path / "d"), "--grid", "9", "9", "--no-figures"]) == 0
     last = _last_line(capsys.readouterr().err)
     assert last.startswith("growshell: wider-cylinder: PASSED: ") and "tolerance 1e-08" in last
@@ -51,7 +38,7 @@ def test_a_failed_self_check_exits_3_and_writes_the_design(tmp_path, capsys, mon
 
     monkeypatch.setattr(design_checks, "metric_check", broken)
     case = tmp_path / "wider.toml"
-    case.write_text(WIDER)
+    case.write_text(WIDER_CYLINDER_CASE)
     out = tmp_path / "d"
     assert main(["-q", "design", str(case), "--out", str(out), "--grid", "9", "9", "--no-figures"]) == EXIT_FAILED
     last = _last_line(capsys.readouterr().err)

@@ -13,7 +13,22 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["cantilever_elastica", "lame_inner_displacement", "STRIP_CASE", "TUBE_CASE", "CANTILEVER_CASE",
-           "PRESSURISED_TUBE_CASE", "TUBE_PRESSURE"]
+           "PRESSURISED_TUBE_CASE", "TUBE_PRESSURE", "WIDER_CYLINDER_CASE"]
+
+#: A quarter cylinder grown uniformly by 10 %: ``Eq:GT1`` gives ``G = 1.1 I`` exactly, and the
+#: grown shell is the reference scaled by 1.1; it designs in about a second (the command line's
+#: file rules, verdicts and interrupts are tested on it).  Append ``[simulation]`` where needed.
+WIDER_CYLINDER_CASE = """name = "wider-cylinder"
+[domain]
+theta1 = [0.0, "pi/2"]
+theta2 = [0.0, 2.0]
+[reference]
+position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
+[target]
+position = ["4.4*cos(theta1)", "4.4*sin(theta1)", "1.1*theta2"]
+[shell]
+thickness = 0.02
+"""
 
 #: A flat strip grown into itself (no growth): L = 1 m along theta2, width = thickness = 0.05 m;
 #: append ``[simulation]``, supports and loads.

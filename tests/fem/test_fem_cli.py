@@ -10,20 +10,11 @@ import pytest
 pytest.importorskip("ngsolve")
 
 from growshell.cli.main import main  # noqa: E402
+from growshell.references import WIDER_CYLINDER_CASE  # noqa: E402
 
 # a quarter cylinder grown uniformly by 10 %: Eq:GT1 gives G = 1.1 I exactly, and the
 # grown shell is the reference scaled by 1.1 (up to the Q3 interpolation of the cylinder)
-CASE = """\
-name = "wider-cylinder"
-[domain]
-theta1 = [0.0, "pi/2"]
-theta2 = [0.0, 2.0]
-[reference]
-position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
-[target]
-position = ["4.4*cos(theta1)", "4.4*sin(theta1)", "1.1*theta2"]
-[shell]
-thickness = 0.02
+CASE = WIDER_CYLINDER_CASE + """\
 [simulation]
 elements = [4, 2, 1]
 order = 3

@@ -13,18 +13,9 @@ import pytest
 pytest.importorskip("ngsolve")
 
 from growshell.fem.interrupts import watch_interrupts  # noqa: E402
+from growshell.references import WIDER_CYLINDER_CASE  # noqa: E402
 
-CASE = """\
-name = "wider-cylinder"
-[domain]
-theta1 = [0.0, "pi/2"]
-theta2 = [0.0, 2.0]
-[reference]
-position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
-[target]
-position = ["4.4*cos(theta1)", "4.4*sin(theta1)", "1.1*theta2"]
-[shell]
-thickness = 0.02
+CASE = WIDER_CYLINDER_CASE + """\
 [simulation]
 elements = [2, 1, 1]
 order = 2
