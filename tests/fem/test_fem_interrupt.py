@@ -63,4 +63,5 @@ def test_ctrl_c_during_the_compilation_of_the_energy(tmp_path):
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1] == "growshell: interrupted; no output written"
     assert "using the interpreted form" not in err
-    assert not out.exists() and not [p for p in out.parent.iterdir()] if out.parent.exists() else True
+    assert not out.exists()
+    assert not out.parent.exists() or not list(out.parent.iterdir())  # no temporary sibling either
