@@ -79,3 +79,16 @@ def test_misfit_moments_of_a_quadratic_misfit():
     assert e_b == pytest.approx(twoh * a * np.linalg.norm(M), rel=1e-12)
     est = first_order_shape_error(np.array([e_m]), np.array([e_b]), diagonal=3.0)
     assert est == pytest.approx(FIRST_ORDER_SHAPE_FACTOR * (3.0 * e_b + e_m))
+
+
+def test_a_first_order_mesh_design_estimates_its_remainder(tmp_path):
+    """The same record per face on a mesh case; O(h): ten times thinner, ten times smaller."""
+    from growshell.cli.main import main
+
+    assert main(["examples", "plate-saddle", "--out", str(tmp_path)]) == 0
+    case = dataclasses.replace(gs.load_case(tmp_path / "plate-saddle.toml"), thickness_order="first")
+    record = gs.design(case).checks["first_order_remainder"]
+    thin = gs.design(dataclasses.replace(case, thickness=case.thickness / 10)).checks["first_order_remainder"]
+    assert 0 < record["shape_error_estimate"] < 1e-2 and record["shape_tolerance"] == 5e-4
+    assert thin["shape_error_estimate"] == pytest.approx(record["shape_error_estimate"] / 10, rel=0.05)
+    assert "first_order_remainder" not in gs.design(dataclasses.replace(case, thickness_order="exact")).checks
