@@ -106,12 +106,12 @@ def test_shape_error_figure_labels_axes_and_keeps_the_colour_bar_off_the_z_ticks
 
 
 def test_mesh_figures_are_written_at_the_figures_resolution(tmp_path):
-    from growshell.fem.mesh_outputs import _figure as shape_error_png
-    from growshell.io.mesh_design_output import _figure as stretches_png
-    from growshell.plot.figures import DPI
+    from growshell.fem.mesh_outputs import shape_error_figure
+    from growshell.io.mesh_design_output import stretch_figure
+    from growshell.plot.figures import DPI, save_figure
 
-    stretches_png(mesh_design(), tmp_path / "growth_stretches.png")
-    shape_error_png(mesh_simulation(), tmp_path / "shape_error.png")
+    save_figure(stretch_figure(mesh_design()), tmp_path / "growth_stretches.png")
+    save_figure(shape_error_figure(mesh_simulation()), tmp_path / "shape_error.png")
     assert png_size(tmp_path / "growth_stretches.png") == (11 * DPI, round(4.8 * DPI))
     assert png_size(tmp_path / "shape_error.png") == (7 * DPI, round(5.5 * DPI))
 

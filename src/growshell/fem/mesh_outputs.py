@@ -64,12 +64,12 @@ def shape_error_figure(result):
     distance to the target over the bounding-box diagonal (axes x, y, z, a labelled colour bar)."""
     from matplotlib.colors import Normalize
 
-    from growshell.plot.figures import _new_figure, mesh_field_panel
+    from growshell.plot.figures import mesh_field_panel, new_figure
 
     d = result.design
     P, F = result.base_positions, d.reference.faces
     values = result.distance[F].mean(axis=1) / d.target.diagonal
-    fig = _new_figure(7, 5.5, layout=None)
+    fig = new_figure(7, 5.5, layout=None)
     fig.subplots_adjust(left=0.02, right=0.92, bottom=0.04, top=0.88)
     err = result.shape_error
     mesh_field_panel(fig, (1, 1, 1), P, F, values, colour_label="distance to the target / bbox diagonal",
@@ -79,17 +79,12 @@ def shape_error_figure(result):
     return fig
 
 
-def _figure(result, path: Path) -> None:
-    from growshell.plot.figures import _save
-
-    _save(shape_error_figure(result), path)
-
-
 def write_mesh_outputs(result, directory) -> list[str]:
     """Write every file of a :class:`~growshell.fem.mesh_simulation.MeshSimulation` into ``directory``."""
     import meshio
 
     from growshell.io import write_json
+    from growshell.plot.figures import save_figure
 
     directory = Path(directory)
     d = result.design
@@ -101,6 +96,6 @@ def write_mesh_outputs(result, directory) -> list[str]:
                  binary=True, compression="zlib")
     files = ["deformed_base.csv", "grown_base.vtu", "simulation.json", "shape_error.png"]
     files += _pvd(result, directory)
-    _figure(result, directory / "shape_error.png")
+    save_figure(shape_error_figure(result), directory / "shape_error.png")
     write_json(directory / "simulation.json", {**result.summary, "files": sorted(files)})
     return files

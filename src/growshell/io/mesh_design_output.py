@@ -120,11 +120,11 @@ STRETCH_PANELS = (("lambda1", "λ₁", "larger in-plane principal growth stretch
 def stretch_figure(design):
     """The figure of ``growth_stretches.png``: the in-plane principal growth stretches at Z = 0,
     per face, on the target mesh (one 3D panel each, axes x, y, z, a labelled colour bar)."""
-    from growshell.plot.figures import _new_figure, mesh_field_panel
+    from growshell.plot.figures import mesh_field_panel, new_figure
 
     p = design.principal("faces")
     tgt = design.target
-    fig = _new_figure(11, 4.8, layout=None)
+    fig = new_figure(11, 4.8, layout=None)
     fig.subplots_adjust(left=0.02, right=0.95, bottom=0.04, top=0.86, wspace=0.12)
     for k, (key, symbol, description) in enumerate(STRETCH_PANELS):
         mesh_field_panel(fig, (1, 2, k + 1), tgt.vertices, tgt.faces, p[key],
@@ -132,12 +132,6 @@ def stretch_figure(design):
                          title=f"{symbol}: {description}")
     fig.suptitle(f"{design.case.name}: principal growth stretches at Z = 0 on the target (per face)", fontsize=11)
     return fig
-
-
-def _figure(design, path: Path) -> None:
-    from growshell.plot.figures import _save
-
-    _save(stretch_figure(design), path)
 
 
 def mesh_design_summary(design, files: list[str]) -> dict:
@@ -177,7 +171,9 @@ def write_mesh_design(design, directory: Path, figures: bool = True) -> dict:
     layers = design.case.simulation.layers if design.case.simulation is not None else 1
     files += _abaqus(design, directory, layers)
     if figures:
-        _figure(design, directory / "growth_stretches.png")
+        from growshell.plot.figures import save_figure
+
+        save_figure(stretch_figure(design), directory / "growth_stretches.png")
         files.append("growth_stretches.png")
     summary = mesh_design_summary(design, files)
     write_json(directory / "summary.json", summary)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from growshell.plot.figures import _new_figure, _save
+from growshell.plot.figures import new_figure, save_figure
 
 __all__ = ["plot_compensation"]
 
@@ -15,7 +15,7 @@ def plot_compensation(path, summary: dict, title: str = "") -> Path:
     with the stopping tolerance; ``summary`` is ``compensation.json``."""
     history = summary["history"]
     its = [h["iteration"] for h in history]
-    fig = _new_figure(7.5, 3.4)
+    fig = new_figure(7.5, 3.4)
     ax, ax2 = fig.subplots(1, 2)
     ax.semilogy(its, [h["rms"] for h in history], "o-", label="RMS")
     ax.semilogy(its, [h["max"] for h in history], "s--", label="max")
@@ -31,4 +31,4 @@ def plot_compensation(path, summary: dict, title: str = "") -> Path:
     for a in (ax, ax2):
         a.xaxis.get_major_locator().set_params(integer=True)
     fig.suptitle((title + ": " if title else "") + f"growth compensation ({summary['reason']})", fontsize=9)
-    return _save(fig, path)
+    return save_figure(fig, path)

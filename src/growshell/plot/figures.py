@@ -35,13 +35,15 @@ SURFACE_COLOUR = "#c9d6ea"
 _LIGHT = np.array([-0.35, -0.55, 0.76]) / np.linalg.norm([-0.35, -0.55, 0.76])  # towards the light
 
 
-def _new_figure(width: float, height: float, layout: str | None = "constrained") -> Figure:
+def new_figure(width: float, height: float, layout: str | None = "constrained") -> Figure:
+    """A figure of ``width`` x ``height`` inches on its own Agg canvas (no pyplot)."""
     fig = Figure(figsize=(width, height), dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)
     return fig
 
 
-def _save(fig: Figure, path, dpi: float = DPI) -> Path:
+def save_figure(fig: Figure, path, dpi: float = DPI) -> Path:
+    """Write ``fig`` to ``path`` (format from the suffix) at ``dpi`` and release its artists."""
     path = Path(path)
     fig.savefig(path, dpi=dpi)
     fig.clear()
@@ -126,7 +128,7 @@ def _panel_figure(theta1, theta2, fields: Mapping[str, np.ndarray], what: str):
         raise ValueError(f"no {what} to plot")
     T1, T2 = np.meshgrid(np.asarray(theta1, dtype=float), np.asarray(theta2, dtype=float), indexing="ij")
     nrows, ncols = _panel_grid(len(fields))
-    return _new_figure(4.8 * ncols, 3.9 * nrows + 0.4), T1, T2, (nrows, ncols)
+    return new_figure(4.8 * ncols, 3.9 * nrows + 0.4), T1, T2, (nrows, ncols)
 
 
 def _draw_panels(theta1, theta2, fields: Mapping[str, np.ndarray], title: str, what: str, draw) -> Figure:
@@ -141,7 +143,7 @@ def _draw_panels(theta1, theta2, fields: Mapping[str, np.ndarray], title: str, w
 
 def _panels(path, theta1, theta2, fields: Mapping[str, np.ndarray], title: str, what: str, draw) -> Path:
     """:func:`_draw_panels` written to ``path``."""
-    return _save(_draw_panels(theta1, theta2, fields, title, what, draw), path)
+    return save_figure(_draw_panels(theta1, theta2, fields, title, what, draw), path)
 
 
 def plot_growth_functions(path, theta1, theta2, fields: Mapping[str, np.ndarray], title: str = "") -> Path:
@@ -305,7 +307,7 @@ def plot_surfaces_3d(path, surfaces: Mapping[str, np.ndarray], title: str = "", 
     if unknown:
         raise ValueError(f"color_by names unknown surfaces: {sorted(unknown)}")
     count = len(surfaces)
-    fig = _new_figure(4.6 * count, 4.6, layout=None)
+    fig = new_figure(4.6 * count, 4.6, layout=None)
     fig.subplots_adjust(left=0.02, right=0.95, bottom=0.1, top=0.86, wspace=0.15)
     for k, (name, value) in enumerate(surfaces.items()):
         pts = np.asarray(value, dtype=float)
@@ -332,7 +334,7 @@ def plot_surfaces_3d(path, surfaces: Mapping[str, np.ndarray], title: str = "", 
     _net_legend(fig, THETA_LABELS, loc="lower center", ncols=2)
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _draw_region(ax, X: np.ndarray, Y: np.ndarray, net_lines: int, colours, fill: str, lw: float):
@@ -386,7 +388,7 @@ def plot_parameter_domains(path, panels: Mapping[str, tuple[np.ndarray, np.ndarr
         per_panel = [tuple(pair) for pair in labels]
         if len(per_panel) != len(names):
             raise ValueError(f"{len(per_panel)} label pairs for {len(names)} panels")
-    fig = _new_figure(4.8 * len(names), 4.6)
+    fig = new_figure(4.8 * len(names), 4.6)
     for k, (name, (xlab, ylab)) in enumerate(zip(names, per_panel)):
         X, Y = (np.asarray(a, dtype=float) for a in panels[name])
         if X.shape != Y.shape or X.ndim != 2 or min(X.shape) < 2:
@@ -400,7 +402,7 @@ def plot_parameter_domains(path, panels: Mapping[str, tuple[np.ndarray, np.ndarr
         _net_legend(ax, (xlab, ylab), loc="upper right")
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def check_residuals_figure(theta1, theta2, residuals: Mapping[str, np.ndarray], title: str = "",
@@ -433,7 +435,7 @@ def plot_check_residuals(path, theta1, theta2, residuals: Mapping[str, np.ndarra
     ``floor``, as the colour-bar label says, so the colour range is that of the real
     residuals; non-finite values are left blank.  Returns the path.
     """
-    return _save(check_residuals_figure(theta1, theta2, residuals, title, floor), path, dpi=RESIDUAL_DPI)
+    return save_figure(check_residuals_figure(theta1, theta2, residuals, title, floor), path, dpi=RESIDUAL_DPI)
 
 
 def plot_change_of_variables(path, theta1, theta2, eta1: np.ndarray, eta2: np.ndarray,
@@ -468,7 +470,7 @@ def plot_change_of_variables(path, theta1, theta2, eta1: np.ndarray, eta2: np.nd
     def levels(values):
         return np.linspace(values.min(), values.max(), net_lines + 2)[1:-1]
 
-    fig = _new_figure(9.6, 4.6)
+    fig = new_figure(9.6, 4.6)
     for k, (X, Y, labels) in enumerate(((T1, T2, THETA_LABELS), (eta1, eta2, ("η¹", "η²")))):
         ax = fig.add_subplot(1, 2, k + 1)
         bx, by = _draw_region(ax, X, Y, net_lines, ("0.75", "0.75"), fill="0.95", lw=0.5)
@@ -491,4 +493,4 @@ def plot_change_of_variables(path, theta1, theta2, eta1: np.ndarray, eta2: np.nd
         _net_legend(ax, ("η¹", "η²"), loc="upper right")
     if title:
         fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
