@@ -66,8 +66,9 @@ SIMPLIFY_CALLS = 20_000_000
 #: about 2.8 M calls a second on the 2-core machines here, so a run that finishes within this
 #: made at most ~2.8 M calls here and below the 20 M budget on a machine 7 times faster.
 UNTRACED_SECONDS = 1.0
-#: Budgets below this are always counted (a quarter second may exceed them).
-_UNTRACED_FLOOR = 4_000_000
+#: Budgets below this are always counted: one untraced second (~2.8 M calls here) must stay
+#: well inside a budget for its result to be the counted one on faster machines too.
+_UNTRACED_FLOOR = 12_000_000
 
 _NO_RAISE_FLAGS = inspect.CO_GENERATOR | inspect.CO_COROUTINE | inspect.CO_ASYNC_GENERATOR
 _NO_RAISE_NAMES = frozenset({"__exit__", "__aexit__", "__del__"})
@@ -91,6 +92,13 @@ def _counting_tracer(budget: int, chained: Callable | None) -> tuple[Callable, C
         return None if chained is None else chained(frame, event, arg)
 
     return tracer, lambda: calls
+
+
+def _restore(parameters: dict) -> None:
+    """Put SymPy's global parameters back as they were (a cut-off may leave them changed)."""
+    for name, value in parameters.items():
+        if getattr(global_parameters, name) != value:
+            setattr(global_parameters, name, value)
 
 
 class _Unfinished(BaseException):
@@ -117,9 +125,7 @@ def _untraced_quickly(expr: sympy.Expr, simplifier: Callable, seconds: float):
         finally:
             signal.setitimer(signal.ITIMER_REAL, 0)
     except _Unfinished:
-        for name, value in parameters.items():
-            if getattr(global_parameters, name) != value:
-                setattr(global_parameters, name, value)
+        _restore(parameters)
         return False, None
     finally:
         signal.signal(signal.SIGALRM, previous)
@@ -150,9 +156,7 @@ def simplify_within(expr: sympy.Expr, simplifier: Callable = sympy.simplify,
     if spent() <= calls:
         return result
     # Over budget, also where the exception was swallowed on the way or never raised.
-    for name, value in parameters.items():
-        if getattr(global_parameters, name) != value:
-            setattr(global_parameters, name, value)
+    _restore(parameters)
     log.debug("simplifying an expression of %d operations took more than %d calls; kept as it is",
               sympy.count_ops(expr), calls)
     return expr

@@ -35,7 +35,7 @@ from growshell.expressions import Z
 from growshell.geometry import ParametricSurface
 from growshell.geometry.simplification import simplify_within
 from growshell.growth.metric_design import shell_jacobians
-from growshell.settings import THICKNESS_ORDERS
+from growshell.settings import DEFAULTS, THICKNESS_ORDERS
 
 log = logging.getLogger(__name__)
 
@@ -43,7 +43,6 @@ __all__ = ["ExactGrowth", "exact_stretch_function", "first_order_stretch_functio
            "exact_special_functions", "exact_special_tensor",
            "metric_through_thickness", "shell_metric", "THICKNESS_ORDERS", "first_order_misfit",
            "first_order_shape_error", "first_order_remainder", "attach_first_order_estimate", "shape_tolerance_of"]
-
 
 
 @dataclass(frozen=True)
@@ -280,8 +279,6 @@ def first_order_remainder(C: Callable, G_first: Callable, thickness: float, diag
 
 def shape_tolerance_of(case) -> float:
     """The case's ``simulation.shape_tolerance`` (the default where it has no ``[simulation]``)."""
-    from growshell.settings import DEFAULTS
-
     return (case.simulation or DEFAULTS).shape_tolerance
 
 
