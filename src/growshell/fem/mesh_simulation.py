@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from growshell.errors import ConvergenceError
-from growshell.fem.problem import ShapeError
+from growshell.fem.problem import JudgedSimulation, ShapeError
 from growshell.fem.simulation_plan import NEARLY_INCOMPRESSIBLE, StepControl
 from growshell.fem.solver import GrowthLog, Scales, grow, solve_state, thickness_continuation
 from growshell.geometry.rigid_motion import kabsch
@@ -44,7 +44,7 @@ log = logging.getLogger(__name__)
 
 
 @dataclass
-class MeshSimulation:
+class MeshSimulation(JudgedSimulation):
     """What the simulation of a mesh design produced.
 
     Attributes
@@ -77,17 +77,6 @@ class MeshSimulation:
     stages: list = field(default_factory=list, repr=False)
     design: object = field(default=None, repr=False)
     model: object = field(default=None, repr=False, compare=False)
-
-    @property
-    def passed(self) -> bool:
-        return bool(self.summary["passed"])
-
-    @property
-    def verdict(self) -> str:
-        """``"PASSED: ..."`` or ``"FAILED: ..."``: the shape error against its tolerance, in one line."""
-        from growshell.fem.shape_error import simulation_verdict
-
-        return simulation_verdict(self.summary)
 
     @property
     def rms_error(self) -> float:

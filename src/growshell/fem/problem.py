@@ -16,9 +16,10 @@ import sympy
 
 from growshell.errors import GrowshellError
 from growshell.fem.reference import rename_symbols
+from growshell.fem.shape_error import simulation_verdict
 from growshell.settings import DEFAULT_THICKNESS_ORDER
 
-__all__ = ["GrowthProblem", "Simulation", "SimulationResult", "ShapeError"]
+__all__ = ["GrowthProblem", "Simulation", "SimulationResult", "ShapeError", "JudgedSimulation"]
 
 @dataclass(frozen=True)
 class GrowthProblem:
@@ -142,8 +143,24 @@ class ShapeError:
         return bool(self.rms <= self.tolerance)
 
 
+class JudgedSimulation:
+    """The verdict of a simulation from its ``summary`` (``simulation.json``): one definition for
+    the formula and the mesh simulations (:class:`Simulation`,
+    :class:`~growshell.fem.mesh_simulation.MeshSimulation`)."""
+
+    @property
+    def passed(self) -> bool:
+        """The verdict: the final solve converged and the RMS shape error is within its tolerance."""
+        return bool(self.summary["passed"])
+
+    @property
+    def verdict(self) -> str:
+        """``"PASSED: ..."`` or ``"FAILED: ..."``: the shape error against its tolerance, in one line."""
+        return simulation_verdict(self.summary)
+
+
 @dataclass(frozen=True)
-class Simulation:
+class Simulation(JudgedSimulation):
     """What a forward simulation produced.
 
     Attributes
@@ -195,18 +212,6 @@ class Simulation:
     plan: Any = field(default=None, repr=False, compare=False)
     stages: list = field(default_factory=list, repr=False)
     state: Any = field(default=None, repr=False, compare=False)
-
-    @property
-    def passed(self) -> bool:
-        """The verdict: the final solve converged and the RMS shape error is within its tolerance."""
-        return bool(self.summary["passed"])
-
-    @property
-    def verdict(self) -> str:
-        """``"PASSED: ..."`` or ``"FAILED: ..."``: the shape error against its tolerance, in one line."""
-        from growshell.fem.shape_error import simulation_verdict
-
-        return simulation_verdict(self.summary)
 
     @property
     def rms_error(self) -> float:

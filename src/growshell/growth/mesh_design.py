@@ -29,7 +29,7 @@ from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians
 from growshell.growth.mesh_checks import (CORNERS, curvature_consistency, growth_positivity, metric_identity,
                                           thin_shell_margin)
 from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
-from growshell.growth.validity import design_verdict, report_failed_checks
+from growshell.growth.validity import SelfCheckedDesign, report_failed_checks
 
 __all__ = ["MeshDesign", "design_mesh", "mesh_growth", "principal_stretches"]
 
@@ -69,7 +69,7 @@ def principal_stretches(G0: np.ndarray, normals: np.ndarray) -> dict:
 
 
 @dataclass
-class MeshDesign:
+class MeshDesign(SelfCheckedDesign):
     """The growth tensor of a mesh case with its checks.
 
     Attributes
@@ -97,19 +97,6 @@ class MeshDesign:
     checks: dict
     timings: dict = field(default_factory=dict)
     scheme: str = "mesh"
-
-    @property
-    def passed(self) -> bool:
-        return all(c.get("passed", True) for c in self.checks.values() if isinstance(c, dict))
-
-    @property
-    def verdict(self) -> str:
-        """``"PASSED: ..."`` or ``"FAILED: ..."``: the self-checks in one line."""
-        return design_verdict(self.checks)
-
-    @property
-    def warnings(self) -> list[str]:
-        return list(self.checks.get("warnings", []))
 
     def G_faces_at(self, Z: float) -> np.ndarray:
         return self.G0_faces + Z * self.G1_faces

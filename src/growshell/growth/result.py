@@ -23,7 +23,7 @@ from growshell.case import Case, parse_case
 from growshell.errors import GrowshellError
 from growshell.geometry import ParametricSurface
 from growshell.growth.special import GrowthFunctions, growth_tensor_special_symbolic
-from growshell.growth.validity import design_verdict
+from growshell.growth.validity import SelfCheckedDesign
 
 __all__ = ["Design", "GrowthDesign", "CoordinateChange", "GeneralSymbolic"]
 
@@ -84,7 +84,7 @@ class GeneralSymbolic:
 
 
 @dataclass(frozen=True, eq=False)
-class Design:
+class Design(SelfCheckedDesign):
     """A growth tensor field on a grid over Omega_r, with its checks.
 
     Attributes
@@ -165,21 +165,6 @@ class Design:
     def G_at(self, Zvalue: float) -> np.ndarray:
         """``G0 + Z G1`` on the grid, shape (n1, n2, 3, 3)."""
         return self.G0 + Zvalue * self.G1
-
-    @property
-    def passed(self) -> bool:
-        """Whether every self-check is within its tolerance."""
-        return all(c.get("passed", True) for c in self.checks.values() if isinstance(c, dict))
-
-    @property
-    def verdict(self) -> str:
-        """``"PASSED: ..."`` or ``"FAILED: ..."``: the self-checks in one line."""
-        return design_verdict(self.checks)
-
-    @property
-    def warnings(self) -> list[str]:
-        """The design's warnings (also in ``checks["warnings"]`` and the log)."""
-        return list(self.checks.get("warnings", []))
 
     def save(self, directory: str | os.PathLike, *, figures: bool = True, force: bool = False,
              protect=()) -> Path:

@@ -24,7 +24,7 @@ from growshell.growth.tensor_algebra import masked_max, outer
 from growshell.tolerances import TOL
 
 __all__ = ["SelfCheckError", "principal_growth_stretches", "validity_margins", "design_warnings", "verdict",
-           "require_passed", "report_failed_checks", "failed_checks", "design_verdict", "check_failure", "record_warnings", "require_finite", "INSIDE_OUT_WARNING", "INSIDE_OUT_WHOLE", "STRETCH_DEFINITION"]
+           "require_passed", "report_failed_checks", "SelfCheckedDesign", "failed_checks", "design_verdict", "check_failure", "record_warnings", "require_finite", "INSIDE_OUT_WARNING", "INSIDE_OUT_WHOLE", "STRETCH_DEFINITION"]
 
 # share of a closed shell turned inside out above which the design warns (checks.inside_out_fraction),
 # and above which it advises reversing the target's orientation (the shell turned over as a whole)
@@ -208,6 +208,27 @@ def design_verdict(design_checks: dict) -> str:
         return "PASSED: every self-check within its tolerance"
     counted = f"{len(judged)} self-checks within their tolerance" if len(judged) > 1 else "1 self-check within its tolerance"
     return f"PASSED: {counted} (largest residual {worst[0]:.2e} in '{worst[1]}', tolerance {worst[2]:g})"
+
+
+class SelfCheckedDesign:
+    """The verdict of a design from its ``checks`` (a dict of self-checks and ``warnings``): one
+    definition for the formula and the mesh designs (:class:`~growshell.growth.result.Design`,
+    :class:`~growshell.growth.mesh_design.MeshDesign`)."""
+
+    @property
+    def passed(self) -> bool:
+        """Whether every self-check is within its tolerance."""
+        return not failed_checks(self.checks)
+
+    @property
+    def verdict(self) -> str:
+        """``"PASSED: ..."`` or ``"FAILED: ..."``: the self-checks in one line (:func:`design_verdict`)."""
+        return design_verdict(self.checks)
+
+    @property
+    def warnings(self) -> list[str]:
+        """The design's warnings (also in ``checks["warnings"]`` and the log)."""
+        return list(self.checks.get("warnings", []))
 
 
 def require_passed(design_checks: dict) -> None:
