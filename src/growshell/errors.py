@@ -20,6 +20,11 @@ def with_source(message: str, source: str | None) -> str:
 class GrowshellError(ValueError):
     """Base class of all errors growshell reports to users."""
 
+    def command_line_message(self) -> str:
+        """The message in the command line's terms (flags, not keyword arguments); as ``str``
+        unless a subclass words it differently."""
+        return str(self)
+
 
 class CaseFileError(GrowshellError):
     """A case file is malformed: syntax, missing or unknown tables and keys, bad values."""

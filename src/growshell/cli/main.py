@@ -18,7 +18,6 @@ import warnings
 
 from growshell import __version__
 from growshell.errors import GrowshellError, with_source
-from growshell.io.atomic import OutputExistsError
 
 #: subcommand -> (module, one-line help)
 SUBCOMMANDS = {
@@ -72,10 +71,8 @@ def user_error_message(error: BaseException, case: str | None) -> str | None:
     (:func:`_numeric_failures`) escaping from the processing of a case, the last-resort net
     for singular or overflowing input that no validator caught.  Anything else is a bug.
     """
-    if isinstance(error, OutputExistsError):
+    if isinstance(error, GrowshellError):
         message = error.command_line_message()
-    elif isinstance(error, GrowshellError):
-        message = str(error)
     elif case is not None and isinstance(error, _numeric_failures()):
         message = (f"the computation broke down on this case's data ({type(error).__name__}: {error}); "
                    "check the formulas and the domain for singular or huge values")
