@@ -161,7 +161,7 @@ def test_simulate_log_says_in_words_whether_theta1_is_closed(monkeypatch, caplog
 
     disc = SimpleNamespace(elements=(4, 8, 1), order=2)
     the_plan = SimpleNamespace(final=disc, growth=disc, path="direct", periodic=periodic)
-    monkeypatch.setattr(api, "_new_run", lambda *a, **k: SimpleNamespace(timings={}))
+    monkeypatch.setattr(api, "new_run", lambda *a, **k: SimpleNamespace(timings={}))
     monkeypatch.setattr(phases, "run_phases", lambda run: None)
     monkeypatch.setattr(report, "postprocess", lambda run: "result")
     with caplog.at_level(logging.INFO, logger="growshell.fem.api"):

@@ -31,7 +31,7 @@ def _solved_run(text: str):
     import ngsolve as ngs
 
     from growshell.fem import problem_from_design
-    from growshell.fem.api import _new_run
+    from growshell.fem.api import new_run
     from growshell.settings import settings_from_case
     from growshell.fem.phases import run_phases
     from growshell.fem.simulation_plan import plan
@@ -41,7 +41,7 @@ def _solved_run(text: str):
     settings = settings_from_case(case.simulation, compile="plain")
     problem = problem_from_design(case, design)
     ngs.SetNumThreads(2)
-    run = _new_run(problem, settings, plan(problem, settings), None)
+    run = new_run(problem, settings, plan(problem, settings), None)
     run_phases(run)
     return run
 

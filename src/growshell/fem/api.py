@@ -90,7 +90,7 @@ def _exact_growth(case, design):
     return exact
 
 
-def _new_run(problem: GrowthProblem, settings: SimulationSettings, the_plan, progress, restart=None):
+def new_run(problem: GrowthProblem, settings: SimulationSettings, the_plan, progress, restart=None):
     """The shared state of the phases: the reference map, growth field, surfaces and scales."""
     from growshell.fem.growthfield import GrowthField
     from growshell.fem.phases import Run
@@ -122,7 +122,7 @@ def _execute(problem, settings, the_plan, progress, restart=None) -> Simulation:
     t_start = time.perf_counter()
     ngs.SetNumThreads(int(settings.threads))
     with ngs.TaskManager():
-        run = _new_run(problem, settings, the_plan, progress, restart)
+        run = new_run(problem, settings, the_plan, progress, restart)
         log.info("simulate %s: elements %s order %d (path %s order %d, %s), theta1 %s", problem.name,
                  the_plan.final.elements, the_plan.final.order, the_plan.growth.elements, the_plan.growth.order,
                  the_plan.path, "closed (periodic)" if the_plan.periodic else "open")

@@ -134,7 +134,7 @@ def compensate_growth(problem, settings, design, *, degree: int = 3, tolerance: 
     """
     import ngsolve as ngs
 
-    from growshell.fem.api import _new_run
+    from growshell.fem.api import new_run
     from growshell.fem.compensation import fit_correction, formula_compensator
     from growshell.fem.phases import run_phases
     from growshell.fem.report import postprocess
@@ -144,7 +144,7 @@ def compensate_growth(problem, settings, design, *, degree: int = 3, tolerance: 
     t0 = time.perf_counter()
     ngs.SetNumThreads(int(settings.threads))
     with ngs.TaskManager():
-        run = _new_run(problem, settings, plan(problem, settings), progress)
+        run = new_run(problem, settings, plan(problem, settings), progress)
         run_phases(run)
         before = postprocess(run)
         timings["uncorrected"] = time.perf_counter() - t0

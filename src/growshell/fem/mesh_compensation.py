@@ -35,7 +35,7 @@ def point_fields(model, geometry: MeshCorrectionGeometry) -> tuple[np.ndarray, n
 
 def mesh_compensator(run, geometry: MeshCorrectionGeometry, basis) -> Compensator:
     """The :class:`Compensator` of a finished :class:`growshell.fem.mesh_simulation.MeshRun`."""
-    from growshell.fem.mesh_simulation import _final_rho
+    from growshell.fem.mesh_simulation import final_rho
 
     model, design, settings = run.model, run.design, run.settings
     xi, frame = point_fields(model, geometry)
@@ -44,7 +44,7 @@ def mesh_compensator(run, geometry: MeshCorrectionGeometry, basis) -> Compensato
     def base_displacement(vec):
         return model.vertex_displacements(vec)[:nv]
 
-    eq = Equilibrium(settings.tolerance, 4 * settings.max_newton, run.scales, _final_rho(settings, model.formulation))
+    eq = Equilibrium(settings.tolerance, 4 * settings.max_newton, run.scales, final_rho(settings, model.formulation))
     return Compensator(model, model.gfu.vec, basis, coordinates=(xi[:, 0], xi[:, 1]), frame=frame, Z=model.Z_ip,
                        base_displacement=base_displacement, reference=design.reference.vertices,
                        target=design.target.vertices, length=design.target.diagonal, equilibrium=eq)

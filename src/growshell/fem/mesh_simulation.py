@@ -275,10 +275,10 @@ def grow_mesh(design, settings, progress=None) -> MeshRun:
     model, res = _final_solve(model, design, prisms, supports, settings, (settings.order, final_form, nu),
                               scales, logs["final"], progress, timings, held, after, mount)
     if mount:
-        res = _mount(model, design, settings, scales, _final_rho(settings, model.formulation))
+        res = _mount(model, design, settings, scales, final_rho(settings, model.formulation))
     if after:
         t1 = time.perf_counter()
-        res = _ramp_loads(model, settings, scales, logs["load"], _final_rho(settings, model.formulation), progress)
+        res = _ramp_loads(model, settings, scales, logs["load"], final_rho(settings, model.formulation), progress)
         timings["load"] = time.perf_counter() - t1
     return MeshRun(design, settings, prisms, supports, model, scales, path, factor, path_end, res, held_words,
                    after, logs, timings, stages, t_start)
@@ -304,9 +304,9 @@ def _grow_path(model, design, prisms, settings, first, scales, logs, stages, tim
             progress(s, {"phase": "growth", "step": logs["growth"].steps, "newton": newton, "value": s})
 
     if path == "compressible-start" and settings.path_thickness_factor > 1.0:
-        from growshell.fem.phases import _admissible_thickness_factor
+        from growshell.fem.phases import admissible_thickness_factor
 
-        factor = _admissible_thickness_factor(model, settings.path_thickness_factor)
+        factor = admissible_thickness_factor(model, settings.path_thickness_factor)
     grow(model, x, control, scales, rho=rho, glog=logs["growth"], phase="growth", on_step=on_step)
     if factor > 1.0:
         t1 = time.perf_counter()
@@ -338,7 +338,7 @@ def measure_mesh(run: MeshRun) -> MeshSimulation:
                           stages=[*run.stages, (1.0, grown)], design=design, model=model)
 
 
-def _final_rho(settings, form: str):
+def final_rho(settings, form: str):
     """The augmented-Lagrangian penalty of the final law (None: a plain minimisation)."""
     if form == "mixed" and (settings.incompressible or settings.final_augmented):
         return settings.penalty_factor * settings.shear_modulus
@@ -370,7 +370,7 @@ def _final_solve(model, design, prisms, supports, settings, final, scales, glog,
         new.u.Set(model.u)
         model = new
     model.set_growth(1.0)
-    rho = _final_rho(settings, form)
+    rho = final_rho(settings, form)
     model.set_material(None if nu is None else settings.lame(nu)[1], rho)
     if progress is not None:
         progress(1.0, {"phase": "final", "done": False, "step": 0})

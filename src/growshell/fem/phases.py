@@ -123,7 +123,7 @@ def build_model(run: Run, disc: Discretisation, formulation: str | None = None):
                       loads_follow_growth=run.plan.loads_follow_growth, mount_later=run.plan.mount)
 
 
-def _admissible_thickness_factor(model, factor: float) -> float:
+def admissible_thickness_factor(model, factor: float) -> float:
     """The largest of ``factor, sqrt(factor), 1`` the model admits (1 - kappa c Z > 0)."""
     for c in (factor, math.sqrt(factor), 1.0):
         try:
@@ -147,7 +147,7 @@ def grow_from_reference(run: Run) -> None:
     rho = run.rho if disc.formulation == "mixed" else None
     model.set_material(run.lam(disc), rho)
     if run.plan.thickness_factor > 1.0:
-        run.thickness_factor = _admissible_thickness_factor(model, run.plan.thickness_factor)
+        run.thickness_factor = admissible_thickness_factor(model, run.plan.thickness_factor)
     run.record(0.0, "path")
     glog = run.logs["growth"]
 

@@ -155,11 +155,11 @@ class PrismShellModel(ShellModel):
         """The growth at the points' physical thickness coordinates ``Zp``: exact (the root of
         ``C(Zp)``) or its first-order expansion ``U0 + Zp U1``, the growth of a thickened path
         shell (``GrowthProblem.growth_thickened``)."""
-        from growshell.growth.exact_thickness import _root, shell_metric
+        from growshell.growth.exact_thickness import symmetric_root, shell_metric
         from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
 
         if self.exact if exact is None else exact:
-            G = _root(shell_metric(*self._jac_ip, Zp))
+            G = symmetric_root(shell_metric(*self._jac_ip, Zp))
         else:
             if not hasattr(self, "U0_ip"):
                 self.U0_ip, self.U1_ip = stretch_of_metric(*metric_of_jacobians(*self._jac_ip))

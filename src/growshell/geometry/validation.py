@@ -24,10 +24,12 @@ __all__ = [
     "check_curvature_line_net",
     "check_thickness",
     "curvature_scale",
+    "where_in_theta",
 ]
 
 
-def _where(sample: SurfaceSample, index) -> str:
+def where_in_theta(sample: SurfaceSample, index) -> str:
+    """``"theta = (t1, t2)"`` of the sample point ``index``, for messages."""
     return f"theta = ({sample.theta1[index]:.6g}, {sample.theta2[index]:.6g})"
 
 
@@ -64,7 +66,7 @@ def _check_finite(sample: SurfaceSample, field: str) -> None:
             index = np.unravel_index(np.argmax(bad), bad.shape)
             what = "the position" if name == "r" else "a derivative"
             raise DegenerateSurfaceError(
-                f"{field}: {what} is not a finite real number at {_where(sample, index)}"
+                f"{field}: {what} is not a finite real number at {where_in_theta(sample, index)}"
             )
     largest = float(max(np.abs(sample.g1).max(), np.abs(sample.g2).max()))  # no squares: no overflow here
     if largest > TOL.finite_range or 0 < largest < 1 / TOL.finite_range:
@@ -76,7 +78,7 @@ def _check_finite(sample: SurfaceSample, field: str) -> None:
     if bad.any():
         index = np.unravel_index(np.argmax(bad), bad.shape)
         raise DegenerateSurfaceError(
-            f"{field}: the first fundamental form overflows (is not finite) at {_where(sample, index)}")
+            f"{field}: the first fundamental form overflows (is not finite) at {where_in_theta(sample, index)}")
 
 
 def _pole_lines(sample: SurfaceSample, collapsed: list[np.ndarray], field: str) -> np.ndarray:
@@ -146,7 +148,7 @@ def check_regular(sample: SurfaceSample, field: str, allow_poles: bool = False) 
         regularity = np.where(poles, np.inf, np.where(singular, -1.0, sample.regularity))
         index = np.unravel_index(np.argmin(regularity), regularity.shape)
         raise DegenerateSurfaceError(
-            f"{field}: singular parametrisation (g1 x g2 = 0) at {_where(sample, index)}"
+            f"{field}: singular parametrisation (g1 x g2 = 0) at {where_in_theta(sample, index)}"
         )
     return poles
 
@@ -207,5 +209,5 @@ def check_thickness(
         raise ShellTooThickError(
             f"shell.thickness: 2h = {thickness:.6g} is too thick for the curvature of the {field} "
             f"(1 - kappa Z = {margin[index]:.3g} <= 0 at Z = 2h, kappa = {kappa:.6g}, radius {1 / kappa:.6g}, "
-            f"at {_where(sample, index)})"
+            f"at {where_in_theta(sample, index)})"
         )

@@ -85,7 +85,7 @@ from growshell.geometry.curvature_line_integration import (
     umbilic_cells,
 )
 from growshell.geometry.surface import inverse_2x2
-from growshell.geometry.validation import curvature_scale
+from growshell.geometry.validation import curvature_scale, where_in_theta
 from growshell.growth.symbolic import lambdify_scalar
 from growshell.tolerances import TOL
 
@@ -93,10 +93,6 @@ __all__ = ["AnalyticCoordinates", "CurvatureLineCoordinates", "numeric_coordinat
            "target_in_eta"]
 
 log = logging.getLogger(__name__)
-
-
-def _where(sample, index) -> str:
-    return f"theta = ({sample.theta1[index]:.6g}, {sample.theta2[index]:.6g})"
 
 
 MAX_RANGE = 10.0  #: largest xi range of a fan relative to the domain extent along the seed
@@ -320,7 +316,7 @@ def _umbilic_message(gap, kappa, sample, scale) -> str:
         shape = "a plane" if np.nanmax(np.abs(kappa)) < TOL.umbilic * scale else "a sphere"
         return (f"target.position: every point is umbilic (kappa1 = kappa2 = {kappa[k]:.6g}, {shape}), so the lines "
                 "of curvature are undefined; parametrise the target by an orthogonal net (F = 0) instead")
-    return (f"target.position: umbilic point (kappa1 = kappa2 = {kappa[k]:.6g}) at {_where(sample, k)}: the "
+    return (f"target.position: umbilic point (kappa1 = kappa2 = {kappa[k]:.6g}) at {where_in_theta(sample, k)}: the "
             "principal directions are undefined there, so lines of curvature cannot serve as coordinates "
             "(Eq:Transformation1); choose a domain free of umbilic points or give [change_of_variables]")
 
@@ -477,7 +473,7 @@ def check_coordinates(coords, target, eta: np.ndarray, J: np.ndarray, mask: np.n
         bad = ~(np.isfinite(eta[..., k]) & np.all(np.isfinite(J[..., k, :]), -1)) & keep
         if bad.any():
             at = np.unravel_index(np.argmax(bad), bad.shape)
-            raise ChangeOfVariablesError(f"{source}.eta{k + 1}: not a finite real number at {_where(target, at)}")
+            raise ChangeOfVariablesError(f"{source}.eta{k + 1}: not a finite real number at {where_in_theta(target, at)}")
     det = np.linalg.det(J)
     with np.errstate(all="ignore"):  # the sine of the angle between grad eta1 and grad eta2, any scale of each
         rows = J / np.abs(J).max(-1, keepdims=True)
@@ -486,7 +482,7 @@ def check_coordinates(coords, target, eta: np.ndarray, J: np.ndarray, mask: np.n
     worst = np.unravel_index(np.argmin(relative), relative.shape)
     tol = TOL.curvature_line if coords.kind == "analytic" else TOL.self_check
     if not relative[worst] > TOL.regular:
-        where = _where(target, worst)
+        where = where_in_theta(target, worst)
         if relative[worst] < -TOL.regular:
             raise ChangeOfVariablesError(
                 f"{source}: the Jacobian d(eta1, eta2)/d(theta1, theta2) = {det[worst]:.3g} is negative at {where} "
@@ -503,7 +499,7 @@ def check_coordinates(coords, target, eta: np.ndarray, J: np.ndarray, mask: np.n
             at = np.unravel_index(np.nanargmax(defect), defect.shape)
             if defect[at] > tol:
                 parts.append(f"change_of_variables.eta{k + 1}: the curves eta{k + 1} = const are not lines of "
-                             f"curvature of the target (defect {defect[at]:.3g} at {_where(target, at)})")
+                             f"curvature of the target (defect {defect[at]:.3g} at {where_in_theta(target, at)})")
         head = "; ".join(parts) or "change_of_variables: the eta-curves are not lines of curvature of the target"
         raise ChangeOfVariablesError(
             f"{head}; in eta coordinates max |F|/sqrt(EG) = {f_rel:.3g}, max |M|/sqrt(EG) = {m_rel:.3g} relative "

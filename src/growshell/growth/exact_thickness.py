@@ -40,7 +40,7 @@ from growshell.settings import DEFAULTS, THICKNESS_ORDERS
 log = logging.getLogger(__name__)
 
 __all__ = ["ExactGrowth", "exact_stretch_function", "first_order_stretch_function", "exact_growth_of_surfaces",
-           "exact_special_functions", "exact_special_tensor",
+           "exact_special_functions", "exact_special_tensor", "symmetric_root",
            "metric_through_thickness", "shell_metric", "THICKNESS_ORDERS", "first_order_misfit",
            "first_order_shape_error", "first_order_remainder", "attach_first_order_estimate", "shape_tolerance_of"]
 
@@ -80,7 +80,7 @@ def shell_metric(X0, X1, x0, x1, Zv) -> np.ndarray:
     return np.swapaxes(B, -1, -2) @ np.swapaxes(Jx, -1, -2) @ Jx @ B
 
 
-def _root(C: np.ndarray) -> np.ndarray:
+def symmetric_root(C: np.ndarray) -> np.ndarray:
     w, V = np.linalg.eigh(0.5 * (C + np.swapaxes(C, -1, -2)))
     return (V * np.sqrt(np.where(w > 0, w, np.nan))[..., None, :]) @ np.swapaxes(V, -1, -2)
 
@@ -92,7 +92,7 @@ def exact_stretch_function(reference: ParametricSurface, target: ParametricSurfa
         t1, t2, Zv = np.broadcast_arrays(*(np.asarray(a, float) for a in (t1, t2, Zv)))
         X0, X1 = shell_jacobians(reference.evaluate(t1, t2))
         x0, x1 = shell_jacobians(target.evaluate(t1, t2))
-        return _root(shell_metric(X0, X1, x0, x1, Zv))
+        return symmetric_root(shell_metric(X0, X1, x0, x1, Zv))
 
     return G
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from growshell.errors import DegenerateSurfaceError, GrowshellError, ShellTooThickError
 from growshell.geometry import SurfaceSample
-from growshell.geometry.validation import _where, curvature_line_defect, numeric_failures_as
+from growshell.geometry.validation import curvature_line_defect, numeric_failures_as, where_in_theta
 from growshell.growth.metric_design import stretch_growth
 from growshell.tolerances import TOL
 
@@ -59,7 +59,7 @@ def _regular_members(field, family, T1, T2, samples) -> dict:
         if singular.any():
             i = np.unravel_index(np.argmax(singular), singular.shape)
             raise DegenerateSurfaceError(f"{field}: the member x_s at s = {s:.6g} is singular "
-                                         f"(g1 x g2 = 0) at {_where(member, i)}")
+                                         f"(g1 x g2 = 0) at {where_in_theta(member, i)}")
         if previous is not None:
             turned = np.sum(previous[1] * member.n, axis=-1) <= 0
             if turned.any():
@@ -67,10 +67,10 @@ def _regular_members(field, family, T1, T2, samples) -> dict:
                 s_star = _bisect_flip(family, previous[0], float(s), float(T1[i]), float(T2[i]), previous[1][i])
                 raise DegenerateSurfaceError(
                     f"{field}: the member x_s at s = {s_star:.6g} is singular (its normal turns over: "
-                    f"g1 x g2 = 0) at {_where(member, i)}")
+                    f"g1 x g2 = 0) at {where_in_theta(member, i)}")
         low = float(member.regularity.min())
         if low < worst[0]:
-            worst = (low, float(s), _where(member, np.unravel_index(np.argmin(member.regularity), T1.shape)))
+            worst = (low, float(s), where_in_theta(member, np.unravel_index(np.argmin(member.regularity), T1.shape)))
         previous = (float(s), member.n)
     return {"min_regularity": worst[0], "min_regularity_at": f"s = {worst[1]:.6g}, {worst[2]}"}
 
@@ -85,11 +85,11 @@ def _thin_members(field, family, T1, T2, samples, thickness) -> dict:
         if not 1.0 - thickness * kmax[i] > TOL.thickness_margin:
             raise ShellTooThickError(
                 f"shell.thickness: 2h = {thickness:.6g} is too thick for the member x_s at s = {s:.6g} of "
-                f"{field} (1 - kappa Z = {1 - thickness * kmax[i]:.3g} <= 0 at Z = 2h, {_where(member, i)})")
+                f"{field} (1 - kappa Z = {1 - thickness * kmax[i]:.3g} <= 0 at Z = 2h, {where_in_theta(member, i)})")
         bend = thickness * np.maximum(np.abs(k1), np.abs(k2))
         j = np.unravel_index(np.argmax(bend), bend.shape)
         if bend[j] > worst[0]:
-            worst = (float(bend[j]), float(s), _where(member, j))
+            worst = (float(bend[j]), float(s), where_in_theta(member, j))
     return {"max_thickness_curvature": worst[0], "max_thickness_curvature_at": f"s = {worst[1]:.6g}, {worst[2]}"}
 
 
@@ -104,7 +104,7 @@ def _stretch_members(field, family, reference: SurfaceSample, samples, thickness
             low = w.min(axis=-1)
             i = np.unravel_index(np.argmin(low), low.shape)
             if low[i] < lowest[0]:
-                lowest = (float(low[i]), float(s), _where(reference, i))
+                lowest = (float(low[i]), float(s), where_in_theta(reference, i))
             highest = max(highest, float(w.max()))
     if not lowest[0] > 0:
         raise GrowshellError(f"{field}: the growth of the member x_s at s = {lowest[1]:.6g} has a principal "

@@ -19,7 +19,7 @@ import numpy as np
 
 from growshell.errors import GrowshellError, ShellTooThickError
 from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians, numbered
-from growshell.growth.exact_thickness import _root, shell_metric
+from growshell.growth.exact_thickness import symmetric_root, shell_metric
 
 __all__ = ["metric_identity", "exact_metric_identity", "curvature_consistency", "thin_shell_margin", "growth_positivity",
            "CORNERS", "METRIC_TOLERANCE"]
@@ -61,7 +61,7 @@ def exact_metric_identity(reference: TriangleMesh, target: TriangleMesh, Zs) -> 
     out = {}
     for Zv in Zs:
         C = shell_metric(X0, X1, x0, x1, Zv)
-        G = _root(C)
+        G = symmetric_root(C)
         out[f"Z={Zv:.6g}"] = float(_rel(np.swapaxes(G, -1, -2) @ G, C).max())
     return {**out, "tolerance": METRIC_TOLERANCE, "passed": bool(max(out.values()) < METRIC_TOLERANCE)}
 
