@@ -158,3 +158,21 @@ def test_a_quick_simplification_runs_untraced_and_a_long_one_is_counted(monkeypa
 
     assert simplify_within(sympy.sin(t2) ** 2 + sympy.cos(t2) ** 2, slow) == 1
     assert seen[0] is None and seen[1] is not None and len(seen) == 2  # cut short, then counted
+
+
+def test_a_swallowed_alarm_leaves_the_decision_to_the_count(monkeypatch):
+    """The alarm raised inside a gc callback is ignored and the untraced run goes on: a run past
+    UNTRACED_SECONDS is counted all the same."""
+    import growshell.geometry.simplification as simplification
+
+    monkeypatch.setattr(simplification, "UNTRACED_SECONDS", 0.05)
+    monkeypatch.setattr(simplification, "_raise_unfinished", lambda signum, frame: None)  # swallowed
+    seen = []
+
+    def slow(e):
+        seen.append(sys.gettrace())
+        time.sleep(0.2)
+        return sympy.simplify(e)
+
+    assert simplify_within(sympy.sin(t2) ** 2 + sympy.cos(t2) ** 2, slow) == 1
+    assert len(seen) == 2 and seen[0] is None and seen[1] is not None

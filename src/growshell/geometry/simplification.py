@@ -51,6 +51,7 @@ import logging
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 
 import sympy
@@ -118,12 +119,16 @@ def _untraced_quickly(expr: sympy.Expr, simplifier: Callable, seconds: float):
         return False, None
     parameters = {name: getattr(global_parameters, name) for name in _PARAMETERS}
     previous = signal.signal(signal.SIGALRM, _raise_unfinished)
+    start = time.perf_counter()
     try:
         try:
             signal.setitimer(signal.ITIMER_REAL, seconds)
-            return True, simplifier(expr)
+            result = simplifier(expr)
         finally:
             signal.setitimer(signal.ITIMER_REAL, 0)
+        # the alarm can be swallowed (raised inside a gc callback or a __del__): then the run went
+        # on past its time, and only the count may decide
+        return (True, result) if time.perf_counter() - start <= seconds else (False, None)
     except _Unfinished:
         _restore(parameters)
         return False, None
