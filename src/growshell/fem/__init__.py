@@ -28,7 +28,7 @@ import importlib
 
 from growshell.expressions import THETA1, THETA2, Z
 from growshell.fem.simulation_plan import SimulationPlan, StepControl, plan
-from growshell.fem.problem import GrowthProblem, ShapeError, Simulation, SimulationResult
+from growshell.fem.problem import GrowthProblem, MeshSimulation, ShapeError, Simulation, SimulationResult
 from growshell.fem.shape_error import kabsch, shape_error
 from growshell.settings import DEFAULTS, SimulationSettings, settings_from_case
 
@@ -36,13 +36,15 @@ __all__ = [
     "THETA1", "THETA2", "Z",
     "DEFAULTS", "GrowthProblem", "SimulationSettings", "Simulation", "SimulationResult", "ShapeError",
     "SimulationPlan", "StepControl", "plan", "settings_from_case",
-    "simulate_growth", "resolve_on_mesh", "write_outputs", "problem_from_design", "kabsch", "shape_error",
+    "simulate_growth", "resolve_on_mesh", "write_outputs", "problem_from_design", "problem_of", "kabsch",
+    "shape_error", "MeshSimulation",
 ]
 
 _LAZY = {
     "simulate_growth": "growshell.fem.api",
     "resolve_on_mesh": "growshell.fem.api",
     "problem_from_design": "growshell.fem.api",
+    "problem_of": "growshell.fem.api",
     "write_outputs": "growshell.fem.outputs",
 }
 

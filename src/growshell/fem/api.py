@@ -22,7 +22,6 @@ were used.
 from __future__ import annotations
 
 import logging
-import math
 import time
 from pathlib import Path
 
@@ -34,10 +33,9 @@ from growshell.expressions import Z
 from growshell.fem.simulation_plan import Discretisation, plan
 from growshell.fem.mesh import choose_supports  # noqa: F401  (re-exported)
 from growshell.fem.problem import GrowthProblem, Simulation
-from growshell.fem.shape_error import bounding_box_diagonal
 from growshell.settings import DEFAULT_THICKNESS_ORDER, DEFAULTS, SimulationSettings
 
-__all__ = ["simulate_growth", "resolve_on_mesh", "problem_from_design", "choose_supports"]
+__all__ = ["simulate_growth", "resolve_on_mesh", "problem_from_design", "problem_of", "new_run", "choose_supports"]
 
 log = logging.getLogger(__name__)
 
@@ -70,6 +68,17 @@ def problem_from_design(case, design, prefer_symbolic: bool = True, history=None
                          thickness_order=getattr(case, "thickness_order", DEFAULT_THICKNESS_ORDER))
 
 
+def problem_of(design, settings: SimulationSettings):
+    """What a simulation of ``design`` grows: a formula design's :class:`GrowthProblem` (with
+    the checked growth history of the paths ``"designed"`` and ``"blend"``), or a mesh
+    design itself (:mod:`growshell.fem.shells`: the kind is the design's)."""
+    if getattr(design, "kind", "formula") == "mesh":
+        return design
+    from growshell.growth.history import history_of
+
+    return problem_from_design(design.case, design, history=history_of(design.case, settings.path))
+
+
 def _exact_growth(case, design):
     """The exact-in-thickness growth of ``design`` (``[design] thickness_order = "exact"``): its
     own, or for a design read back from its files the numeric root from the case's surfaces."""
@@ -90,30 +99,21 @@ def _exact_growth(case, design):
     return exact
 
 
-def new_run(problem: GrowthProblem, settings: SimulationSettings, the_plan, progress, restart=None):
-    """The shared state of the phases: the reference map, growth field, surfaces and scales."""
-    from growshell.fem.growthfield import GrowthField
+def new_run(problem, settings: SimulationSettings, the_plan, progress, restart=None):
+    """The shared state of the phases for ``problem`` (a :class:`GrowthProblem`, a mesh design
+    or their shell, :func:`growshell.fem.shells.shell_of`): the shell, the scales, the penalty."""
     from growshell.fem.phases import Run
-    from growshell.fem.reference import reference_map
+    from growshell.fem.shells import shell_of
     from growshell.fem.solver import Scales
-    from growshell.geometry.surface import position_function
 
-    reference_fn = position_function(problem.reference)
-    target_fn = position_function(problem.target)
-    (a1, b1), (a2, b2) = problem.domain
-    T1, T2 = np.meshgrid(np.linspace(a1, b1, 41), np.linspace(a2, b2, 41), indexing="ij")
-    length = bounding_box_diagonal(target_fn(T1, T2).reshape(-1, 3))
-    ref_length = bounding_box_diagonal(reference_fn(T1, T2).reshape(-1, 3))
-    if not (length > 0 and math.isfinite(length)):
-        raise GrowshellError("the target surface has no finite extent")
+    shell = shell_of(problem)
+    length, ref_length = shell.lengths
     mu = settings.shear_modulus
-    return Run(problem=problem, settings=settings, plan=the_plan, refmap=reference_map(problem.reference),
-               growth=GrowthField.from_problem(problem), reference_fn=reference_fn, target_fn=target_fn,
-               length=length, mu=mu, rho=settings.penalty_factor * mu,
+    return Run(shell=shell, settings=settings, plan=the_plan, length=length, mu=mu, rho=settings.penalty_factor * mu,
                scales=Scales(shift_unit=mu / ref_length ** 2, length=length), progress=progress, restart=restart)
 
 
-def _execute(problem, settings, the_plan, progress, restart=None) -> Simulation:
+def _execute(shell, settings, the_plan, progress, restart=None) -> Simulation:
     import ngsolve as ngs
 
     from growshell.fem.phases import run_phases
@@ -122,10 +122,11 @@ def _execute(problem, settings, the_plan, progress, restart=None) -> Simulation:
     t_start = time.perf_counter()
     ngs.SetNumThreads(int(settings.threads))
     with ngs.TaskManager():
-        run = new_run(problem, settings, the_plan, progress, restart)
-        log.info("simulate %s: elements %s order %d (path %s order %d, %s), theta1 %s", problem.name,
-                 the_plan.final.elements, the_plan.final.order, the_plan.growth.elements, the_plan.growth.order,
-                 the_plan.path, "closed (periodic)" if the_plan.periodic else "open")
+        run = new_run(shell, settings, the_plan, progress, restart)
+        log.info("simulate %s: %s order %d (path %s order %d, %s), %s", run.name,
+                 run.shell.describe_elements(the_plan.final.elements), the_plan.final.order,
+                 run.shell.describe_elements(the_plan.growth.elements), the_plan.growth.order, the_plan.path,
+                 run.shell.describe_closure(the_plan.periodic))
         run_phases(run)
         result = postprocess(run)
     run.timings["total"] = time.perf_counter() - t_start
@@ -138,7 +139,9 @@ def simulate_growth(problem: GrowthProblem, settings: SimulationSettings | None 
 
     Parameters
     ----------
-    problem : GrowthProblem
+    problem : GrowthProblem or MeshDesign
+        A formula case's problem (:func:`problem_from_design`) or a mesh case's design: the
+        same plan, phases and report, on the parameter box or on prisms.
     settings : SimulationSettings, optional
         Defaults: :data:`growshell.settings.DEFAULTS`.
     progress : callable, optional
@@ -158,8 +161,11 @@ def simulate_growth(problem: GrowthProblem, settings: SimulationSettings | None 
     GrowshellError
         The problem is invalid for a simulation (singular reference map, det G <= 0, ...).
     """
+    from growshell.fem.shells import shell_of
+
     settings = settings or DEFAULTS
-    result = _execute(problem, settings, plan(problem, settings), progress)
+    shell = shell_of(problem)
+    result = _execute(shell, settings, plan(shell, settings), progress)
     if out_dir is not None:
         result.save(out_dir)
     return result
@@ -173,8 +179,11 @@ def resolve_on_mesh(problem: GrowthProblem, start: Simulation, settings: Simulat
     s = 1 is solved to ``settings.tolerance`` (no growth path, phases ``restart, final``).
     Used for mesh refinement studies; the summary has ``path_used = "resolve"``.
     """
+    from growshell.fem.shells import shell_of
+
     settings = settings or DEFAULTS
     if start.state is None or start.plan is None:
         raise GrowshellError("the earlier result carries no solver state")
     earlier: Discretisation = start.plan.final
-    return _execute(problem, settings, plan(problem, settings, restart=earlier), progress, restart=start.state)
+    shell = shell_of(problem)
+    return _execute(shell, settings, plan(shell, settings, restart=earlier), progress, restart=start.state)

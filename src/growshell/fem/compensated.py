@@ -5,8 +5,9 @@ loaded shell takes the target shape (:mod:`growshell.fem.compensation`), and the
 correction on the final model, and re-measures; :class:`Compensation` holds both simulations,
 the corrected design and the history, and writes them (:meth:`Compensation.save`): the
 corrected design's files as ``design`` writes them, the simulation's as ``simulate`` does,
-and ``compensation.json`` / ``compensation.png``.  Mesh designs take the same route through
-:func:`growshell.fem.mesh_compensation.compensate_mesh`.
+and ``compensation.json`` / ``compensation.png``.  Formula and mesh cases take the same route:
+the shell (:mod:`growshell.fem.shells`) gives the correction basis, the compensator and the
+corrected design of its kind.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from growshell.growth.correction import CorrectionBasis, corrected_design
+from growshell.growth.correction import CorrectionBasis
 
 __all__ = ["Compensation", "compensate_growth", "compensation_record", "compensation_summary"]
 
@@ -31,7 +32,7 @@ class Compensation:
 
     Attributes
     ----------
-    uncorrected, corrected : growshell.fem.problem.Simulation or MeshSimulation
+    uncorrected, corrected : growshell.fem.problem.Simulation
         The held, loaded shell grown by the stress-free design and by the corrected one.
     design : growshell.growth.result.Design or MeshDesign
         The corrected design (``checks["compensation"]``: not stress-free, how far from it).
@@ -59,20 +60,13 @@ class Compensation:
         from growshell.io import atomic_output_dir, write_json
         from growshell.plot.compensation import plot_compensation
 
-        directory = Path(directory)
-        mesh = getattr(self.design, "scheme", None) == "mesh"
-        if mesh:
-            from growshell.fem.mesh_outputs import write_mesh_outputs as write_outputs
-            from growshell.io.mesh_design_output import write_mesh_design as write_design
+        from growshell.fem.shells import SHELLS
 
-            case = self.design.case
-            protect = [*protect, *(p for p in (case.source, *case.input_files()) if Path(p).exists())]
-        else:
-            from growshell.fem.outputs import write_outputs
-            from growshell.io.design_output import write_design
+        directory = Path(directory)
+        protect = [*protect, *self.corrected.inputs()]
         with atomic_output_dir(directory, command="compensate", force=force, protect=protect) as tmp:
-            write_design(self.design, tmp)
-            write_outputs(self.corrected, tmp)
+            SHELLS[self.corrected.kind].write_design(self.design, tmp)
+            self.corrected.sample.write(self.corrected, tmp)
             write_json(tmp / "compensation.json", self.summary)
             plot_compensation(tmp / "compensation.png", self.summary, title=self.summary["name"])
         return directory
@@ -125,7 +119,8 @@ def compensate_growth(problem, settings, design, *, degree: int = 3, tolerance: 
     """Correct the growth of ``design`` so that the shell, held and loaded as ``settings``
     say, takes the target shape at equilibrium (see :mod:`growshell.fem.compensation`);
     ``tolerance`` (RMS shape error, of the bbox diagonal) defaults to the verdict's
-    ``settings.shape_tolerance``.
+    ``settings.shape_tolerance``.  ``problem``: the formula case's :class:`GrowthProblem` or
+    the mesh design itself (the same plan, phases and report as :func:`simulate_growth`).
 
     Raises
     ------
@@ -135,34 +130,37 @@ def compensate_growth(problem, settings, design, *, degree: int = 3, tolerance: 
     import ngsolve as ngs
 
     from growshell.fem.api import new_run
-    from growshell.fem.compensation import fit_correction, formula_compensator
+    from growshell.fem.compensation import fit_correction
     from growshell.fem.phases import run_phases
     from growshell.fem.report import postprocess
+    from growshell.fem.shells import shell_of
     from growshell.fem.simulation_plan import plan
 
+    shell = shell_of(problem)
     timings = {}
     t0 = time.perf_counter()
     ngs.SetNumThreads(int(settings.threads))
     with ngs.TaskManager():
-        run = new_run(problem, settings, plan(problem, settings), progress)
+        run = new_run(shell, settings, plan(shell, settings), progress)
         run_phases(run)
         before = postprocess(run)
         timings["uncorrected"] = time.perf_counter() - t0
-        log.info("%s: uncorrected shape error RMS %.3e (max %.3e)", problem.name, before.shape_error.rms,
+        log.info("%s: uncorrected shape error RMS %.3e (max %.3e)", shell.name, before.shape_error.rms,
                  before.shape_error.max)
         t1 = time.perf_counter()
-        basis = CorrectionBasis(problem.domain, run.plan.periodic, int(degree), problem.thickness)
+        basis = shell.correction(degree)
         tolerance = settings.shape_tolerance if tolerance is None else float(tolerance)
-        fit = fit_correction(formula_compensator(run, basis), tolerance=tolerance, max_iterations=max_iterations,
+        fit = fit_correction(shell.compensator(run, basis), tolerance=tolerance, max_iterations=max_iterations,
                              progress=progress)
         run.final = fit.final
         timings["correction"] = time.perf_counter() - t1
         run.record(1.0, "compensated")
         after = postprocess(run)
     timings["total"] = time.perf_counter() - t0
-    summary = compensation_summary(problem.name, fit, basis, before, after, after.summary["energy"], timings)
+    summary = compensation_summary(shell.name, fit, basis, before, after, after.summary["energy"], timings)
+    summary["correction"].update(shell.correction_record(basis))
     after.summary["growth"]["kind"] = f"compensated ({after.summary['growth']['kind']} design corrected)"
     record = compensation_record(summary, after)
-    return Compensation(uncorrected=before, corrected=after, design=corrected_design(design, basis,
-                                                                                     fit.coefficients, record),
+    return Compensation(uncorrected=before, corrected=after,
+                        design=shell.corrected_design(design, basis, fit.coefficients, record),
                         basis=basis, coefficients=fit.coefficients, summary=summary)

@@ -34,7 +34,8 @@ import numpy as np
 from growshell.errors import ConvergenceError
 from growshell.growth.correction import CorrectionBasis, corrected, reference_frame
 
-__all__ = ["Compensator", "CompensationStep", "Equilibrium", "FitResult", "fit_correction", "formula_compensator"]
+__all__ = ["Compensator", "CompensationStep", "Equilibrium", "FitResult", "fit_correction", "formula_compensator",
+           "mesh_compensator", "final_equilibrium"]
 
 log = logging.getLogger(__name__)
 
@@ -170,13 +171,35 @@ def formula_compensator(run, basis: CorrectionBasis) -> Compensator:
         u = gf.components[0] if model.Q is not None else gf
         return evaluate(model, u, T1, T2, np.zeros_like(T1))
 
-    eq = Equilibrium(run.plan.final_tolerance, 4 * run.settings.max_newton, run.scales,
-                     run.rho if run.plan.final_augmented else None)
+    shell = run.shell
     return Compensator(model, run.x, basis, coordinates=(ip[:, 0], ip[:, 1]), frame=reference_frame(model.gradX_ip),
                        Z=ip[:, 2], base_displacement=base_displacement,
-                       reference=run.reference_fn(T1, T2).reshape(-1, 3),
-                       target=run.target_fn(T1, T2).reshape(-1, 3),
-                       length=run.length, equilibrium=eq)
+                       reference=shell.reference_fn(T1, T2).reshape(-1, 3),
+                       target=shell.target_fn(T1, T2).reshape(-1, 3),
+                       length=run.length, equilibrium=final_equilibrium(run))
+
+
+def mesh_compensator(run, geometry, basis) -> Compensator:
+    """The :class:`Compensator` of a finished mesh run: the basis on the reference mesh's
+    coordinates (``geometry``, :class:`growshell.growth.mesh_correction.MeshCorrectionGeometry`)
+    interpolated at the prisms' points, the residual at the base vertices."""
+    model, design = run.model, run.shell.design
+    region = model.region
+    xi, frame = region.correction_fields(model, geometry)
+    nv = design.reference.n_vertices
+
+    def base_displacement(vec):
+        return region.vertex_displacements(model, vec)[:nv]
+
+    return Compensator(model, model.gfu.vec, basis, coordinates=(xi[:, 0], xi[:, 1]), frame=frame, Z=region.Z_ip,
+                       base_displacement=base_displacement, reference=design.reference.vertices,
+                       target=design.target.vertices, length=run.length, equilibrium=final_equilibrium(run))
+
+
+def final_equilibrium(run) -> Equilibrium:
+    """The equilibrium solves of a compensation: the final solve's tolerance, law and penalty."""
+    return Equilibrium(run.plan.final_tolerance, 4 * run.settings.max_newton, run.scales,
+                       run.rho if run.plan.final_augmented else None)
 
 
 def _rms(r: np.ndarray) -> tuple[float, float]:

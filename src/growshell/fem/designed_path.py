@@ -43,7 +43,7 @@ class DesignedShapes:
         self.model = model
         self.param = ngs.Parameter(0.5)
         shell = shell_map(history.aligned_position)
-        cf = matrix_to_cf(shell - model.refmap.X, {**coordinate_cfs(), "s": self.param})
+        cf = matrix_to_cf(shell - model.region.refmap.X, {**coordinate_cfs(), "s": self.param})
         self.cf = ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3)))
         self.gf = ngs.GridFunction(model.V)
 
@@ -71,11 +71,11 @@ class DesignedPredictor:
         import ngsolve as ngs
 
         self.ngs, self.model, self.shapes = ngs, model, shapes
-        box = model.box
+        box = model.region.box
         T1, T2 = np.meshgrid(np.linspace(box.t1[0], box.t1[-1], samples),
                              np.linspace(box.t2[0], box.t2[-1], samples), indexing="ij")
         self.points = (T1.ravel(), T2.ravel(), np.zeros(T1.size))
-        X = model.refmap.numeric_position()
+        X = model.region.refmap.numeric_position()
         self.X_points = X(*self.points)
         info = model.support_info
         self.support_theta = np.array(info["theta"], float)
@@ -90,7 +90,7 @@ class DesignedPredictor:
     def _reference_cf(self):
         from growshell.fem.coefficients import matrix_to_cf
 
-        cf = matrix_to_cf(self.model.refmap.X)
+        cf = matrix_to_cf(self.model.region.refmap.X)
         return self.ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3)))
 
     def _design(self, s: float):
@@ -181,20 +181,20 @@ def _rotation_matrix(w: np.ndarray) -> np.ndarray:
 
 
 def grow_along_history(run) -> None:
-    """The phase ``"designed"``: grow the reference shell along ``run.problem.history``."""
-    from growshell.fem.phases import build_model
+    """The phase ``"designed"``: grow the reference shell along ``run.shell.history``."""
+    from growshell.fem.phases import build_model, shape_error_of
     from growshell.fem.postprocess import distortion
-    from growshell.fem.report import FAR, shape_error_of
+    from growshell.fem.report import FAR
     from growshell.fem.solver import grow
     from growshell.growth.history import StepGrowth
 
-    history = run.problem.history
+    history = run.shell.history
     if history is None:
         raise GrowshellError(f"simulation.path = \"{run.settings.path}\": the problem has no growth history")
     t0 = time.perf_counter()
     disc = run.plan.growth
     run.model = run.start_model = model = build_model(run, disc)
-    model.set_history(StepGrowth(history, run.problem.reference, *model.ip.T))
+    model.set_history(StepGrowth(history, run.shell.problem.reference, *model.ip.T))
     run.x = x = model.gfu.vec
     model.set_growth(0.0)
     model.set_material(run.lam(disc), None)
@@ -206,8 +206,7 @@ def grow_along_history(run) -> None:
 
     def on_step(s, _x, newton):
         run.record(s, "path")
-        members = run.target_fn if s >= 1.0 else family.positions(s)
-        err = shape_error_of(model, x, run.reference_fn, members)
+        err = shape_error_of(run, model, x, None if s >= 1.0 else family.positions(s))
         run.history_steps.append({"s": round(float(s), 6), "newton": int(newton), "distortion": distortion(model),
                                   "shape_error_rms": err["rms"], "shape_error_max": err["max"]})
         run.report(s, {"phase": "growth", "step": glog.steps, "newton": newton, "value": s})
@@ -220,7 +219,7 @@ def grow_along_history(run) -> None:
     log.info("designed growth path: s = 1 in %d load steps, %d Newton iterations (%.2f per step), max distortion "
              "%.2e, %.1f s", glog.steps, glog.newton, glog.newton / max(1, glog.steps),
              max((st["distortion"] for st in steps), default=math.nan), run.timings["path"])
-    run.path_end = shape_error_of(model, x, run.reference_fn, run.target_fn)
+    run.path_end = shape_error_of(run, model, x)
     if run.path_end["rms"] > FAR:
         log.warning("%s: the designed growth path ended far from the target (RMS %.2e at s = 1)",
-                    run.problem.name, run.path_end["rms"])
+                    run.name, run.path_end["rms"])

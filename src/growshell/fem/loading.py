@@ -19,14 +19,34 @@ of its continuation in ``p_thick``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
-__all__ = ["HeldDofs", "held_face_dofs", "gravity_potential", "pressure_potential", "ramp_load_factor",
+__all__ = ["Boundary", "HeldDofs", "held_face_dofs", "gravity_potential", "pressure_potential", "ramp_load_factor",
            "loads_record", "LOAD_INITIAL_STEP"]
 
 #: First step of the load ramp (the grown shell's response to its loads is smooth); a given
 #: ``initial_step`` applies instead.
 LOAD_INITIAL_STEP = 0.1
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """What holds and loads a model.
+
+    ``held``: what is clamped (box face names; prisms: reference vertex numbers), held at
+    ``s`` times its displacement to the target shell; ``loads``: a
+    :class:`growshell.loads.Loads`, times the load factor; ``loads_follow_growth``: the load
+    factor is the growth parameter s, else it is set apart; ``mount_later``: the shell grows
+    free (on three supports) and is put on its held supports by ``mount`` at s = 1.
+    """
+
+    held: tuple = ()
+    loads: Any = None
+    loads_follow_growth: bool = True
+    mount_later: bool = False
 
 
 class HeldDofs:
@@ -65,10 +85,10 @@ def held_face_dofs(model, faces) -> HeldDofs:
     indices = np.flatnonzero(np.array(list(model.V.GetDofs(region)), dtype=bool))
     if indices.size == 0:
         raise GrowshellError(f"simulation.supports.clamped: no displacement dofs on {', '.join(faces)}")
-    target_map = reference_map(model.target)
+    target_map = reference_map(model.region.target)
 
     def values_at(c: float) -> np.ndarray:
-        cf = matrix_to_cf((target_map.X - model.refmap.X).subs(Z, c * Z))
+        cf = matrix_to_cf((target_map.X - model.region.refmap.X).subs(Z, c * Z))
         gf = ngs.GridFunction(model.V)
         gf.Set(ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3))), definedon=region)
         vals = gf.vec.FV().NumPy()[indices].copy()
@@ -98,8 +118,8 @@ def pressure_potential(model, u):
 
     face = model.loads.pressure_face
     variables = {**coordinate_cfs(), "Z": model.p_thick * ngs.z}
-    X = matrix_to_cf(model.refmap.X, variables)
-    gX = matrix_to_cf(model.refmap.gradX, variables)
+    X = matrix_to_cf(model.region.refmap.X, variables)
+    gX = matrix_to_cf(model.region.refmap.gradX, variables)
     grad_u = ngs.grad(u).Trace()
     phi = ngs.CoefficientFunction(tuple(X[i, 0] for i in range(3))) + u.Trace()
     phi1 = ngs.CoefficientFunction(tuple(gX[i, 0] for i in range(3))) + grad_u[:, 0]
@@ -145,12 +165,12 @@ class HeldShellMixin:
     its pressure potential (subclasses: other face geometries)."""
 
     def _pressure_potential(self, u):
-        """``(density, ds)`` of the pressure potential (subclasses: other face geometries)."""
-        return pressure_potential(self, u)
+        """``(density, ds)`` of the pressure potential (the region's face geometry)."""
+        return self.region.pressure_potential(self, u)
 
     def _held_dofs(self):
-        """The :class:`growshell.fem.loading.HeldDofs` of the clamped faces."""
-        return held_face_dofs(self, self.held_part)
+        """The :class:`growshell.fem.loading.HeldDofs` of the held part (the region's)."""
+        return self.region.held_dofs(self)
 
     #: The held dofs (None: the three supports remove the rigid motions only).
     held = None
@@ -172,7 +192,7 @@ class HeldShellMixin:
         """Put the freely grown shell on its supports: move the state by the rigid motion
         ``R x + t`` (onto the target), then hold the held part there (at s = 1) instead of the
         three supports.  The next solve re-equilibrates the small mismatch."""
-        X, u = self._state_at_ips()
+        X, u = self.region.state_at_ips(self)
         R, t = np.asarray(rotation, float), np.asarray(translation, float)
         self._set_displacement_at_ips((X + u) @ R.T + t - X)
         self.freedofs = self.ngs.BitArray(self.fes.FreeDofs(True))

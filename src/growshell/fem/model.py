@@ -22,7 +22,7 @@ import numpy as np
 from growshell.errors import GrowshellError
 from growshell.fem.coefficients import matrix_to_cf
 from growshell.fem.interrupts import watch_interrupts
-from growshell.fem.loading import HeldShellMixin
+from growshell.fem.loading import Boundary, HeldShellMixin
 from growshell.fem.thickened import ThickenedShellMixin
 from growshell.fem.material import compressible_density, mixed_density
 from growshell.settings import LOADS
@@ -77,9 +77,9 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
 
     Parameters
     ----------
-    box : growshell.fem.mesh.BoxMesh
-    refmap : growshell.fem.reference.ReferenceMap
-    growth : growshell.fem.growthfield.GrowthField
+    region : growshell.fem.regions.BoxRegion or PrismRegion
+        The mesh and its geometry: the parameter box of a formula case or the prisms of a
+        mesh case (reference fields, supports, held dofs, the pressure's face).
     order : int
         Polynomial order of the displacement.
     mu : float
@@ -87,101 +87,32 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
     formulation : "displacement" or "mixed"
     pressure_order : int
         Order of the discontinuous pressure (mixed only).
-    supports : sequence of (i, j) index pairs of three base vertices (A, B, C)
-        Used when nothing is ``held``: they remove the rigid motions only.
+    supports : three support nodes of the region (box: (i, j) index pairs; prisms: vertex numbers)
+        Used when nothing is held: they remove the rigid motions only.
     compile : "real" (C++ code), "plain" or "none"
-    held : sequence, optional
-        What is clamped (box face names; the prisms: reference vertex numbers), held at ``s``
-        times its displacement to the ``target`` shell (:mod:`growshell.fem.loading`).
-    target : tuple of 3 sympy.Expr, optional
-        The target base surface ``x(theta)`` (for ``held``).
-    loads : growshell.loads.Loads, optional
-        Gravity and pressure, times the load factor (:meth:`set_load_factor`).
-    loads_follow_growth : bool
-        The load factor is the growth parameter s (:meth:`set_growth`); else it is set apart.
-    mount_later : bool
-        The shell grows free (the three supports) and is put on its ``held`` supports by
-        :meth:`mount` at s = 1.
+    boundary : growshell.fem.loading.Boundary, optional
+        What is clamped and loaded, and how the loads and clamps follow the growth.
     """
 
-    def __init__(self, box, refmap, growth, order: int, mu: float, formulation: str = "displacement",
+    def __init__(self, region, order: int, mu: float, *, formulation: str = "displacement",
                  pressure_order: int | None = None, supports=None, compile: str = "real",
-                 length_scale: float = 1.0, load: str = "linear", held=(), target=None, loads=None,
-                 loads_follow_growth: bool = True, mount_later: bool = False):
+                 length_scale: float = 1.0, load: str = "linear", boundary: Boundary | None = None):
         import ngsolve as ngs
-        from ngsolve.comp import IntegrationRuleSpace
 
         t0 = time.perf_counter()
-        self.ngs = ngs
-        self.box = box
-        self.mesh = mesh = box.mesh
-        self.refmap = refmap
-        self.growth = growth
-        self.order = int(order)
-        self.formulation = formulation
+        self.ngs, self.region, self.mesh = ngs, region, region.mesh
+        self.order, self.formulation = int(order), formulation
         if load not in LOADS:
             raise ValueError(f"unknown load {load!r}")
         self.load = load
         self.mu_value = float(mu)
         self.length_scale = float(length_scale)
-        self.held_part, self.target = tuple(held or ()), target
-        self.mount_later = bool(mount_later) and bool(self.held_part)
-        self.loads = loads if loads is not None and loads.any else None
-        self.loads_follow_growth = bool(loads_follow_growth)
+        self._set_boundary(boundary or Boundary())
         self.p_load = ngs.Parameter(0.0)   # the load factor
         self.p_thick = ngs.Parameter(1.0)  # the thickness factor (in the pressure's face map)
         self.load_factor = 0.0
-        V = ngs.VectorH1(mesh, order=self.order)
-        if box.periodic:
-            V = ngs.Periodic(V)
-        self.V = V
-        if formulation == "mixed":
-            self.pressure_order = max(0, self.order - 2) if pressure_order is None else int(pressure_order)
-            Q = ngs.L2(mesh, order=self.pressure_order)
-            self.Q = Q
-            self.fes = ngs.FESpace([V, Q])
-            self.urange = self.fes.Range(0)
-            self.prange = self.fes.Range(1)
-        elif formulation == "displacement":
-            self.pressure_order = None
-            self.Q = None
-            self.fes = V
-            self.urange = None
-            self.prange = None
-        else:
-            raise ValueError(f"unknown formulation {formulation!r}")
-        self.gfu = ngs.GridFunction(self.fes)
-        self.u = self.gfu.components[0] if self.Q is not None else self.gfu
-
-        # --- fields at the integration points
-        self.irspace = IntegrationRuleSpace(mesh, order=self.order)
-        self.intrules = self.irspace.GetIntegrationRules()
-        self.ir9 = ngs.VectorValued(self.irspace, 9)
-        coords = []
-        for c in (ngs.x, ngs.y, ngs.z):
-            g = ngs.GridFunction(self.irspace)
-            g.Interpolate(c)
-            coords.append(g.vec.FV().NumPy().copy())
-        self.ip = np.stack(coords, axis=1)  # (N, 3): theta1, theta2, Z
-        n = self.ip.shape[0]
-        self.gf_gradX = ngs.GridFunction(self.ir9)
-        gradX, G = self._reference_fields()
-        self.gf_gradX.vec.FV().NumPy()[:] = gradX.transpose(1, 2, 0).reshape(9 * n)
-        self.gradX_ip = gradX
-        if not np.all(np.isfinite(G)):
-            raise GrowshellError("the growth tensor is not finite at some integration points")
-        self.G_ip = G
-        self.MG_ip = self.path_growth(G) @ gradX  # G gradX (U gradX for the stretch load)
-        self.det_gradX = np.linalg.det(gradX)
-        if np.min(self.det_gradX) <= 0:
-            raise GrowshellError("the reference shell map X = s + Z n is singular or inverted "
-                                 "(shell too thick for its curvature?)")
-        if np.min(np.linalg.det(G)) <= 0 or np.min(np.linalg.det(self.MG_ip)) <= 0:
-            raise GrowshellError("the growth tensor has det G <= 0 at some integration points")
-        self.gf_Minv = ngs.GridFunction(self.ir9)
-        self.gf_detM = ngs.GridFunction(self.irspace)
-        self.gf_w0 = ngs.GridFunction(self.irspace)
-        self.gf_w0.vec.FV().NumPy()[:] = self.det_gradX
+        self._spaces(formulation, pressure_order)
+        self._fields_at_points()
         self.s = None
 
         # --- material parameters (changeable without rebuilding the forms)
@@ -199,25 +130,67 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         self.volume = float(np.sum(self._weights_ip() * self.det_gradX))
         self.timings = {"setup": time.perf_counter() - t0}
         self.counters = {"hessian": 0, "factor": 0, "energy": 0, "gradient": 0}
-        log.info("model: %d elements, order %d, %s, %d dofs (%d coupling)", mesh.ne, self.order,
+        log.info("model: %d elements, order %d, %s, %d dofs (%d coupling)", self.mesh.ne, self.order,
                  formulation, self.fes.ndof, self.freedofs.NumSet())
 
-    def _reference_fields(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(gradX, G)`` at the integration points, each ``(N, 3, 3)``: the Jacobian of the
-        reference map and the growth tensor (subclasses: other reference geometries)."""
-        ngs = self.ngs
-        n = self.ip.shape[0]
-        g = ngs.GridFunction(self.ir9)
-        g.Interpolate(matrix_to_cf(self.refmap.gradX).Reshape((9,)))
-        gradX = g.vec.FV().NumPy().reshape(3, 3, n).transpose(2, 0, 1).copy()
-        Gcf = self.growth.coefficient()
-        if Gcf is not None:
-            g = ngs.GridFunction(self.ir9)
-            g.Interpolate(Gcf.Reshape((9,)))
-            G = g.vec.FV().NumPy().reshape(3, 3, n).transpose(2, 0, 1).copy()
+    def _set_boundary(self, boundary: Boundary) -> None:
+        self.held_part = tuple(boundary.held)
+        self.mount_later = bool(boundary.mount_later) and bool(self.held_part)
+        self.loads = boundary.loads if boundary.loads is not None and boundary.loads.any else None
+        self.loads_follow_growth = bool(boundary.loads_follow_growth)
+
+    def _spaces(self, formulation: str, pressure_order: int | None) -> None:
+        """The displacement space (periodic in theta1 where the region is) and, for the mixed
+        formulation, the discontinuous pressure."""
+        ngs, mesh = self.ngs, self.mesh
+        V = ngs.VectorH1(mesh, order=self.order)
+        self.V = ngs.Periodic(V) if self.region.periodic else V
+        if formulation == "mixed":
+            self.pressure_order = max(0, self.order - 2) if pressure_order is None else int(pressure_order)
+            self.Q = ngs.L2(mesh, order=self.pressure_order)
+            self.fes = ngs.FESpace([self.V, self.Q])
+            self.urange, self.prange = self.fes.Range(0), self.fes.Range(1)
+        elif formulation == "displacement":
+            self.pressure_order = self.Q = self.urange = self.prange = None
+            self.fes = self.V
         else:
-            G = self.growth(self.ip[:, 0], self.ip[:, 1], self.ip[:, 2])
-        return gradX, G
+            raise ValueError(f"unknown formulation {formulation!r}")
+        self.gfu = ngs.GridFunction(self.fes)
+        self.u = self.gfu.components[0] if self.Q is not None else self.gfu
+
+    def _fields_at_points(self) -> None:
+        """The integration points, and ``gradX``, ``G``, ``G gradX`` there (the region's)."""
+        from ngsolve.comp import IntegrationRuleSpace
+
+        ngs = self.ngs
+        self.irspace = IntegrationRuleSpace(self.mesh, order=self.order)
+        self.intrules = self.irspace.GetIntegrationRules()
+        self.ir9 = ngs.VectorValued(self.irspace, 9)
+        coords = []
+        for c in (ngs.x, ngs.y, ngs.z):
+            g = ngs.GridFunction(self.irspace)
+            g.Interpolate(c)
+            coords.append(g.vec.FV().NumPy().copy())
+        self.ip = np.stack(coords, axis=1)  # (N, 3): the mesh coordinates (theta1, theta2, Z on the box)
+        n = self.ip.shape[0]
+        self.gf_gradX = ngs.GridFunction(self.ir9)
+        gradX, G = self.region.reference_fields(self)
+        self.gf_gradX.vec.FV().NumPy()[:] = gradX.transpose(1, 2, 0).reshape(9 * n)
+        self.gradX_ip = gradX
+        if not np.all(np.isfinite(G)):
+            raise GrowshellError("the growth tensor is not finite at some integration points")
+        self.G_ip = G
+        self.MG_ip = self.path_growth(G) @ gradX  # G gradX (U gradX for the stretch load)
+        self.det_gradX = np.linalg.det(gradX)
+        if np.min(self.det_gradX) <= 0:
+            raise GrowshellError("the reference shell map X = s + Z n is singular or inverted "
+                                 "(shell too thick for its curvature?)")
+        if np.min(np.linalg.det(G)) <= 0 or np.min(np.linalg.det(self.MG_ip)) <= 0:
+            raise GrowshellError("the growth tensor has det G <= 0 at some integration points")
+        self.gf_Minv = ngs.GridFunction(self.ir9)
+        self.gf_detM = ngs.GridFunction(self.irspace)
+        self.gf_w0 = ngs.GridFunction(self.irspace)
+        self.gf_w0.vec.FV().NumPy()[:] = self.det_gradX
 
     # ------------------------------------------------------------------ forms
     def _weights_ip(self):
@@ -293,26 +266,6 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         self._dens = dens
 
     # ------------------------------------------------------------------ supports
-    def _support_nodes(self, supports) -> list[tuple[int, np.ndarray]]:
-        """``(mesh vertex number, reference position)`` of the three support vertices (i, j)."""
-        box = self.box
-        X0 = self.refmap.numeric_position()
-        return [(int(box.vertex[i, j, 0]), np.asarray(X0(box.t1[i], box.t2[j], 0.0), float)) for i, j in supports]
-
-    def _support_info(self, supports) -> dict:
-        box = self.box
-        return {"vertices": [[int(i), int(j)] for i, j in supports],
-                "theta": [[float(box.t1[i]), float(box.t2[j])] for i, j in supports]}
-
-    def _state_at_ips(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(X, u)`` at the integration points (real thickness): reference position, displacement."""
-        from growshell.fem.postprocess import evaluate
-
-        if not hasattr(self, "_X_numeric"):
-            self._X_numeric = self.refmap.numeric_position()
-        t1, t2, z = self.ip[:, 0], self.ip[:, 1], self.ip[:, 2]
-        return self._X_numeric(t1, t2, z), evaluate(self, self.u, t1, t2, z)
-
     def _constrain(self, supports):
         ngs = self.ngs
         if self.held_part and not self.mount_later:
@@ -320,7 +273,7 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
                     "held_at": "the target shell x + Z n_t, moved there from the reference with the growth s"}
         if supports is None:
             raise ValueError("supports are required")
-        nodes = self._support_nodes(supports)
+        nodes = self.region.support_nodes(supports)
         a, b, c = (p for _, p in nodes)
         t = b - a
         kb = int(np.argmax(np.abs(t)))  # B slides along this axis
@@ -335,7 +288,7 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
             for k in comps:
                 self.freedofs.Clear(dofs[k])
                 fixed.append(dofs[k])
-        return {**self._support_info(supports),
+        return {**self.region.support_info(supports),
                 "components": [[0, 1, 2], [k for k in range(3) if k != kb], [kc]],
                 "dofs": fixed}
 

@@ -36,7 +36,7 @@ from growshell.errors import ConvergenceError, GrowshellError
 from growshell.fem.simulation_plan import Discretisation, SimulationPlan
 from growshell.fem.solver import GrowthLog, Scales, grow, solve_state, thickness_continuation
 
-__all__ = ["Run", "Stage", "PHASES", "run_phases", "build_model"]
+__all__ = ["Run", "Stage", "PHASES", "run_phases", "build_model", "shape_error_of", "admissible_thickness_factor"]
 
 log = logging.getLogger(__name__)
 
@@ -60,15 +60,15 @@ class Stage:
 
 @dataclass
 class Run:
-    """The state the phases share: fixed inputs (problem ... scales) and what they produce."""
+    """The state the phases share: fixed inputs (shell ... scales) and what they produce.
 
-    problem: Any
+    ``shell``: the kind of case (:class:`growshell.fem.shells.FormulaShell` or
+    :class:`~growshell.fem.shells.MeshShell`), asked for what differs between them.
+    """
+
+    shell: Any
     settings: Any
     plan: SimulationPlan
-    refmap: Any
-    growth: Any                      # GrowthField
-    reference_fn: Callable           # s(theta1, theta2) -> (..., 3)
-    target_fn: Callable              # x(theta1, theta2) -> (..., 3)
     length: float                    # bounding-box diagonal of the target
     mu: float
     rho: float                       # augmented-Lagrangian penalty
@@ -82,10 +82,15 @@ class Run:
     thickness_factor: float = 1.0
     path_end: dict | None = None     # shape error at the end of the growth path
     final: Any = None                # NewtonResult of the final solve
+    final_motion: tuple | None = None  # the best rigid motion (R, t) of the final state (report)
     stages: list = field(default_factory=list)
     history_steps: list = field(default_factory=list)  # designed path: s, newton, distortion, shape error to x_s
     logs: dict = field(default_factory=lambda: {k: GrowthLog() for k in ("growth", "transfer", "thickness", "load")})
     timings: dict = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.shell.name
 
     def lam(self, disc: Discretisation) -> float | None:
         """Lame's lambda of a discretisation's law (None: incompressible)."""
@@ -108,19 +113,29 @@ class Run:
 
 
 def build_model(run: Run, disc: Discretisation, formulation: str | None = None):
-    """A :class:`ShellModel` of ``disc``, held and loaded as the plan says (nothing held: its
-    three supports only remove the rigid motions)."""
-    from growshell.fem.mesh import box_mesh, choose_supports
+    """A :class:`ShellModel` of ``disc`` on the shell's region, held and loaded as the plan
+    says (nothing held: its three supports only remove the rigid motions)."""
+    from growshell.fem.loading import Boundary
     from growshell.fem.model import ShellModel
 
-    p = run.problem
-    box = box_mesh(p.domain, p.thickness, disc.elements, periodic=run.plan.periodic)
-    return ShellModel(box, run.refmap, run.growth, disc.order, run.mu, formulation=formulation or disc.formulation,
-                      pressure_order=run.settings.pressure_order,
-                      supports=choose_supports(box, run.reference_fn, run.target_fn), compile=run.settings.compile,
-                      length_scale=run.length, load=run.plan.load, held=run.plan.clamped,
-                      target=run.problem.target, loads=run.plan.loads,
-                      loads_follow_growth=run.plan.loads_follow_growth, mount_later=run.plan.mount)
+    plan = run.plan
+    region = run.shell.region(disc.elements)
+    boundary = Boundary(held=plan.clamped, loads=plan.loads, loads_follow_growth=plan.loads_follow_growth,
+                        mount_later=plan.mount)
+    return ShellModel(region, disc.order, run.mu, formulation=formulation or disc.formulation,
+                      pressure_order=run.settings.pressure_order, supports=run.shell.supports(region),
+                      compile=run.settings.compile, length_scale=run.length, load=plan.load, boundary=boundary)
+
+
+def shape_error_of(run: Run, model, x, members=None) -> dict:
+    """RMS / max shape error of the state ``x`` (relative to the target's bounding-box
+    diagonal, after the best rigid motion unless the shell is held) against the target or
+    the members ``x_s`` of a history."""
+    from growshell.fem.shape_error import shape_error
+
+    base = run.shell.base(model, x, members)
+    err = shape_error(base["simulated"], base["target"], align=model.held is None)
+    return {"rms": float(err["rms"]), "max": float(err["max"])}
 
 
 def admissible_thickness_factor(model, factor: float) -> float:
@@ -136,7 +151,7 @@ def admissible_thickness_factor(model, factor: float) -> float:
 
 def grow_from_reference(run: Run) -> None:
     """The growth path s = 0 -> 1 from the reference shell on the growth-path model."""
-    from growshell.fem.report import FAR, shape_error_of
+    from growshell.fem.report import FAR
 
     t0 = time.perf_counter()
     disc = run.plan.growth
@@ -160,22 +175,20 @@ def grow_from_reference(run: Run) -> None:
     run.timings["path"] = time.perf_counter() - t0
     log.info("growth path: s = 1 in %d load steps (%d cut-backs), %d Newton iterations, %.1f s", glog.steps,
              glog.cutbacks, glog.newton, run.timings["path"])
-    run.path_end = shape_error_of(model, x, run.reference_fn, run.target_fn)
+    run.path_end = shape_error_of(run, model, x)
     log.info("growth path ends at RMS %.2e, max %.2e from the target", run.path_end["rms"], run.path_end["max"])
     if run.path_end["rms"] > FAR:
         log.warning("%s: the growth path ended far from the target (RMS %.2e on the path mesh at s = 1): "
                     "the shell is on another branch, and the rest of the run refines that state",
-                    run.problem.name, run.path_end["rms"])
+                    run.name, run.path_end["rms"])
 
 
 def start_at_target(run: Run) -> None:
     """No growth path: the final discretisation started at full growth from the designed
     target shell ``x + Z n_t`` interpolated into its displacement space."""
-    from growshell.fem.postprocess import target_displacement
-
     t0 = time.perf_counter()
     run.model = run.start_model = model = build_model(run, run.plan.growth)
-    start_u = target_displacement(model, run.problem.target)
+    start_u = run.shell.target_start(model)
     if start_u is None:
         raise GrowshellError("simulation.path = \"from-target\": the target shell x + Z n_t cannot be "
                              "evaluated on the mesh (a pole or a singular point of the target)")
@@ -210,12 +223,12 @@ def transfer_to_final_mesh(run: Run) -> None:
     res = solve_state(model, x, control.final_tolerance, 4 * control.max_newton, run.scales.shift_unit,
                       run.scales.length, None, glog=run.logs["transfer"], on_iteration=run.newton_progress("transfer"))
     if not res.converged:
-        raise ConvergenceError(f"transfer of the grown state (s = 1) from the {'x'.join(map(str, growth.elements))} "
+        raise ConvergenceError(f"transfer of the grown state (s = 1) from the {run.shell.describe_elements(growth.elements)} "
                                f"path mesh did not converge ({res.reason}): residual {res.residual:.3e}")
     run.model, run.x = model, x
     run.continuation_elements = tuple(run.plan.final.elements)
     run.timings["transfer"] = time.perf_counter() - t0
-    log.info("transfer to the %s mesh: %d Newton iterations, %.1f s", "x".join(map(str, run.plan.final.elements)),
+    log.info("transfer to the %s mesh: %d Newton iterations, %.1f s", run.shell.describe_elements(run.plan.final.elements),
              res.iterations, run.timings["transfer"])
 
 
@@ -278,18 +291,17 @@ def _solve_held(run: Run, model, x, what: str):
 def mount_on_supports(run: Run) -> None:
     """The freely grown shell (s = 1, final law) moved by the best rigid motion of its base onto
     the target, held by its clamps there, and re-solved (the mismatch is the design's error)."""
-    from growshell.fem.postprocess import base_sample
     from growshell.fem.shape_error import shape_error
 
     t0 = time.perf_counter()
     plan, model, x = run.plan, run.model, run.x
-    base = base_sample(model, x, run.reference_fn, run.target_fn)
+    base = run.shell.base(model, x)
     err = shape_error(base["simulated"], base["target"])
     model.mount(err["rotation"], err["translation"])
     run.final = res = _solve_held(run, model, x, "the grown shell, mounted on its supports,")
     run.timings["mount"] = time.perf_counter() - t0
     log.info("mounted on %s (free-grown shape error RMS %.2e): %d Newton iterations, %.1f s",
-             ", ".join(plan.clamped), err["rms"], res.iterations, run.timings["mount"])
+             run.shell.describe_clamped(plan.clamped), err["rms"], res.iterations, run.timings["mount"])
     run.record(1.0, "mounted")
 
 

@@ -19,7 +19,7 @@ def _inside(values, lo, hi):
 
 def evaluate(model, cf, t1, t2, z):
     """Evaluate a CoefficientFunction at parameter points -> (N, dim) array."""
-    box = model.box
+    box = model.region.box
     a = _inside(np.asarray(t1, float).ravel(), box.t1[0], box.t1[-1])
     b = _inside(np.asarray(t2, float).ravel(), box.t2[0], box.t2[-1])
     c = _inside(np.asarray(z, float).ravel(), box.z[0], box.z[-1])
@@ -30,7 +30,7 @@ def evaluate(model, cf, t1, t2, z):
 def base_grid(model) -> tuple[np.ndarray, np.ndarray]:
     """The theta grid ``(T1, T2)`` of the base samples: the elements' vertices refined ``order``
     times per element."""
-    box = model.box
+    box = model.region.box
     p = model.order
     n1, n2, _ = box.elements
     t1 = np.linspace(box.t1[0], box.t1[-1], n1 * p + 1)
@@ -41,7 +41,7 @@ def base_grid(model) -> tuple[np.ndarray, np.ndarray]:
 def base_sample(model, x, reference_fn, target_fn) -> dict:
     """The base surface Z = 0 on the grid of :func:`base_grid`."""
     p = model.order
-    n1, n2, _ = model.box.elements
+    n1, n2, _ = model.region.box.elements
     T1, T2 = base_grid(model)
     model.gfu.vec.data = x
     u = evaluate(model, model.u, T1, T2, np.zeros_like(T1))
@@ -71,7 +71,7 @@ def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: in
     ``thickness_factor``: the stage was solved on a shell ``c`` times thicker (Z = c z)."""
     import ngsolve as ngs
 
-    box = model.box
+    box = model.region.box
     n1, n2, n3 = box.elements
     m = int(subdivision)
     t1 = np.linspace(box.t1[0], box.t1[-1], n1 * m + 1)
@@ -81,17 +81,13 @@ def sample_stage(model, vec, s: float, phase: str, reference_fn, subdivision: in
     model.gfu.vec.data = vec
     u = evaluate(model, model.u, T1, T2, ZZ)
     gu = evaluate(model, ngs.grad(model.u), T1, T2, ZZ).reshape(-1, 3, 3)
-    if not hasattr(model, "_gradX_numeric"):
-        model._gradX_numeric = lambdify_matrix(model.refmap.gradX)
-    if not hasattr(model, "_X_numeric"):
-        model._X_numeric = model.refmap.numeric_position()
     c = float(thickness_factor)
     Zc = c * ZZ.ravel()
-    gX = model._gradX_numeric(T1.ravel(), T2.ravel(), Zc)
+    gX = lambdify_matrix(model.region.refmap.gradX)(T1.ravel(), T2.ravel(), Zc)
     gX[:, :, 2] *= c
-    X = model._X_numeric(T1.ravel(), T2.ravel(), Zc)
+    X = model.region.position()(T1.ravel(), T2.ravel(), Zc)
     with np.errstate(invalid="ignore", divide="ignore"):
-        G = model.growth(T1.ravel(), T2.ravel(), Zc)
+        G = model.region.growth(T1.ravel(), T2.ravel(), Zc)
     # where the growth degenerates (a pole of the target: lambda = 0, or 0/0 in its formula)
     # the stage's growth and stress are undefined: NaN there (blank in ParaView)
     undefined = ~np.all(np.isfinite(G), axis=(1, 2))
@@ -189,7 +185,7 @@ def target_displacement(model, target):
 
     c = model.thickness_factor
     try:  # the target shell x + Z n_t is the shell map of the target base surface
-        cf = matrix_to_cf((reference_map(target).X - model.refmap.X).subs(Z, c * Z))
+        cf = matrix_to_cf((reference_map(target).X - model.region.refmap.X).subs(Z, c * Z))
     except GrowshellError:
         return None
     gf = ngs.GridFunction(model.V)

@@ -19,7 +19,8 @@ from growshell.fem.reference import rename_symbols
 from growshell.fem.shape_error import simulation_verdict
 from growshell.settings import DEFAULT_THICKNESS_ORDER
 
-__all__ = ["GrowthProblem", "Simulation", "SimulationResult", "ShapeError", "JudgedSimulation"]
+__all__ = ["GrowthProblem", "Simulation", "SimulationResult", "MeshSimulation", "FormulaSample", "MeshSample",
+           "ShapeError", "JudgedSimulation"]
 
 @dataclass(frozen=True)
 class GrowthProblem:
@@ -146,7 +147,7 @@ class ShapeError:
 class JudgedSimulation:
     """The verdict of a simulation from its ``summary`` (``simulation.json``): one definition for
     the formula and the mesh simulations (:class:`Simulation`,
-    :class:`~growshell.fem.mesh_simulation.MeshSimulation`)."""
+    :class:`Simulation` of either kind)."""
 
     @property
     def passed(self) -> bool:
@@ -160,23 +161,58 @@ class JudgedSimulation:
 
 
 @dataclass(frozen=True)
+class FormulaSample:
+    """The base samples of a formula case's :class:`Simulation`: ``theta1, theta2 (N,)`` on an
+    ``base_shape = (n1, n2)`` grid in C order (all base mesh nodes included), ``node_mask``
+    True for the mesh vertices (the CSV rows)."""
+
+    theta1: np.ndarray
+    theta2: np.ndarray
+    node_mask: np.ndarray
+    base_shape: tuple
+    kind = "formula"
+
+    def write(self, result, directory) -> None:
+        from growshell.fem.outputs import write_outputs
+
+        write_outputs(result, directory)
+
+
+@dataclass(frozen=True)
+class MeshSample:
+    """The base samples of a mesh case's :class:`Simulation`: its reference mesh's vertices.
+
+    ``design`` the :class:`~growshell.growth.mesh_design.MeshDesign`; ``grown_points``
+    ``((layers + 1) nv, 3)`` every prism vertex grown (the best rigid motion applied);
+    ``faces`` the reference mesh's triangles."""
+
+    design: Any
+    grown_points: np.ndarray
+    faces: np.ndarray
+    kind = "mesh"
+
+    def write(self, result, directory) -> None:
+        from growshell.fem.mesh_outputs import write_mesh_outputs
+
+        write_mesh_outputs(result, directory)
+
+
+@dataclass(frozen=True)
 class Simulation(JudgedSimulation):
-    """What a forward simulation produced.
+    """What a forward simulation produced, for a formula and a mesh case alike.
 
     Attributes
     ----------
     summary : dict
-        Everything written to ``simulation.json``: the verdict (``passed``, ``tolerance``,
-        ``converged``), mesh, dofs, material, steps, Newton iterations, timings, final solve,
-        shape error, energy, path.
-    theta1, theta2 : (N,) arrays
-        Parameters of the base-surface sample points (all base mesh nodes included), an
-        ``base_shape = (n1, n2)`` grid in C order.
+        Everything written to ``simulation.json`` (the same top-level keys for both kinds,
+        ``docs/schema/simulation.schema.json``): the verdict (``passed``, ``tolerance``,
+        ``converged``), warnings, mesh, dofs, material, steps, Newton iterations, timings,
+        final solve, shape error, energy, path.
     base_positions : (N, 3) array
-        The grown base surface (Z = 0) at those points, moved by the best rigid motion
-        onto the target.
+        The grown base surface (Z = 0) at the base samples, moved by the best rigid motion
+        onto the target (none for a held shell).
     target_positions : (N, 3) array
-        The target ``x(theta)`` at the same points.
+        The target at the same samples.
     distance : (N,) array
         ``|base_positions - target_positions|``.
     shape_error : ShapeError
@@ -184,22 +220,21 @@ class Simulation(JudgedSimulation):
         Elastic energy of the final state.
     rotation, translation : arrays
         The best rigid motion applied to the simulated points, ``R x + t``.
-    node_mask : (N,) bool array
-        True for the points that are mesh vertices (the CSV rows).
-    base_shape : (n1, n2)
-        The grid of the base samples.
+    sample : FormulaSample or MeshSample
+        What the base samples are: the kind's own data (``theta1``, ``theta2``, ``node_mask``,
+        ``base_shape`` of a formula case; ``design``, ``grown_points``, ``faces`` of a mesh
+        case), also readable as attributes of the simulation.
     plan : SimulationPlan or None
         What the run did (:func:`growshell.fem.simulation_plan.plan`).
     stages : list
-        Recorded growth stages (dicts with ``s`` and sampled fields), for outputs.
+        Recorded growth stages, for outputs (formula: dicts of sampled fields; mesh:
+        ``(s, grown prism points)``).
     state : (model, vector) or None
         The final solver state, to re-solve it on another mesh
         (:func:`growshell.fem.api.resolve_on_mesh`).
     """
 
     summary: dict
-    theta1: np.ndarray
-    theta2: np.ndarray
     base_positions: np.ndarray
     target_positions: np.ndarray
     distance: np.ndarray
@@ -207,11 +242,26 @@ class Simulation(JudgedSimulation):
     elastic_energy: float
     rotation: np.ndarray
     translation: np.ndarray
-    node_mask: np.ndarray
-    base_shape: tuple
+    sample: Any
     plan: Any = field(default=None, repr=False, compare=False)
     stages: list = field(default_factory=list, repr=False)
     state: Any = field(default=None, repr=False, compare=False)
+
+    def __getattr__(self, name):     # the kind's data: sim.theta1, sim.design, ...
+        if name != "sample" and "sample" in self.__dict__ and name in type(self.sample).__dataclass_fields__:
+            return getattr(self.sample, name)
+        raise AttributeError(f"{type(self).__name__} ({self.kind if 'sample' in self.__dict__ else '?'}) has no "
+                             f"attribute {name!r}")
+
+    @property
+    def kind(self) -> str:
+        """``"formula"`` or ``"mesh"``."""
+        return self.sample.kind
+
+    @property
+    def model(self):
+        """The final model (its state in ``model.gfu``)."""
+        return None if self.state is None else self.state[0]
 
     @property
     def rms_error(self) -> float:
@@ -221,20 +271,42 @@ class Simulation(JudgedSimulation):
     def max_error(self) -> float:
         return self.shape_error.max
 
+    def grown_at(self, faces, barycentric) -> np.ndarray:
+        """A mesh case's grown base surface (best rigid motion applied) at barycentric points of faces."""
+        if self.kind != "mesh":
+            raise AttributeError("grown_at: a formula simulation is sampled by theta (base_positions)")
+        ref, model = self.sample.design.reference, self.model
+        w = np.asarray(barycentric, float)
+        F = ref.faces[np.asarray(faces)]
+        p = np.einsum("ik,ikj->ij", w, ref.vertices[F])
+        n = np.einsum("ik,ikj->ij", w, ref.normals[F])
+        points = p + 1e-9 * self.sample.design.case.thickness * n   # a hair inside the prism
+        u = np.asarray(model.u(model.mesh(points[:, 0], points[:, 1], points[:, 2])), float).reshape(-1, 3)
+        return (p + u) @ self.rotation.T + self.translation
+
     def save(self, directory, *, force: bool = False, protect=()) -> Path:
-        """Write every output (:func:`growshell.fem.outputs.write_outputs`) into ``directory``,
-        atomically (:func:`growshell.io.atomic_output_dir`, command ``"simulate"``): an existing
+        """Write every output into ``directory`` (:func:`growshell.fem.outputs.write_outputs`,
+        :func:`growshell.fem.mesh_outputs.write_mesh_outputs`), atomically
+        (:func:`growshell.io.atomic_output_dir`, command ``"simulate"``): an existing
         non-empty directory is replaced only when it is an earlier ``simulate`` output, or with
         ``force`` (never the cwd, a parent of it, or a directory holding one of the ``protect``
-        paths, e.g. the case file).  Returns ``directory``."""
-        from growshell.fem.outputs import write_outputs
+        paths or the case's own input files).  Returns ``directory``."""
         from growshell.io import atomic_output_dir
 
         directory = Path(directory)
-        with atomic_output_dir(directory, command="simulate", force=force, protect=protect) as tmp:
-            write_outputs(self, tmp)
+        with atomic_output_dir(directory, command="simulate", force=force,
+                               protect=[*self.inputs(), *protect]) as tmp:
+            self.sample.write(self, tmp)
         return directory
 
+    def inputs(self) -> list:
+        """The files the case was read from (never replaced by an output)."""
+        if self.kind != "mesh":
+            return []
+        case = self.sample.design.case
+        return [p for p in (case.source, *case.input_files()) if Path(p).exists()]
 
-#: The earlier name of :class:`Simulation`.
+
+#: The earlier names of :class:`Simulation`.
 SimulationResult = Simulation
+MeshSimulation = Simulation

@@ -15,7 +15,7 @@ import time
 from growshell.fem.problem import ShapeError, Simulation
 from growshell.fem.shape_error import mirror_error, self_contact, shape_error
 
-__all__ = ["postprocess", "final_state_warnings", "shape_error_of", "ramp_text", "FAR"]
+__all__ = ["postprocess", "final_state_warnings", "ramp_text", "FAR", "thickness_factor_record"]
 
 log = logging.getLogger(__name__)
 
@@ -37,16 +37,6 @@ def thickness_factor_record(used: float) -> dict:
 
 def ramp_text(load: str) -> str:
     return "G_s = I + s (G - I)" if load == "linear" else "U_s = I + s (U - I), U = sqrt(G^T G)"
-
-
-def shape_error_of(model, x, reference_fn, target_fn) -> dict:
-    """RMS / max shape error of the state ``x`` of ``model`` (relative to the target's
-    bounding-box diagonal, after the best rigid motion)."""
-    from growshell.fem.postprocess import base_sample
-
-    base = base_sample(model, x, reference_fn, target_fn)
-    err = shape_error(base["simulated"], base["target"], align=model.held is None)
-    return {"rms": float(err["rms"]), "max": float(err["max"])}
 
 
 def final_state_warnings(distortion: float, target_distortion: float, contact: dict, rms: float,
@@ -139,7 +129,7 @@ def _steps(run) -> dict:
 
 def _history(run) -> dict | None:
     """The growth history of a designed path and its record per converged step."""
-    history = run.problem.history
+    history = run.shell.history
     if history is None or run.plan.path != "designed":
         return None
     steps = run.history_steps
@@ -191,75 +181,101 @@ def _shape(err, err_nodes, mirror, tolerance) -> ShapeError:
                       mirror_rms=mirror["rms"], mirror_max=mirror["max"], tolerance=tolerance)
 
 
-def postprocess(run) -> Simulation:
-    """Sample and measure the final state of ``run`` and assemble the :class:`Simulation`."""
-    import ngsolve as ngs
+def _measure(run) -> dict:
+    """The final state's base samples, shape errors (proper and mirrored), energy measures,
+    distortions, self-contact and warnings (no summary yet)."""
+    from growshell.fem.postprocess import distortion, final_measures
 
-    from growshell.fem.postprocess import base_sample, distortion, final_measures, sample_stage, target_distortion
-
-    t0 = time.perf_counter()
-    model, xf = run.model, run.x
-    x_final = xf.CreateVector(copy=True)
-    base = base_sample(model, xf, run.reference_fn, run.target_fn)
+    shell, model, xf = run.shell, run.model, run.x
+    base = shell.base(model, xf)
     measures = final_measures(model, xf)  # (leaves xf in model.gfu)
     measures["distortion"] = distortion(model)
-    measures["target_distortion"] = target_distortion(model, run.problem.target)
-    contact = self_contact(base["simulated"], base["target"], base["shape"])
+    measures["target_distortion"] = shell.target_distortion(model)
+    model.gfu.vec.data = xf
+    contact = shell.contact(base)
     align = not run.plan.clamped
     err = shape_error(base["simulated"], base["target"], align=align)
     mirror = mirror_error(base["simulated"], base["target"])
     warnings = final_state_warnings(measures["distortion"], measures["target_distortion"], contact, err["rms"],
                                     mirror["rms"], run.plan.load, loaded=run.plan.loads.any)
     for text in warnings:
-        log.warning("%s: %s", run.problem.name, text)
+        log.warning("%s: %s", run.name, text)
     nodes = base["node_mask"]
     shape = _shape(err, shape_error(base["simulated"][nodes], base["target"][nodes], align=align), mirror,
                    run.settings.shape_tolerance)
-    sampled = [sample_stage(st.model, st.vec, st.s, st.phase, run.reference_fn, thickness_factor=st.thickness_factor,
-                            lam=st.lam) for st in run.stages]
+    return {"base": base, "measures": measures, "contact": contact, "align": align, "err": err, "shape": shape,
+            "warnings": warnings}
+
+
+def _mesh_record(run) -> dict:
+    """``simulation.json``'s ``mesh``: the final model's order and dofs, and the kind's mesh."""
+    model = run.model
+    return {"kind": run.shell.kind, "order": run.plan.final.order, "dofs": int(model.fes.ndof),
+            "free_coupling_dofs": int(model.freedofs.NumSet()), "pressure_order": model.pressure_order,
+            "integration_points": int(model.ip.shape[0]), **run.shell.mesh_record(run)}
+
+
+def _supports(run) -> dict:
+    info = dict(run.model.support_info)
+    words = getattr(run.shell, "held_words", None)
+    if run.plan.clamped and words:
+        info["described"] = list(words)
+    return info
+
+
+def postprocess(run) -> Simulation:
+    """Sample and measure the final state of ``run`` and assemble the :class:`Simulation`
+    (formula and mesh cases alike; the shell says what its samples are)."""
+    import ngsolve as ngs
+
+    from growshell import __version__
+
+    t0 = time.perf_counter()
+    model = run.model
+    x_final = run.x.CreateVector(copy=True)
+    m = _measure(run)
+    base, err, shape, nodes = m["base"], m["err"], m["shape"], m["base"]["node_mask"]
+    run.final_motion = (err["rotation"], err["translation"])
+    sampled = [run.shell.stage_sample(st) for st in run.stages]
     model.gfu.vec.data = x_final
     run.timings["postprocess"] = time.perf_counter() - t0
     converged = bool(run.final.converged)
     shape_dict = {k: v for k, v in vars(shape).items() if k != "tolerance"}
     history = _history(run)
     summary = {
-        "name": run.problem.name,
+        "name": run.name,
+        "kind": run.shell.kind,
+        "growshell_version": __version__,
+        "source": None if run.shell.source is None else str(run.shell.source),
         "passed": bool(converged and shape.passed),
         "tolerance": shape.tolerance,
         "converged": converged,
         "verdict": "passed when the final solve converged and shape_error.rms <= tolerance",
         "path_used": run.plan.path if run.plan.path == "resolve" else run.settings.path,
         "path": _path_description(run),
-        "mesh": {"elements": list(run.plan.final.elements), "order": run.plan.final.order,
-                 "periodic_theta1": bool(run.plan.periodic), "dofs": int(model.fes.ndof),
-                 "free_coupling_dofs": int(model.freedofs.NumSet()), "pressure_order": model.pressure_order,
-                 "integration_points": int(model.ip.shape[0]),
-                 "path_elements": list(run.continuation_elements or run.plan.growth.elements),
-                 "path_order": run.plan.growth.order, "growth_path_elements": list(run.plan.growth.elements),
-                 "path_dofs": int(run.start_model.fes.ndof)},
+        "mesh": _mesh_record(run),
         "material": _material(run),
-        "growth": {"kind": run.growth.kind, "load": run.plan.load, "thickness_order": run.problem.thickness_order,
+        "growth": {"kind": run.shell.growth_kind, "load": run.plan.load, "thickness_order": run.shell.thickness_order,
                    "ramp": "the design of each x_s of the growth history" if history else ramp_text(run.plan.load)},
-        "thickness": run.problem.thickness,
-        "supports": model.support_info,
+        "thickness": run.shell.thickness,
+        "supports": _supports(run),
         "loads": _loads(run),
         **_steps(run),
         "growth_history": history,
         "final": _final(run),
         "shape_error": {**shape_dict, "points": int(len(base["simulated"])), "nodes": int(nodes.sum()),
                         "alignment": "best rigid motion (Kabsch) of the simulated base surface onto the target"
-                        if align else "none: the shell is held by its supports in the target's placement"},
-        "energy": measures,
-        "self_contact": {**contact, "criterion": "grown distance below the local sample spacing, "
-                                                 "target distance above 4 target spacings"},
-        "warnings": warnings,
+                        if m["align"] else "none: the shell is held by its supports in the target's placement"},
+        "energy": m["measures"],
+        "self_contact": {**m["contact"], "criterion": "grown distance below the local sample spacing, "
+                                                      "target distance above 4 target spacings"},
+        "warnings": m["warnings"],
         "wall_time": run.timings,
         "settings": run.settings.as_dict(),
         "settings_given": sorted(run.settings.given),
         "ngsolve": ngs.__version__,
     }
-    return Simulation(summary=summary, theta1=base["theta1"], theta2=base["theta2"], base_positions=err["aligned"],
-                      target_positions=base["target"], distance=err["distance"], shape_error=shape,
-                      elastic_energy=measures["elastic_energy"], rotation=err["rotation"],
-                      translation=err["translation"], node_mask=nodes, base_shape=tuple(base["shape"]),
+    return Simulation(summary=summary, base_positions=err["aligned"], target_positions=base["target"],
+                      distance=err["distance"], shape_error=shape, elastic_energy=m["measures"]["elastic_energy"],
+                      rotation=err["rotation"], translation=err["translation"], sample=run.shell.sample(base, run),
                       plan=run.plan, stages=sampled, state=(model, model.gfu.vec))

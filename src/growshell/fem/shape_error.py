@@ -6,7 +6,8 @@ import numpy as np
 
 from growshell.geometry.rigid_motion import kabsch
 
-__all__ = ["kabsch", "shape_error", "mirror_error", "bounding_box_diagonal", "self_contact", "simulation_verdict"]
+__all__ = ["kabsch", "shape_error", "mirror_error", "bounding_box_diagonal", "self_contact", "mesh_self_contact",
+           "simulation_verdict"]
 
 
 def bounding_box_diagonal(points) -> float:
@@ -83,14 +84,37 @@ def self_contact(simulated, target, shape, far: float = 4.0) -> dict:
     (smallest grown distance among them, or None) and ``target_distance`` (largest target
     distance among them, or None).
     """
-    from scipy.spatial import cKDTree
-
     P = np.asarray(simulated, float).reshape(-1, 3)
     Q = np.asarray(target, float).reshape(-1, 3)
     if P.shape != Q.shape or P.shape[0] != int(np.prod(shape)):
         raise ValueError(f"samples {P.shape}, {Q.shape} do not match the grid {tuple(shape)}")
-    hp = _local_spacing(P, shape)
-    hq = _local_spacing(Q, shape)
+    return _contact(P, Q, _local_spacing(P, shape), _local_spacing(Q, shape), far)
+
+
+def _edge_spacing(points, faces) -> np.ndarray:
+    """Per vertex of a triangle mesh: the longest of its edges."""
+    F = np.asarray(faces, dtype=np.int64)
+    edges = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    length = np.linalg.norm(points[edges[:, 0]] - points[edges[:, 1]], axis=1)
+    h = np.zeros(len(points))
+    np.maximum.at(h, edges[:, 0], length)
+    np.maximum.at(h, edges[:, 1], length)
+    return h
+
+
+def mesh_self_contact(simulated, target, faces, far: float = 4.0) -> dict:
+    """:func:`self_contact` of the vertices of a triangle mesh: the local spacing of a vertex is
+    its longest edge, grown and in the target."""
+    P = np.asarray(simulated, float).reshape(-1, 3)
+    Q = np.asarray(target, float).reshape(-1, 3)
+    if P.shape != Q.shape:
+        raise ValueError(f"vertices {P.shape} and {Q.shape} differ")
+    return _contact(P, Q, _edge_spacing(P, faces), _edge_spacing(Q, faces), far)
+
+
+def _contact(P, Q, hp, hq, far: float) -> dict:
+    from scipy.spatial import cKDTree
+
     pairs = cKDTree(P).query_pairs(r=float(hp.max()), output_type="ndarray")
     if len(pairs):
         i, j = pairs[:, 0], pairs[:, 1]

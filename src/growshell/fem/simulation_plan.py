@@ -10,15 +10,11 @@ entry in that table and one phase function.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
-import numpy as np
-
 from growshell.errors import GrowshellError
-from growshell.fem.mesh import auto_elements
-from growshell.geometry.surface import ParametricSurface, closed_directions
-from growshell.loads import Loads, check_formula_supports
+from growshell.geometry.surface import is_closed_in_theta1  # noqa: F401  (its earlier home)
+from growshell.loads import Loads
 from growshell.settings import HISTORY_PATHS, SimulationSettings
 
 __all__ = ["StepControl", "Discretisation", "SimulationPlan", "PHASE_SEQUENCES", "NEARLY_INCOMPRESSIBLE",
@@ -81,9 +77,10 @@ class StepControl:
 @dataclass(frozen=True)
 class Discretisation:
     """One finite element model: mesh, displacement order, formulation and Poisson ratio
-    (``None``: exactly incompressible)."""
+    (``None``: exactly incompressible).  ``elements``: the parameter box's ``(n1, n2, n3)``
+    hexahedra (formula case) or the triangle mesh's ``(faces, layers)`` (mesh case)."""
 
-    elements: tuple[int, int, int]
+    elements: tuple[int, ...]
     order: int
     formulation: str
     poisson_ratio: float | None
@@ -153,34 +150,19 @@ def mounted_later(path: str, load_after_growth: bool) -> bool:
     return path == "compressible-start" or (load_after_growth and path not in ("from-target", "resolve"))
 
 
-def is_closed_in_theta1(reference, domain, samples: int = 41) -> bool:
-    """Whether the reference surface closes up in theta1 (position and tangents equal at
-    theta1 = a1 and b1, :func:`growshell.geometry.surface.closed_directions`)."""
-    (a1, b1), (a2, b2) = domain
-    T1, T2 = np.meshgrid(np.linspace(a1, b1, samples), np.linspace(a2, b2, samples), indexing="ij")
-    return closed_directions(ParametricSurface(tuple(reference)).evaluate(T1, T2))[0]
-
-
-def _path_elements(settings: SimulationSettings, elements) -> tuple[int, int, int]:
-    if settings.path_elements:
-        return tuple(settings.path_elements)
-    if settings.path == "compressible-start" and settings.path_coarsening < 1.0:
-        # coarsen a direction only where the coarse mesh keeps at least 4 elements
-        return tuple(max(4, int(math.ceil(settings.path_coarsening * n))) if k < 2 and n >= 8 else n
-                     for k, n in enumerate(elements))
-    return tuple(elements)
-
-
 def plan(problem, settings: SimulationSettings, restart: Discretisation | None = None) -> SimulationPlan:
-    """The plan of :func:`growshell.fem.simulate_growth` for ``problem`` and ``settings``.
+    """The plan of a simulation of ``problem`` (a :class:`~growshell.fem.problem.GrowthProblem`,
+    a mesh design, or their :mod:`~growshell.fem.shells` shell) with ``settings``.
 
     ``restart``: the discretisation of an earlier grown state to re-solve on the final
     discretisation of ``settings`` (path ``"resolve"``).
     """
-    periodic = is_closed_in_theta1(problem.reference, problem.domain)
+    from growshell.fem.shells import shell_of
+
+    shell = shell_of(problem)
+    periodic = shell.periodic
     order = settings.order
-    elements = settings.elements or auto_elements(problem.target, problem.domain, order, periodic,
-                                                  problem.thickness)
+    elements = shell.final_elements(settings)
     nearly = settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE
     nu = None if settings.incompressible else settings.poisson_ratio
     natural = "mixed" if nearly else "displacement"
@@ -198,10 +180,10 @@ def plan(problem, settings: SimulationSettings, restart: Discretisation | None =
         growth = Discretisation(tuple(elements), settings.path_order or order, "displacement",
                                 settings.initial_poisson_ratio)
     elif settings.path == "direct":
-        path, growth = "direct", Discretisation(_path_elements(settings, elements), path_order, final_form, nu)
+        path, growth = "direct", Discretisation(shell.path_elements(settings, elements), path_order, final_form, nu)
     else:
         path = "compressible-start"
-        growth = Discretisation(_path_elements(settings, elements), path_order, "displacement",
+        growth = Discretisation(shell.path_elements(settings, elements), path_order, "displacement",
                                 settings.initial_poisson_ratio)
     same = restart is None and (growth.elements, growth.order, growth.formulation) == (
         final.elements, final.order, final.formulation)
@@ -211,7 +193,7 @@ def plan(problem, settings: SimulationSettings, restart: Discretisation | None =
         skip.add("thickness")
     end_tolerance = settings.tolerance if same else min(settings.step_tolerance, 1e-6)
     control = StepControl.from_settings(settings, end_tolerance)
-    clamped = check_formula_supports(settings.supports, settings.loads, problem.domain, periodic)
+    clamped = shell.clamped(settings, path)
     if clamped and path == "designed":
         raise GrowshellError(f"simulation.supports: a held shell grows along the ramp of the growth (its supports "
                              f"move straight from the reference to the target): path = {settings.path!r} is not "

@@ -25,7 +25,7 @@ class ThickenedShellMixin:
         c = float(c)
         if c == self.thickness_factor:
             return
-        gX, G = self._thick_fields(c)
+        gX, G = self.region.thick_fields(self, c)
         det_x = np.linalg.det(gX)
         MG = self.path_growth(G) @ gX
         if np.min(det_x) <= 0 or not np.all(np.isfinite(G)) or min(np.min(np.linalg.det(G)), np.min(np.linalg.det(MG))) <= 0:
@@ -40,34 +40,11 @@ class ThickenedShellMixin:
         if s is not None:
             self.set_growth(s)
 
-    def _thick_fields(self, c: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(gradX, G)`` at the integration points of the shell ``c`` times thicker."""
-        from growshell.fem.coefficients import lambdify_matrix
-
-        if not hasattr(self, "_gradX_numeric"):
-            self._gradX_numeric = lambdify_matrix(self.refmap.gradX)
-        t1, t2, z = self.ip[:, 0], self.ip[:, 1], c * self.ip[:, 2]
-        gX = self._gradX_numeric(t1, t2, z)
-        gX[:, :, 2] *= c
-        return gX, (self.growth if c == 1.0 else self.growth.thickened)(t1, t2, z)
-
     def rescale_state(self, c_new: float) -> None:
         """Change the thickness factor and map the state so that the base surface stays and
-        the thickness fibres stretch with it: ``phi_new = phi_0 + (c_new / c) (phi - phi_0)``,
-        ``phi_0`` the base position; the displacement is L2-projected (integration points)."""
-        from growshell.fem.postprocess import evaluate
-
-        c_old = self.thickness_factor
-        if not hasattr(self, "_X_numeric"):
-            self._X_numeric = self.refmap.numeric_position()
-        t1, t2, z = self.ip[:, 0], self.ip[:, 1], self.ip[:, 2]
-        uz = evaluate(self, self.u, t1, t2, z)
-        u0 = evaluate(self, self.u, t1, t2, np.zeros_like(z))
-        X0 = self._X_numeric(t1, t2, np.zeros_like(z))
-        phi_z = self._X_numeric(t1, t2, c_old * z) + uz
-        phi_0 = X0 + u0
-        phi_new = phi_0 + (c_new / c_old) * (phi_z - phi_0)
-        u_new = phi_new - self._X_numeric(t1, t2, c_new * z)
+        the thickness fibres stretch with it (the region's :meth:`rescale_state`); the
+        displacement is L2-projected from the integration points."""
+        u_new = self.region.rescale_state(self, c_new)
         self.set_thickness_factor(c_new)
         self._set_displacement_at_ips(u_new)
 
