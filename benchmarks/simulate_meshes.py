@@ -71,10 +71,10 @@ def one(name: str, n: int | None, order: int, layers: int, path: str) -> dict:
         between = smooth_error(name, n, sim) if n is not None else None
     s = sim.summary
     return {"case": name, "n": n, "faces": s["mesh"]["faces"], "layers": layers, "order": order,
-            "dofs": s["mesh"]["dofs"], "steps": s["load_steps"], "newton_growth": s["newton_iterations"]["growth"],
+            "dofs": s["mesh"]["dofs"], "steps": s["steps"]["accepted"], "newton_growth": s["newton_iterations"]["path"],
             "newton_final": s["newton_iterations"]["final"], "rms": s["shape_error"]["rms"],
             "max": s["shape_error"]["max"], "rms_centroids_vs_formula": between, "design_s": t1 - t0, "simulate_s": t2 - t1,
-            "path_s": s["timings_s"].get("path"), "final_s": s["timings_s"].get("final"),
+            "path_s": s["wall_time"].get("path"), "final_s": s["wall_time"].get("final"),
             "peak_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, "passed": s["passed"]}
 
 

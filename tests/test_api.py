@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+import importlib.metadata
+import inspect
 import subprocess
 import sys
 
@@ -19,9 +22,40 @@ def test_dir_lists_the_public_names():
     assert not [name for name in dir(gs) if name.startswith("_") and name != "__version__"]
 
 
-@pytest.mark.parametrize("name", sorted(set(gs.__all__) - {"__version__"}))
-def test_every_public_name_resolves(name):
-    assert getattr(gs, name) is not None
+#: The public names by kind: the case, design and simulation types, the functions over them and
+#: the one error family (README "Python API").
+PUBLIC_CLASSES = {"Case", "Design", "GrowthDesign", "GrowthHistory", "Loads", "MeshCase", "MeshDesign",
+                  "ParametricSurface", "Simulation", "SimulationSettings", "Supports", "TriangleMesh"}
+PUBLIC_FUNCTIONS = {"bundled_examples", "compensate", "design", "example_names", "history_of", "load_case",
+                    "load_example", "parse_case", "read_design", "save_design", "simulate"}
+
+
+def test_the_public_names_are_the_classes_the_functions_and_the_error():
+    assert set(gs.__all__) == PUBLIC_CLASSES | PUBLIC_FUNCTIONS | {"GrowshellError", "__version__"}
+    assert gs.__version__ == importlib.metadata.version("growshell")
+    assert issubclass(gs.GrowshellError, ValueError) and gs.GrowshellError.__module__ == "growshell.errors"
+    assert gs.GrowthDesign is gs.Design  # the formula design under both names
+
+
+@pytest.mark.parametrize("name", sorted(PUBLIC_CLASSES))
+def test_every_public_class_is_a_documented_dataclass(name):
+    cls = getattr(gs, name)
+    assert inspect.isclass(cls) and dataclasses.is_dataclass(cls) and inspect.getdoc(cls)
+    assert cls.__module__.startswith("growshell.")
+
+
+@pytest.mark.parametrize("name", sorted(PUBLIC_FUNCTIONS))
+def test_every_public_function_is_a_documented_growshell_function(name):
+    function = getattr(gs, name)
+    assert inspect.isfunction(function) and inspect.getdoc(function)
+    assert function.__module__.startswith("growshell.") and function.__name__ == name
+
+
+def test_resolving_every_public_name_loads_neither_ngsolve_nor_matplotlib():
+    code = ("import growshell, sys; [getattr(growshell, name) for name in growshell.__all__]; "
+            "print(sorted(m for m in ('matplotlib', 'ngsolve') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
 
 
 def test_import_growshell_is_light():
@@ -109,3 +143,22 @@ def test_unknown_simulation_setting_names_its_key(monkeypatch):
     design = gs.design(gs.load_example("sweet-melon"), grid=(9, 5))
     with pytest.raises(GrowshellError, match=r"simulation\.colour"):
         gs.simulate(design, colour=3)
+
+
+def test_both_kinds_of_design_follow_one_protocol(tmp_path):
+    """A formula and a mesh design: the same GrowthDesign protocol (kind, case, checks, passed,
+    verdict, warnings, save, read), saved and read back by the same calls."""
+    import growshell as gs
+    from growshell.growth.validity import GrowthDesign
+    from growshell.references import WIDER_CYLINDER_CASE
+
+    formula = gs.design(gs.parse_case(WIDER_CYLINDER_CASE), grid=(11, 11))
+    gs.load_example("plate-saddle", tmp_path / "case")
+    mesh = gs.design(tmp_path / "case" / "plate-saddle.toml")
+    for design, kind in ((formula, "formula"), (mesh, "mesh")):
+        assert isinstance(design, GrowthDesign) and design.kind == kind
+        assert design.passed and design.verdict.startswith("PASSED") and design.warnings == []
+        out = design.save(tmp_path / kind, figures=False)
+        back = type(design).read(out)
+        assert back.kind == kind and back.case.name == design.case.name and back.passed
+        assert gs.read_design(out).kind == kind

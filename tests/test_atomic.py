@@ -306,11 +306,11 @@ def test_python_save_says_force_true(tmp_path):
     case.write_text(WIDER_CYLINDER_CASE)
     design = api.design(api.load_case(case), grid=(9, 9))
     with pytest.raises(OutputExistsError, match="holds notes.txt") as info:
-        design.save(out, figures=False, force=True)
+        api.save_design(design, out, figures=False, force=True)
     assert "--force or force=True" in str(info.value)
     with atomic_output_dir(tmp_path / "sim", command="simulate") as tmp:
         (tmp / "a.txt").write_text("a")
     with pytest.raises(OutputExistsError, match="pass force=True to replace it"):
-        design.save(tmp_path / "sim", figures=False)
-    design.save(tmp_path / "sim", figures=False, force=True)
+        api.save_design(design, tmp_path / "sim", figures=False)
+    api.save_design(design, tmp_path / "sim", figures=False, force=True)
     assert (tmp_path / "sim" / "summary.json").is_file()

@@ -4,29 +4,24 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from importlib import resources
 
 import pytest
 import sympy
 
+from growshell.api import bundled_examples, example_names, load_example
 from growshell.case import (Case, ChangeOfVariables, Domain, SimulationSettings, load_case,
                             parse_case)
 from growshell.errors import CaseFileError, ExpressionError
 from growshell.expressions import THETA1, THETA2
+from growshell.mesh_case import MeshCase
+from growshell.mesh_examples import MESH_EXAMPLES, mesh_example_files
+
+from case_texts import MELON
 
 pi = sympy.pi
 
-GOOD = """\
-name = "sweet-melon"
-[domain]
-theta1 = [0.0, "pi"]
-theta2 = [0.0, 4.0]
-[reference]
-position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
-[target]
-position = ["4*cos(2*theta1)*cos(9*pi/40*(theta2-2))", "4*sin(2*theta1)*cos(9*pi/40*(theta2-2))", "-4*cos(pi/40*(9*theta2+2))"]
-[shell]
-thickness = 0.02
-"""
+GOOD = MELON
 
 OPTIONAL = """\
 [change_of_variables]
@@ -129,12 +124,39 @@ def test_load_case_names_the_file_as_given(tmp_path, monkeypatch):
         load_case("bad.toml")
 
 
-def test_bundled_examples_load():
-    from importlib import resources
-    files = [f for f in resources.files("growshell.examples").iterdir() if f.name.endswith(".toml")]
-    for f in files:
-        with resources.as_file(f) as path:
-            assert load_case(path).name
+def test_the_bundled_examples_are_the_formula_files_and_the_mesh_examples():
+    files = sorted(f.name.removesuffix(".toml") for f in resources.files("growshell.examples").iterdir()
+                   if f.name.endswith(".toml"))
+    assert files and files == list(bundled_examples())
+    assert MESH_EXAMPLES and not set(MESH_EXAMPLES) & set(bundled_examples())
+    assert example_names() == sorted([*bundled_examples(), *MESH_EXAMPLES])
+    assert {"sweet-melon", "apple", "plate-saddle", "sweet-melon-mesh"} <= set(example_names())
+
+
+def test_the_shared_melon_text_is_the_bundled_sweet_melon():
+    """``case_texts.MELON`` (GOOD here) is the bundled case less its comments and growth history."""
+    bundled, minimal = load_example("sweet-melon"), parse_case(GOOD)
+    assert (minimal.name, minimal.domain, minimal.reference, minimal.target, minimal.thickness) == (
+        bundled.name, bundled.domain, bundled.reference, bundled.target, bundled.thickness)
+    assert bundled.growth_path is not None and minimal.growth_path is None
+
+
+@pytest.mark.parametrize("name", example_names())
+def test_every_bundled_example_loads_with_its_name(name, tmp_path):
+    """Formula examples from their file in the package, mesh examples from the files written
+    for them (case file and meshes)."""
+    if name in MESH_EXAMPLES:
+        case = load_example(name, tmp_path)
+        assert isinstance(case, MeshCase) and case.name == name
+        assert {p.name for p in tmp_path.iterdir()} >= set(mesh_example_files(name)) >= {f"{name}.toml"}
+        reference, target = case.meshes()
+        assert reference.n_faces == target.n_faces > 0
+        return
+    with resources.as_file(resources.files("growshell.examples") / f"{name}.toml") as path:
+        assert path.is_file()
+        case = load_case(path)
+    assert isinstance(case, Case) and case.name == name and case.source == str(path)
+    assert case.thickness > 0 and len(case.target) == 3
 
 
 # --- unreadable files -------------------------------------------------------------------

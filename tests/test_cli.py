@@ -13,18 +13,9 @@ import pytest
 from growshell.cli.main import main
 from growshell.cli.examples import bundled_examples
 
-GOOD = """\
-name = "melon"
-[domain]
-theta1 = [0.0, "pi"]
-theta2 = [0.0, 4.0]
-[reference]
-position = ["4*cos(theta1)", "4*sin(theta1)", "theta2"]
-[target]
-position = ["4*cos(2*theta1)*cos(9*pi/40*(theta2-2))", "4*sin(2*theta1)*cos(9*pi/40*(theta2-2))", "-4*cos(pi/40*(9*theta2+2))"]
-[shell]
-thickness = 0.02
-"""
+from case_texts import MELON
+
+GOOD = MELON.replace('name = "sweet-melon"', 'name = "melon"')
 
 G_COLUMNS = ["theta1", "theta2"] + [f"G{k}_{a}{b}" for k in (0, 1) for a in "xyz" for b in "xyz"]
 
@@ -281,7 +272,7 @@ def test_python_warnings_do_not_reach_stderr(melon_case, capsys, monkeypatch):
 
 def test_ctrl_c_exits_130_and_leaves_no_output(melon_case, capsys, monkeypatch):
     """Interrupted while the outputs are being written: nothing is left behind."""
-    import growshell.io.design_output as design_output
+    import growshell.growth.design_files as design_output
 
     def write_then_interrupt(design, directory, figures=True):
         (Path(directory) / "growth.csv").write_text("theta1\n")

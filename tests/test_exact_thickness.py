@@ -12,7 +12,7 @@ import sympy
 import growshell as gs
 from growshell.cli.main import main
 from growshell.expressions import Z
-from growshell.io.design_output import GROWTH_Z_COLUMNS
+from growshell.growth.design_files import GROWTH_Z_COLUMNS
 
 
 def _case(name, thickness=None, extra='thickness_order = "exact"'):

@@ -88,7 +88,7 @@ def assert_3d_panels_readable(fig, expected_panels):
 
 
 def test_growth_stretches_figure_labels_axes_and_colour_bars():
-    from growshell.io.mesh_design_output import stretch_figure
+    from growshell.plot.figures import stretch_figure
 
     fig = stretch_figure(mesh_design())
     assert_3d_panels_readable(fig, 2)
@@ -98,7 +98,7 @@ def test_growth_stretches_figure_labels_axes_and_colour_bars():
 
 
 def test_shape_error_figure_labels_axes_and_keeps_the_colour_bar_off_the_z_ticks():
-    from growshell.fem.mesh_outputs import shape_error_figure
+    from growshell.plot.simulation import shape_error_figure
 
     fig = shape_error_figure(mesh_simulation())
     assert_3d_panels_readable(fig, 1)
@@ -106,9 +106,8 @@ def test_shape_error_figure_labels_axes_and_keeps_the_colour_bar_off_the_z_ticks
 
 
 def test_mesh_figures_are_written_at_the_figures_resolution(tmp_path):
-    from growshell.fem.mesh_outputs import shape_error_figure
-    from growshell.io.mesh_design_output import stretch_figure
-    from growshell.plot.figures import DPI, save_figure
+    from growshell.plot.figures import DPI, save_figure, stretch_figure
+    from growshell.plot.simulation import shape_error_figure
 
     save_figure(stretch_figure(mesh_design()), tmp_path / "growth_stretches.png")
     save_figure(shape_error_figure(mesh_simulation()), tmp_path / "shape_error.png")
@@ -170,7 +169,7 @@ def test_check_residuals_png_is_sharp(tmp_path):
 def test_final_shape_draws_the_target_as_a_wireframe_over_a_close_fit():
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
-    from growshell.fem.outputs import TARGET_WIRE_COLOUR, final_shape_figure
+    from growshell.plot.simulation import TARGET_WIRE_COLOUR, final_shape_figure
 
     result = grid_simulation()
     fig = final_shape_figure(result, title="saddle")
@@ -190,8 +189,23 @@ def test_final_shape_draws_the_target_as_a_wireframe_over_a_close_fit():
     assert "target (black wireframe)" in ax.get_title()
 
 
-def test_final_shape_png(tmp_path):
-    from growshell.fem.outputs import plot_final_shape
+def test_final_shape_png_is_the_grown_surface_coloured_by_its_distance(tmp_path, saved_figures):
+    from growshell.plot.simulation import plot_final_shape
 
-    out = plot_final_shape(tmp_path / "final_shape.png", grid_simulation())
-    assert png_size(out)[0] > 600
+    result = grid_simulation()
+    out = plot_final_shape(tmp_path / "final_shape.png", result, title="saddle")
+    fig = saved_figures["final_shape.png"]
+    assert png_size(out) == tuple(round(inches * fig.dpi) for inches in fig.get_size_inches())
+    (ax,) = [a for a in fig.axes if a.name == "3d"]
+    assert ax.get_title().startswith("saddle\ngrown (colour) vs target (black wireframe): RMS ")
+    (bar,) = [a for a in fig.axes if a.name != "3d"]
+    # the colour scale: 0 to the largest distance, in units of the bounding-box diagonal
+    assert bar.get_ylabel() == "distance to target / bbox diagonal"
+    assert bar.get_ylim() == pytest.approx((0.0, result.distance.max() / result.shape_error.bbox_diagonal))
+    # one facet per grid cell of the grown surface; equal scales on a box around grown and target
+    n1, n2 = result.base_shape
+    assert len(ax.collections[0].get_facecolor()) == (n1 - 1) * (n2 - 1)
+    box = np.vstack([result.base_positions, result.target_positions])
+    centre, half = 0.5 * (box.min(axis=0) + box.max(axis=0)), 0.5 * np.max(box.max(axis=0) - box.min(axis=0))
+    for limits, c in zip((ax.get_xlim(), ax.get_ylim(), ax.get_zlim()), centre):
+        assert limits == pytest.approx((c - half, c + half))

@@ -182,3 +182,12 @@ def test_fundamental_forms_are_invariant_under_rigid_motions(angles, shift):
                     s1.first_fundamental_form + s1.second_fundamental_form):
         assert np.allclose(a, b, atol=1e-11)
     assert np.allclose(s0.principal_curvatures, s1.principal_curvatures, atol=1e-11)
+
+
+def test_a_cylinder_closes_in_theta1_only_over_a_full_turn():
+    from growshell.geometry.surface import is_closed_in_theta1
+
+    cylinder = (4 * sympy.cos(t1), 4 * sympy.sin(t1), t2)
+    assert is_closed_in_theta1(cylinder, ((0, 2 * np.pi), (0, 4)))
+    assert not is_closed_in_theta1(cylinder, ((0, np.pi), (0, 4)))
+    assert not is_closed_in_theta1((t1, t2, t1 * t2), ((0, 1), (0, 1)))

@@ -58,7 +58,7 @@ def test_growth_path_formulas_take_s_and_nothing_else():
 
 
 def test_the_case_file_written_from_the_fields_keeps_the_growth_path():
-    from growshell.io.design_output import case_toml
+    from growshell.growth.design_files import case_toml
 
     case = replace(apple_case(), text="")
     assert parse_case(case_toml(case), case.source) == case

@@ -22,6 +22,7 @@ from growshell.io import (
     write_structured_surface_vtu,
     write_surfaces_vtu,
 )
+from growshell.api import save_design
 
 EXPECTED_HEADER = (
     "theta1,theta2,"
@@ -192,7 +193,7 @@ def saved_design(tmp_path_factory):
     from growshell.growth.design import design as make_design
 
     result = make_design(parse_case(_example("morning-glory"), source="morning-glory.toml"), grid=(9, 7))
-    return result, result.save(tmp_path_factory.mktemp("d") / "morning-glory", figures=False)
+    return result, save_design(result, tmp_path_factory.mktemp("d") / "morning-glory", figures=False)
 
 
 def test_design_read_gives_back_the_saved_design(saved_design):
@@ -243,7 +244,7 @@ def test_design_save_refuses_a_foreign_directory(saved_design, tmp_path):
     foreign.mkdir()
     (foreign / "thesis.tex").write_text("keep me")
     with pytest.raises(OutputExistsError):
-        saved_design[0].save(foreign, figures=False)
+        save_design(saved_design[0], foreign, figures=False)
     assert (foreign / "thesis.tex").read_text() == "keep me" and len(list(foreign.iterdir())) == 1
 
 
@@ -268,7 +269,7 @@ def test_design_read_errors_are_one_line_naming_the_file(saved_design, tmp_path,
 
 def test_case_toml_writes_a_changed_case_from_its_fields():
     from growshell.case import parse_case
-    from growshell.io.design_output import case_toml
+    from growshell.growth.design_files import case_toml
 
     case = parse_case(_example("apple"), "apple.toml")
     assert case_toml(case) == case.text
@@ -283,12 +284,12 @@ def test_design_save_replaces_its_own_output_and_keeps_the_case_file(saved_desig
     from growshell.growth.result import Design
 
     result, directory = saved_design
-    again = result.save(tmp_path / "again", figures=False)
-    assert result.save(again, figures=False) == again  # an earlier design output: replaced
+    again = save_design(result, tmp_path / "again", figures=False)
+    assert save_design(result, again, figures=False) == again  # an earlier design output: replaced
     home = tmp_path / "home"
     home.mkdir()
     shutil.copy(again / "case.toml", home / "mine.toml")
     mine = Design.read(again, case=load_case(home / "mine.toml"))
     with pytest.raises(OutputExistsError):
-        mine.save(home, figures=False, force=True)  # never the directory of the case file
+        save_design(mine, home, figures=False, force=True)  # never the directory of the case file
     assert (home / "mine.toml").is_file()

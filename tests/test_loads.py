@@ -8,7 +8,7 @@ import pytest
 
 import growshell as gs
 from growshell.errors import GrowshellError
-from growshell.io.design_output import case_toml
+from growshell.growth.design_files import case_toml
 from growshell.loads import Loads, Supports, clamped_edges
 from growshell.references import STRIP_CASE
 

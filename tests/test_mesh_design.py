@@ -20,7 +20,7 @@ from growshell.errors import ShellTooThickError
 from growshell.expressions import THETA1, THETA2
 from growshell.geometry.triangle_mesh import MeshError, TriangleMesh
 from growshell.growth.mesh_design import design_mesh, mesh_growth
-from growshell.io.mesh_design_output import TENSOR_COLUMNS
+from growshell.growth.mesh_design_files import TENSOR_COLUMNS
 from growshell.mesh_examples import MELON_TARGET, obj_text, parameter_mesh, sample, sweet_melon_mesh
 
 SADDLE = ("theta1", "theta2", "(theta1**2 - theta2**2)/4")
@@ -51,7 +51,7 @@ def _saddle_case(tmp_path, n=9, extra=""):
 # ---------------------------------------------------------------- files and formats
 @pytest.mark.parametrize("fmt", ["obj", "ply", "off", "vtu", "stl"])
 def test_mesh_formats_read_the_same_mesh(tmp_path, fmt):
-    from growshell.io.mesh_files import read_mesh_file
+    from growshell.geometry.mesh_files import read_mesh_file
 
     _, faces, _, saddle = _grid(5)
     if fmt == "obj":

@@ -161,7 +161,11 @@ def test_simulate_log_says_in_words_whether_theta1_is_closed(monkeypatch, caplog
 
     disc = SimpleNamespace(elements=(4, 8, 1), order=2)
     the_plan = SimpleNamespace(final=disc, growth=disc, path="direct", periodic=periodic)
-    monkeypatch.setattr(api, "new_run", lambda *a, **k: SimpleNamespace(timings={}))
+    from growshell.fem.shells import FormulaShell
+
+    shell = SimpleNamespace(describe_elements=lambda e: "x".join(map(str, e)),
+                            describe_closure=lambda p: FormulaShell.describe_closure(None, p))
+    monkeypatch.setattr(api, "new_run", lambda *a, **k: SimpleNamespace(timings={}, name="tube", shell=shell))
     monkeypatch.setattr(phases, "run_phases", lambda run: None)
     monkeypatch.setattr(report, "postprocess", lambda run: "result")
     with caplog.at_level(logging.INFO, logger="growshell.fem.api"):
@@ -171,7 +175,8 @@ def test_simulate_log_says_in_words_whether_theta1_is_closed(monkeypatch, caplog
 
 
 # --------------------------------------------------------- the thickness factor recorded
-def test_formula_record_names_the_thickness_factor_used():
+def test_the_record_names_the_thickness_factor_used():
+    """One record for formula and mesh runs (report._steps of the one pipeline)."""
     from growshell.fem.report import THICKNESS_FACTOR_NOTE, _steps
 
     log = SimpleNamespace(steps=2, tried=2, cutbacks=0, s_history=[0.5, 1.0], its_history=[3, 3], outer=0,
@@ -183,25 +188,3 @@ def test_formula_record_names_the_thickness_factor_used():
     assert "path_thickness_factor" not in record and record["note"] == THICKNESS_FACTOR_NOTE
     assert "settings.path_thickness_factor" in record["note"]
     assert set(record) == {"thickness_factor_used", "note", "steps", "cutbacks", "newton"}
-
-
-def test_mesh_record_names_the_thickness_factor_used(monkeypatch):
-    pytest.importorskip("ngsolve")
-    import growshell.fem.postprocess as postprocess
-    from growshell.fem import mesh_simulation as ms
-
-    err = SimpleNamespace(rms=1e-6, max=2e-6)
-    P = np.zeros((3, 3))
-    monkeypatch.setattr(ms, "_shape_error", lambda *a: (err, P, np.zeros(3), P, (np.eye(3), np.zeros(3))))
-    monkeypatch.setattr(ms, "_summary", lambda *a: {"settings": {"path_thickness_factor": 5.0}})
-    monkeypatch.setattr(ms, "_held_summary", lambda *a: {})
-    monkeypatch.setattr(postprocess, "distortion", lambda model: 0.0)
-    design = SimpleNamespace(case=SimpleNamespace(name="plate"), target=SimpleNamespace(vertices=P))
-    settings = SimpleNamespace(shape_tolerance=1e-3)
-    run = ms.MeshRun(design=design, settings=settings, prisms=None, supports=None, model=None, scales=None,
-                     path="compressible-start", factor=1.0, path_end=None,
-                     res=None, held_words=[], after=False, logs={}, timings={}, stages=[], t_start=0.0)
-    summary = ms.measure_mesh(run).summary
-    assert summary["settings"]["path_thickness_factor"] == 5.0  # requested: the case file's key
-    assert summary["thickness_continuation"]["thickness_factor_used"] == 1.0  # used: fell back to 1
-    assert "path_thickness_factor" not in summary

@@ -26,6 +26,7 @@ _LAZY = {
     "bundled_examples": "growshell.api",
     "design": "growshell.api",
     "read_design": "growshell.api",
+    "save_design": "growshell.api",
     "example_names": "growshell.api",
     "MeshCase": "growshell.mesh_case",
     "MeshDesign": "growshell.growth.mesh_design",

@@ -4,7 +4,7 @@
 import growshell as gs
 case = gs.load_example("sweet-melon")            # or gs.load_case("cases/sweet-melon.toml")
 design = gs.design(case, grid=(41, 41))          # -> gs.Design
-design.save("runs/melon-design")                 # refuses to replace what it did not write
+gs.save_design(design, "runs/melon-design")      # refuses to replace what it did not write
 same = gs.Design.read("runs/melon-design")       # tabulated G0, G1 + the case back
 sim = gs.simulate(design, elements=(6, 3, 1), order=3)   # -> gs.Simulation
 sim.save("runs/melon-fem")
@@ -26,7 +26,8 @@ from growshell.errors import GrowshellError
 if TYPE_CHECKING:  # pragma: no cover
     from growshell.case import Case
 
-__all__ = ["bundled_examples", "example_names", "load_case", "load_example", "design", "simulate", "read_design"]
+__all__ = ["bundled_examples", "example_names", "example_files", "load_case", "load_example", "design", "simulate",
+           "read_design", "save_design"]
 
 
 def bundled_examples() -> dict[str, str]:
@@ -49,6 +50,19 @@ def example_names() -> list[str]:
     from growshell.mesh_examples import MESH_EXAMPLES
 
     return sorted([*bundled_examples(), *MESH_EXAMPLES])
+
+
+def example_files(name: str) -> dict[str, str]:
+    """``{file name: text}`` of a bundled case: its case file ``NAME.toml`` and, for a mesh case,
+    the mesh files it names (``growshell examples NAME`` writes them side by side)."""
+    from growshell.mesh_examples import MESH_EXAMPLES, mesh_example_files
+
+    if name in MESH_EXAMPLES:
+        return mesh_example_files(name)
+    examples = bundled_examples()
+    if name not in examples:
+        raise GrowshellError(f"unknown example {name!r} (available: {', '.join(example_names())})")
+    return {f"{name}.toml": examples[name]}
 
 
 def load_example(name: str, directory: str | os.PathLike | None = None) -> Case:
@@ -120,14 +134,21 @@ def design(case, grid: tuple[int, int] = (101, 101)):
     return _design(case, grid=tuple(int(n) for n in grid))
 
 
+def save_design(design, directory: str | os.PathLike, *, figures: bool = True, force: bool = False,
+                protect=()):
+    """Write ``design`` (a formula or a mesh design) into ``directory``, all files or none; return
+    its path: ``design.save(...)`` (:meth:`growshell.Design.save`, :meth:`growshell.MeshDesign.save`,
+    the output-directory rules)."""
+    return design.save(directory, figures=figures, force=force, protect=protect)
+
+
 def read_design(directory: str | os.PathLike, case=None):
     """The design saved in ``directory`` by ``growshell design`` (a formula or a mesh design);
     ``case``: the case it is used for (its simulation settings apply)."""
     from pathlib import Path
 
     from growshell.growth.design import Design
-    from growshell.growth.mesh_design import MeshDesign
-    from growshell.io.mesh_design_output import MESH_GROWTH_FILE
+    from growshell.growth.mesh_design import MESH_GROWTH_FILE, MeshDesign
     from growshell.mesh_case import MeshCase
 
     mesh_dir = (Path(directory) / MESH_GROWTH_FILE).is_file()
@@ -155,7 +176,8 @@ def simulate(case_or_design, *, progress=None, **settings):
         A design simulates its own case and tables; a case (or the path of a case file) is
         designed first on the default grid.
     progress : callable, optional
-        ``progress(s, info)`` after each load step and Newton iteration (README, "Progress").
+        ``progress(s, info)`` after each load step and Newton iteration (:mod:`growshell.cli.progress`
+        renders them; docs/guide/commands.md).
     **settings
         Any :class:`SimulationSettings` field, overriding the case's ``[simulation]`` table,
         e.g. ``elements=(6, 3, 1), order=3``.  Unknown names and bad values raise
@@ -173,17 +195,8 @@ def simulate(case_or_design, *, progress=None, **settings):
 
     grown = (design(case_or_design) if isinstance(case_or_design, (Case, MeshCase, str, os.PathLike))
              else case_or_design)
-    case = grown.case
-    if isinstance(case, MeshCase):
-        from growshell.fem.mesh_simulation import simulate_mesh
-
-        return simulate_mesh(grown, fem.settings_from_case(case.simulation, **settings), progress=progress)
-    from growshell.growth.history import history_of
-
-    chosen = fem.settings_from_case(case.simulation, **settings)
-    history = history_of(case, chosen.path)
-    problem = fem.problem_from_design(case, grown, history=history)
-    return fem.simulate_growth(problem, chosen, progress=progress)
+    chosen = fem.settings_from_case(grown.case.simulation, **settings)
+    return fem.simulate_growth(fem.problem_of(grown, chosen), chosen, progress=progress)
 
 
 def compensate(case_or_design, *, degree: int = 3, tolerance: float | None = None, max_iterations: int = 8,
@@ -227,14 +240,7 @@ def compensate(case_or_design, *, degree: int = 3, tolerance: float | None = Non
     if not chosen.supports.clamped:
         raise GrowshellError(f"{case.source}: simulation.supports.clamped: compensate needs a held shell (a free "
                              f"shell grows into the target by its stress-free design; use simulate)")
-    if isinstance(case, MeshCase):
-        from growshell.fem.mesh_compensation import compensate_mesh
-
-        return compensate_mesh(grown, chosen, degree=degree, tolerance=tolerance, max_iterations=max_iterations,
-                               progress=progress)
-    if chosen.path in ("designed", "blend"):
+    if chosen.path in ("designed", "blend"):   # a held shell grows along the ramp
         chosen = fem.settings_from_case(chosen, path="compressible-start")
-    problem = fem.problem_from_design(case, grown)
-    return compensate_growth(problem, chosen, grown, degree=degree,
-                             tolerance=tolerance,
+    return compensate_growth(fem.problem_of(grown, chosen), chosen, grown, degree=degree, tolerance=tolerance,
                              max_iterations=max_iterations, progress=progress)

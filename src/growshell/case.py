@@ -275,7 +275,7 @@ class _Reader:
     def held_and_loaded(self, sim: SimulationSettings, reference, domain) -> None:
         """``[simulation.supports]`` and ``[simulation.loads]`` against the domain and the
         reference (:func:`growshell.loads.check_formula_supports`)."""
-        from growshell.fem.simulation_plan import is_closed_in_theta1
+        from growshell.geometry.surface import is_closed_in_theta1
 
         try:
             check_formula_supports(sim.supports, sim.loads, domain, is_closed_in_theta1(reference, domain))

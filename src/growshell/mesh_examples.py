@@ -18,7 +18,7 @@ import numpy as np
 
 from growshell.expressions import THETA, parse_formula
 from growshell.geometry.surface import position_function
-from growshell.io.mesh_files import obj_text
+from growshell.geometry.mesh_files import obj_text
 
 __all__ = ["MESH_EXAMPLES", "grid_triangles", "parameter_mesh", "mesh_example_files", "obj_text"]
 

@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-pytest.importorskip("ngsolve")
+from growshell.cli.main import main
+from growshell.references import WIDER_CYLINDER_CASE
 
-from growshell.cli.main import main  # noqa: E402
-from growshell.references import WIDER_CYLINDER_CASE  # noqa: E402
+from schema_check import assert_matches_schema
 
 # a quarter cylinder grown uniformly by 10 %: Eq:GT1 gives G = 1.1 I exactly, and the
 # grown shell is the reference scaled by 1.1 (up to the Q3 interpolation of the cylinder)
@@ -28,6 +28,7 @@ def case_file(tmp_path_factory):
     return path
 
 
+@pytest.mark.needs_ngsolve
 @pytest.mark.slow
 def test_simulate_reuses_a_design_and_writes_every_output(case_file, tmp_path, capsys):
     design_dir = tmp_path / "design"
@@ -39,6 +40,8 @@ def test_simulate_reuses_a_design_and_writes_every_output(case_file, tmp_path, c
     # per-step solver logs are DEBUG: the default output is the bar and one line per phase
     assert "final solve" in err and "growth: s = 0." not in err
     summary = json.loads((out / "simulation.json").read_text())
+    assert_matches_schema(out / "simulation.json", "simulation")
+    assert_matches_schema(design_dir / "summary.json", "summary")
     # a design read back from its files: the exact default's growth, the root of C(Z) from the case's surfaces
     assert summary["growth"]["kind"] == "exact" and summary["growth"]["thickness_order"] == "exact"
     assert summary["mesh"]["elements"] == [4, 2, 1] and summary["mesh"]["order"] == 3
@@ -49,6 +52,7 @@ def test_simulate_reuses_a_design_and_writes_every_output(case_file, tmp_path, c
         assert (out / name).is_file()
 
 
+@pytest.mark.needs_ngsolve  # simulate asks for NGSolve before it reads the design
 def test_simulate_bad_design_dir_is_one_line_and_no_output(case_file, tmp_path, capsys):
     out = tmp_path / "fem"
     assert main(["simulate", str(case_file), "--design", str(tmp_path / "nothing"), "--out", str(out)]) == 2

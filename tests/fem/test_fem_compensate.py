@@ -12,7 +12,7 @@ import pytest
 import growshell as gs
 from growshell.references import STRIP_CASE
 
-pytest.importorskip("ngsolve")
+from schema_check import assert_matches_schema
 
 STRIP = STRIP_CASE + """[simulation]
 path = "direct"
@@ -46,13 +46,14 @@ def _solved_run(text: str):
     return run
 
 
+@pytest.mark.needs_ngsolve
 def test_sensitivities_match_finite_differences_of_the_equilibrium():
     """dr/dc_k from K du = -dg/dc_k equals (r(c + e) - r(c - e)) / 2e of re-solved equilibria."""
     from growshell.fem.compensation import formula_compensator
     from growshell.growth.correction import CorrectionBasis
 
     run = _solved_run(STRIP)
-    comp = formula_compensator(run, CorrectionBasis(run.problem.domain, False, 1, run.problem.thickness))
+    comp = formula_compensator(run, CorrectionBasis(run.shell.problem.domain, False, 1, run.shell.thickness))
     J, _ = comp.sensitivities(run.x)
     assert J.shape == (comp.residual(run.x).size, comp.basis.size)
     x0 = run.x.CreateVector(copy=True)
@@ -70,6 +71,7 @@ def test_sensitivities_match_finite_differences_of_the_equilibrium():
     comp.apply(np.zeros(comp.basis.size))
 
 
+@pytest.mark.needs_ngsolve
 @pytest.mark.slow
 def test_a_cantilever_pre_bent_by_its_growth_is_flat_under_its_weight(tmp_path):
     """Uncorrected, the strip sags by 1.7 % of its diagonal; corrected (degree 2, 54 coefficients)
@@ -92,6 +94,8 @@ def test_a_cantilever_pre_bent_by_its_growth_is_flat_under_its_weight(tmp_path):
     assert {"growth.csv", "summary.json", "deformed_base.csv", "simulation.json", "compensation.json",
             "compensation.png", "case.toml"} <= names
     saved = json.loads((tmp_path / "out" / "compensation.json").read_text())
+    for name in ("compensation", "simulation", "summary"):
+        assert_matches_schema(tmp_path / "out" / f"{name}.json", name)
     assert saved["reached"] and saved["stress_free"] is False
     sim = json.loads((tmp_path / "out" / "simulation.json").read_text())
     assert sim["shape_error"]["rms"] == pytest.approx(err["corrected"]["rms"])
@@ -117,6 +121,7 @@ def _sagging_plate(tmp_path, n: int = 5, order: int = 2) -> str:
     return str(case)
 
 
+@pytest.mark.needs_ngsolve
 def test_a_clamped_plate_mesh_is_pre_bent_against_its_weight(tmp_path):
     """A mesh case: the prisms' growth corrected on the plate's own coordinates.  Uncorrected the
     plate sags by 8.3e-4 of the diagonal (RMS); one iteration of degree 2 (54 coefficients) brings
@@ -134,6 +139,8 @@ def test_a_clamped_plate_mesh_is_pre_bent_against_its_weight(tmp_path):
     names = {p.name for p in (tmp_path / "out").iterdir()}
     assert {"growth_faces.csv", "growth_vertices.csv", "deformed_base.csv", "simulation.json",
             "compensation.json", "compensation.png"} <= names
+    for name in ("compensation", "simulation", "summary"):
+        assert_matches_schema(tmp_path / "out" / f"{name}.json", name)
     rows = np.loadtxt(tmp_path / "out" / "deformed_base.csv", delimiter=",", skiprows=1)
     assert rows.shape == (25, 4)       # vertex, x, y, z: the flat plate's, to the corrected error
     assert np.sqrt(np.mean(rows[:, 3] ** 2)) / np.sqrt(8.0) == pytest.approx(err["corrected"]["rms"], rel=0.2)
@@ -148,6 +155,7 @@ def test_a_clamped_plate_mesh_is_pre_bent_against_its_weight(tmp_path):
         gs.compensate(result.design)
 
 
+@pytest.mark.needs_ngsolve  # compensate asks for NGSolve before it checks the supports
 def test_compensate_needs_a_held_shell(tmp_path):
     from growshell.errors import GrowshellError
 
@@ -155,6 +163,7 @@ def test_compensate_needs_a_held_shell(tmp_path):
         gs.compensate(gs.load_example("plate-saddle", tmp_path))
 
 
+@pytest.mark.needs_ngsolve
 @pytest.mark.slow
 def test_compensate_command_writes_the_corrected_design_and_simulation(tmp_path):
     from growshell.cli.main import main
@@ -166,10 +175,13 @@ def test_compensate_command_writes_the_corrected_design_and_simulation(tmp_path)
                  "--tolerance", "1e-4", "--no-progress"]) == 0
     names = {p.name for p in out.iterdir()}
     assert {"growth.csv", "deformed_base.csv", "compensation.json", "simulation.json"} <= names
+    for name in ("compensation", "simulation", "summary"):
+        assert_matches_schema(out / f"{name}.json", name)
     # a tolerance out of reach: the best correction is written, exit status 3
     assert main(["compensate", str(case), "--out", str(tmp_path / "tight"), "--grid", "11", "11", "--degree", "0",
                  "--iterations", "1", "--tolerance", "1e-9", "--no-progress"]) == 3
     assert json.loads((tmp_path / "tight" / "compensation.json").read_text())["reached"] is False
+    assert_matches_schema(tmp_path / "tight" / "compensation.json", "compensation")
     with pytest.raises(SystemExit) as bad:
         main(["compensate", str(case), "--out", str(tmp_path / "bad"), "--degree", "9"])
     assert bad.value.code == 2 and not (tmp_path / "bad").exists()
@@ -179,3 +191,5 @@ def test_compensate_command_writes_the_corrected_design_and_simulation(tmp_path)
                  "--no-progress"]) == 0
     assert {"growth_faces.csv", "growth_mesh.npz", "deformed_base.csv", "compensation.json"} <= {
         p.name for p in (tmp_path / "mesh").iterdir()}
+    for name in ("compensation", "simulation", "summary"):
+        assert_matches_schema(tmp_path / "mesh" / f"{name}.json", name)

@@ -7,11 +7,9 @@ import json
 import numpy as np
 import pytest
 
-ngsolve = pytest.importorskip("ngsolve")
-
-import growshell  # noqa: E402
-from growshell.case import parse_case  # noqa: E402
-from growshell.settings import settings_from_case  # noqa: E402
+import growshell
+from growshell.case import parse_case
+from growshell.settings import settings_from_case
 
 FAST = dict(elements=(4, 2, 1), order=3, compile="plain", tolerance=1e-9, threads=1)
 
@@ -30,6 +28,7 @@ position = ["(1 + 0.15*s)*4*cos(theta1)", "(1 + 0.15*s)*4*sin(theta1)", "(1 + 0.
 """
 
 
+@pytest.mark.needs_ngsolve
 def test_a_uniform_growth_family_reproduces_the_scaled_shell_at_every_step():
     """x_s = (1 + 0.15 s) s(theta): every converged step is that shell (up to the Q3 interpolation
     of the cylinder), stress-free, reached from the designed predictor in a few Newton
@@ -48,6 +47,7 @@ def test_a_uniform_growth_family_reproduces_the_scaled_shell_at_every_step():
     json.dumps(summary)  # JSON-ready
 
 
+@pytest.mark.needs_ngsolve  # simulate asks for NGSolve before it checks the path
 @pytest.mark.slow
 def test_the_blend_path_is_refused_with_the_s_where_it_breaks():
     from growshell.errors import GrowshellError
@@ -63,6 +63,7 @@ def test_the_ramp_stays_the_path_of_a_case_without_history():
     assert case.growth_path is None and settings_from_case(case.simulation).path == "compressible-start"
 
 
+@pytest.mark.needs_ngsolve
 @pytest.mark.slow
 def test_a_coarse_designed_apple_reaches_the_apple_not_the_hourglass():
     """The ramp grows the cylinder into an hourglass (RMS 0.18 of the bbox diagonal); along the
@@ -81,6 +82,7 @@ def test_a_coarse_designed_apple_reaches_the_apple_not_the_hourglass():
     assert np.isfinite(summary["growth_history"]["max_distortion"])
 
 
+@pytest.mark.needs_ngsolve
 def test_the_stages_of_a_designed_path_are_stress_free():
     """The recorded stages (PVD, growth_stages.png) carry the history's growth G_s, not the ramp's."""
     sim = growshell.simulate(parse_case(UNIFORM, "uniform.toml"), **FAST)

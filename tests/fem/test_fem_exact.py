@@ -6,9 +6,8 @@ import pytest
 
 import growshell as gs
 
-pytest.importorskip("ngsolve")
 
-
+@pytest.mark.needs_ngsolve
 @pytest.mark.slow
 def test_thick_morning_glory_exact_against_first_order():
     """2h = 0.08: the first-order design misses the target by O(h) (3.85e-4 RMS), the exact one

@@ -10,10 +10,8 @@ import time
 
 import pytest
 
-pytest.importorskip("ngsolve")
-
-from growshell.fem.interrupts import watch_interrupts  # noqa: E402
-from growshell.references import WIDER_CYLINDER_CASE  # noqa: E402
+from growshell.fem.interrupts import watch_interrupts
+from growshell.references import WIDER_CYLINDER_CASE
 
 CASE = WIDER_CYLINDER_CASE + """\
 [simulation]
@@ -39,6 +37,7 @@ def test_the_watch_turns_a_sigint_to_the_group_into_keyboard_interrupt():
     assert not watch.interrupted
 
 
+@pytest.mark.needs_ngsolve
 def test_ctrl_c_during_the_compilation_of_the_energy(tmp_path):
     """Once, SIGINT killed only the compiler; the run fell back to the interpreted form and exited 0."""
     bindir = tmp_path / "bin"

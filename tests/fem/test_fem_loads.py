@@ -12,8 +12,6 @@ from growshell.loads import Loads
 from growshell.references import CANTILEVER_CASE, PRESSURISED_TUBE_CASE, TUBE_PRESSURE, lame_inner_displacement
 from growshell.references import cantilever_elastica as elastica
 
-pytest.importorskip("ngsolve")
-
 E = 906512.0   # Pa, the default Young's modulus
 G = 9.81
 
@@ -36,6 +34,7 @@ def test_elastica_reference_has_the_linear_limit():
     assert elastica(1e-3)[0] == pytest.approx(1e-3 / 8, rel=1e-4)
 
 
+@pytest.mark.needs_ngsolve
 def test_cantilever_under_its_own_weight_small_load():
     """Tip deflection q L^4 / (8 E I) of the clamped strip (q = rho g b t, I = b t^3 / 12)."""
     density = 0.154                      # delta / L = 1e-3
@@ -49,6 +48,7 @@ def test_cantilever_under_its_own_weight_small_load():
     assert sim.shape_error.max_abs == pytest.approx(linear, rel=2e-2)
 
 
+@pytest.mark.needs_ngsolve
 @pytest.mark.slow
 @pytest.mark.parametrize("after", [False, True])
 def test_cantilever_large_deflection_against_the_elastica(after):
@@ -69,6 +69,7 @@ def test_cantilever_large_deflection_against_the_elastica(after):
     assert sim.summary["path"]["phases"][-2:] == (["mount", "load"] if after else ["growth", "final"])
 
 
+@pytest.mark.needs_ngsolve
 def test_a_load_path_that_fails_says_where():
     """The message of a failed load path names s and the load factor."""
     with pytest.raises(ConvergenceError, match=r"reached s = [0-9.e-]+, load factor [0-9.e-]+"):
@@ -81,6 +82,7 @@ def test_a_load_path_that_fails_says_where():
 TUBE = PRESSURISED_TUBE_CASE
 
 
+@pytest.mark.needs_ngsolve
 @pytest.mark.slow
 def test_thick_tube_under_internal_pressure_against_lame():
     """Lame (plane strain), nu = 0, at mid-length (measured: 0.04 % off)."""

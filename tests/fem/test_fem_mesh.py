@@ -8,10 +8,10 @@ import json
 import numpy as np
 import pytest
 
-pytest.importorskip("ngsolve")
+from growshell.cli.main import main
+from growshell.mesh_examples import obj_text, parameter_mesh, sample
 
-from growshell.cli.main import main  # noqa: E402
-from growshell.mesh_examples import obj_text, parameter_mesh, sample  # noqa: E402
+from schema_check import assert_matches_schema
 
 SADDLE = ("theta1", "theta2", "(theta1**2 - theta2**2)/4")
 
@@ -25,6 +25,7 @@ def _case(tmp_path, n=7, simulation="order = 2"):
     return tmp_path / "case.toml", len(theta)
 
 
+@pytest.mark.needs_ngsolve
 @pytest.mark.slow
 def test_plate_grows_into_the_saddle(tmp_path):
     case, nv = _case(tmp_path)
@@ -37,6 +38,7 @@ def test_plate_grows_into_the_saddle(tmp_path):
     assert np.array_equal(grown[:, 0], np.arange(nv))
     target = sample(SADDLE, parameter_mesh(((-1.0, 1.0), (-1.0, 1.0)), (7, 7))[0])
     summary = json.loads((out / "simulation.json").read_text())
+    assert_matches_schema(out / "simulation.json", "simulation")
     assert summary["passed"] and summary["kind"] == "mesh"
     # the grown base vertices are the target's (best rigid motion applied): the growth evaluated at
     # each integration point makes the target prisms reachable, up to the O(Z^2) the design leaves
@@ -47,6 +49,7 @@ def test_plate_grows_into_the_saddle(tmp_path):
     assert (out / "growth.pvd").is_file() and (out / "grown_base.vtu").is_file() and (out / "shape_error.png").is_file()
 
 
+@pytest.mark.needs_ngsolve
 @pytest.mark.slow
 def test_two_layers_from_the_target_and_a_saved_design(tmp_path):
     case, _ = _case(tmp_path, simulation='order = 2\nlayers = 2\npath = "from-target"')
@@ -54,11 +57,14 @@ def test_two_layers_from_the_target_and_a_saved_design(tmp_path):
     assert main(["simulate", str(case), "--design", str(tmp_path / "design"), "--out", str(tmp_path / "fem"),
                  "--no-progress"]) == 0
     summary = json.loads((tmp_path / "fem" / "simulation.json").read_text())
+    assert_matches_schema(tmp_path / "fem" / "simulation.json", "simulation")
+    assert_matches_schema(tmp_path / "design" / "summary.json", "summary")
     assert summary["mesh"]["layers"] == 2 and summary["mesh"]["prisms"] == 2 * 72
-    assert summary["path_used"] == "from-target" and summary["load_steps"] == 0
+    assert summary["path_used"] == "from-target" and summary["steps"]["accepted"] == 0
     assert summary["shape_error"]["rms"] < 1e-5 and summary["passed"]
 
 
+@pytest.mark.needs_ngsolve
 @pytest.mark.slow
 def test_exact_thickness_reaches_the_discrete_target_to_round_off(tmp_path):
     """With G = sqrt(C(Z)) at every integration point the target prisms are a stress-free
@@ -67,8 +73,9 @@ def test_exact_thickness_reaches_the_discrete_target_to_round_off(tmp_path):
     case.write_text(case.read_text() + '\n[design]\nthickness_order = "exact"\n')
     assert main(["simulate", str(case), "--out", str(tmp_path / "fem"), "--no-progress"]) == 0
     summary = json.loads((tmp_path / "fem" / "simulation.json").read_text())
-    assert summary["thickness_order"] == "exact"
-    assert summary["shape_error"]["max"] < 1e-12 and summary["distortion"] < 1e-14
+    assert_matches_schema(tmp_path / "fem" / "simulation.json", "simulation")
+    assert summary["growth"]["thickness_order"] == "exact"
+    assert summary["shape_error"]["max"] < 1e-12 and summary["energy"]["distortion"] < 1e-14
 
 
 def _held_plate(tmp_path, loads: str, n: int = 9, order: int = 3, path: str = "direct"):
@@ -84,6 +91,7 @@ def _held_plate(tmp_path, loads: str, n: int = 9, order: int = 3, path: str = "d
     return tmp_path / "case.toml"
 
 
+@pytest.mark.needs_ngsolve
 @pytest.mark.slow
 def test_clamped_plate_under_its_weight_and_under_pressure(tmp_path):
     """A clamped square plate, side a = 2: its own weight q = rho g t (grown free, mounted, then

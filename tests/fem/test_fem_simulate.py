@@ -9,12 +9,14 @@ import numpy as np
 import pytest
 import sympy
 
-ngsolve = pytest.importorskip("ngsolve")
-
-from growshell.errors import ConvergenceError, GrowshellError  # noqa: E402
-from growshell.io import OutputExistsError  # noqa: E402
-from growshell.fem import (GrowthProblem, SimulationSettings, THETA1, THETA2, Z, settings_from_case,  # noqa: E402
+from growshell.errors import ConvergenceError, GrowshellError
+from growshell.io import OutputExistsError
+from growshell.fem import (GrowthProblem, SimulationSettings, THETA1, THETA2, Z, settings_from_case,
                            simulate_growth, write_outputs)
+
+from schema_check import assert_matches_schema
+
+pytestmark = pytest.mark.needs_ngsolve  # every test here runs simulate_growth
 
 REF = (4 * sympy.cos(THETA1), 4 * sympy.sin(THETA1), THETA2)
 DOMAIN = ((0.0, math.pi / 2), (0.0, 2.0))
@@ -148,7 +150,7 @@ def test_tabulated_growth_matches_symbolic():
     assert r.rms_error < 5e-5
 
 
-def test_outputs(tmp_path):
+def test_outputs(tmp_path, saved_figures):
     import meshio
 
     g = 1.1
@@ -171,6 +173,7 @@ def test_outputs(tmp_path):
     # the cylinder of radius 4 g, within the max shape error (1e-4 of the bbox diagonal, Q3 over pi/8)
     assert np.allclose(np.hypot(rows[:, 2], rows[:, 3]), 4 * g, atol=1e-4 * r.shape_error.bbox_diagonal)
     summary = json.loads((tmp_path / "simulation.json").read_text())
+    assert_matches_schema(tmp_path / "simulation.json", "simulation")
     assert not [k for k in summary if k.startswith("_")]
     assert summary["settings_given"] == sorted(FAST) and summary["settings"]["order"] == 3
     # mixed Q3 on 4 x 2 x 1 hexahedra: (3 n + 1) nodes per direction, three components, and a
@@ -188,8 +191,16 @@ def test_outputs(tmp_path):
     assert first.points.shape == (m1 * m2 * m3, 3) and first.cells[0].data.shape == ((m1 - 1) * (m2 - 1) * (m3 - 1), 8)
     assert first.point_data["growth_tensor"].shape == (m1 * m2 * m3, 9)
     assert np.allclose(first.point_data["displacement"], 0.0)  # s = 0: the reference shell
-    for name in ("final_shape.png", "growth_stages.png"):
-        assert (tmp_path / name).stat().st_size > 1000
+    # final_shape.png: the grown surface on the colour scale of its distance to the target
+    (bar,) = [ax for ax in saved_figures["final_shape.png"].axes if ax.name != "3d"]
+    assert bar.get_ylabel() == "distance to target / bbox diagonal"
+    assert bar.get_ylim() == pytest.approx((0.0, r.distance.max() / r.shape_error.bbox_diagonal))
+    # growth_stages.png: up to four recorded stages from s = 0 to the final state, one stress scale
+    stages = saved_figures["growth_stages.png"]
+    titles = [ax.get_title() for ax in stages.axes if ax.name == "3d"]
+    assert len(titles) == min(4, len(r.stages)) and titles[0] == "s = 0.000" and titles[-1] == "s = 1.000 (final)"
+    assert {t.split()[2] for t in titles} <= {f"{st['s']:.3f}" for st in r.stages}
+    assert [ax.get_ylabel() for ax in stages.axes if ax.name != "3d"] == ["von Mises stress / E"]
     assert set(files) >= {"csv", "json", "pvd", "final_png", "stages_png"}
 
 
@@ -213,6 +224,7 @@ def test_out_dir_is_written_atomically(tmp_path):
     out = tmp_path / "run"
     sim = simulate_growth(p, SimulationSettings(**FAST, record_states=False), out_dir=out)
     assert (out / "simulation.json").is_file() and (out / "deformed_base.csv").is_file()
+    assert_matches_schema(out / "simulation.json", "simulation")
     assert not [q for q in tmp_path.iterdir() if q.name.startswith(".")]
     assert sim.save(out) == out  # an earlier simulate output is replaced
     foreign = tmp_path / "thesis"
@@ -297,14 +309,14 @@ def test_stage_fields_are_undefined_where_the_growth_degenerates():
 
     p = GrowthProblem(REF, REF, DOMAIN, 0.02, growth_symbolic=sympy.eye(3), name="identity")
     model, x = simulate_growth(p, SimulationSettings(**FAST)).state
-    exact = model.growth
+    exact = model.region.growth
 
     def degenerate(t1, t2, z):
         G = exact(t1, t2, z)
         G[np.isclose(np.asarray(t2), 1.0)] = np.nan
         return G
 
-    model.growth = degenerate
+    model.region.growth = degenerate
     stage = sample_stage(model, x, 1.0, "final", None)
     on_line = np.isclose(stage["theta2"], 1.0)
     assert on_line.any() and not on_line.all()

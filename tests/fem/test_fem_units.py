@@ -298,7 +298,7 @@ def test_warning_far_from_target_and_other_branch():
 # --- figures (no NGSolve) -------------------------------------------------------------------
 
 def test_growth_stage_panels_spread_over_the_path():
-    from growshell.fem.outputs import _pick_stages
+    from growshell.plot.simulation import _pick_stages
 
     stages = [{"s": s} for s in np.linspace(0, 1, 11)] + [{"s": 1.0}]  # the final re-solve last
     assert _pick_stages(stages, 4) == [0, 3, 7, 11]
@@ -306,7 +306,7 @@ def test_growth_stage_panels_spread_over_the_path():
 
 
 def test_grid_triangles_cover_every_cell_once():
-    from growshell.fem.outputs import _grid_triangles
+    from growshell.plot.simulation import _grid_triangles
 
     tri = _grid_triangles(4, 3)
     assert tri.shape == (2 * 3 * 2, 3) and tri.min() == 0 and tri.max() == 11

@@ -34,6 +34,6 @@ def run(args: argparse.Namespace) -> int:
     result = api.design(case, grid=tuple(args.grid))
     log.info("%s: scheme %s, metric check residual %.2e (Z^0) %.2e (Z^1)", case.name,
              result.scheme, result.checks["metric"]["order0"], result.checks["metric"]["order1"])
-    result.save(out, figures=not args.no_figures, force=args.force, protect=protect)
+    api.save_design(result, out, figures=not args.no_figures, force=args.force, protect=protect)
     return report_verdict(case.name, result.passed, result.verdict,
                           f"wrote {out} in {time.perf_counter() - start:.1f} s")

@@ -2,7 +2,7 @@
 
 :func:`growshell.fem.simulation_plan.plan` decides the discretisations and the phases of the path
 (``settings.path``, :data:`growshell.settings.PATHS`); :func:`growshell.fem.phases.run_phases`
-runs them one unit each on a shared :class:`~growshell.fem.phases.Run`;
+runs them one unit each on a shared :class:`~growshell.fem.run.Run`;
 :func:`growshell.fem.report.postprocess` measures the final state and assembles the
 :class:`~growshell.fem.problem.Simulation`.
 
@@ -102,7 +102,7 @@ def _exact_growth(case, design):
 def new_run(problem, settings: SimulationSettings, the_plan, progress, restart=None):
     """The shared state of the phases for ``problem`` (a :class:`GrowthProblem`, a mesh design
     or their shell, :func:`growshell.fem.shells.shell_of`): the shell, the scales, the penalty."""
-    from growshell.fem.phases import Run
+    from growshell.fem.run import Run
     from growshell.fem.shells import shell_of
     from growshell.fem.solver import Scales
 

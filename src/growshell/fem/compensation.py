@@ -156,7 +156,7 @@ class FitResult:
 
 
 def formula_compensator(run, basis: CorrectionBasis) -> Compensator:
-    """The :class:`Compensator` of a finished formula :class:`growshell.fem.phases.Run`: the
+    """The :class:`Compensator` of a finished formula :class:`growshell.fem.run.Run`: the
     basis in (theta1, theta2), the frame of the reference map, the shape error at the base
     sample grid of :func:`growshell.fem.postprocess.base_sample`."""
     from growshell.fem.postprocess import base_grid, evaluate

@@ -1,14 +1,17 @@
 """Growth along a designed history (``path = "designed"`` or ``"blend"``; NGSolve).
 
-Every load step s grows the shell by the design of the member ``x_s``
-(:class:`growshell.growth.history.StepGrowth`), so the equilibrium of the step is close to
-the known stress-free shell ``x_s + Z n_s``.  :class:`DesignedPredictor` moves the state of
-step s to step s' by the change of that designed shell, turned with the state (the supports
-only remove rigid motions, so the grown shell sits turned against the design), plus the
-small rigid motion that keeps the support components where they were: Newton starts next to
-the solution and needs few iterations.  :func:`grow_along_history` is the phase unit; it
-records, for each converged step, the distortion (zero for a stress-free state) and the
-shape error to ``x_s``.
+Every load step s grows the shell by the design of the member ``x_s`` (the shell's
+``step_growth``: :class:`growshell.growth.history.StepGrowth` for a formula case,
+:class:`growshell.growth.mesh_history.MeshStepGrowth` for a mesh case), so the equilibrium of
+the step is close to the known stress-free shell ``x_s + Z n_s``.  :class:`DesignedPredictor`
+moves the state of step s to step s' by the change of that designed shell, turned with the
+state (the supports only remove rigid motions, so the grown shell sits turned against the
+design), plus the small rigid motion that keeps the support components where they were:
+Newton starts next to the solution and needs few iterations.  The designed shells are the
+kind's: :class:`DesignedShapes` (the formula ``x_s + Z n_s`` interpolated in the box's space)
+or :class:`MeshDesignedShapes` (the prisms ``x_s,v + Z n_s,v`` at the vertices, the P1 part).
+:func:`grow_along_history` is the phase unit, the same for both kinds; it records, for each
+converged step, the distortion (zero for a stress-free state) and the shape error to ``x_s``.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import numpy as np
 from growshell.errors import GrowshellError
 from growshell.geometry.rigid_motion import kabsch
 
-__all__ = ["DesignedShapes", "DesignedPredictor", "grow_along_history"]
+__all__ = ["DesignedShapes", "MeshDesignedShapes", "DesignedPredictor", "grow_along_history"]
 
 log = logging.getLogger(__name__)
 
@@ -32,9 +35,14 @@ END_OFFSET = 1e-9
 
 class DesignedShapes:
     """``x~_s + Z n~_s - X`` (the designed shell of step s, moved so that ``x~_0 = s(theta)``)
-    as displacements of ``model.V``; s is an NGSolve Parameter, the formula compiled once."""
+    as displacements of ``model.V``; s is an NGSolve Parameter, the formula compiled once.
 
-    def __init__(self, model, history):
+    What :class:`DesignedPredictor` asks of the designed shells of a kind: :meth:`displacement`,
+    :meth:`base_points` (the base surface of a displacement at ``samples`` x ``samples``
+    parameter points), :meth:`support_points` (the three support vertices) and
+    :meth:`reference_cf` (the reference position ``X``)."""
+
+    def __init__(self, model, history, samples: int = 13):
         import ngsolve as ngs
 
         from growshell.fem.coefficients import coordinate_cfs, matrix_to_cf
@@ -46,6 +54,15 @@ class DesignedShapes:
         cf = matrix_to_cf(shell - model.region.refmap.X, {**coordinate_cfs(), "s": self.param})
         self.cf = ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3)))
         self.gf = ngs.GridFunction(model.V)
+        box = model.region.box
+        T1, T2 = np.meshgrid(np.linspace(box.t1[0], box.t1[-1], samples),
+                             np.linspace(box.t2[0], box.t2[-1], samples), indexing="ij")
+        self.points = (T1.ravel(), T2.ravel(), np.zeros(T1.size))
+        X = model.region.refmap.numeric_position()
+        self.X_points = X(*self.points)
+        self.support_theta = np.array(model.support_info["theta"], float)
+        self.support_X = X(self.support_theta[:, 0], self.support_theta[:, 1], np.zeros(3))
+        self.work = ngs.GridFunction(model.V)
 
     def displacement(self, s: float):
         """A new vector of ``model.V`` (None where the shell cannot be evaluated).
@@ -63,35 +80,90 @@ class DesignedShapes:
                 return self.gf.vec.CreateVector(copy=True)
         return None
 
+    def _evaluate(self, vec, t1, t2, z) -> np.ndarray:
+        from growshell.fem.postprocess import evaluate
 
-class DesignedPredictor:
-    """``predictor(x, s, s_new)`` of :func:`growshell.fem.solver.grow` for a designed history."""
+        self.work.vec.data = vec
+        return evaluate(self.model, self.work, t1, t2, z)
 
-    def __init__(self, model, shapes: DesignedShapes, samples: int = 13):
+    def base_points(self, vec) -> np.ndarray:
+        """``X + u`` on the base at the sample points, ``(samples**2, 3)``; ``vec`` of ``model.V``."""
+        return self.X_points + self._evaluate(vec, *self.points)
+
+    def support_points(self, vec) -> np.ndarray:
+        """``X + u`` at the three support vertices, ``(3, 3)``."""
+        theta = self.support_theta
+        return self.support_X + self._evaluate(vec, theta[:, 0], theta[:, 1], np.zeros(len(theta)))
+
+    def reference_cf(self):
+        """The reference position ``X`` as a vector CoefficientFunction of the box coordinates."""
         import ngsolve as ngs
 
-        self.ngs, self.model, self.shapes = ngs, model, shapes
-        box = model.region.box
-        T1, T2 = np.meshgrid(np.linspace(box.t1[0], box.t1[-1], samples),
-                             np.linspace(box.t2[0], box.t2[-1], samples), indexing="ij")
-        self.points = (T1.ravel(), T2.ravel(), np.zeros(T1.size))
-        X = model.region.refmap.numeric_position()
-        self.X_points = X(*self.points)
-        info = model.support_info
-        self.support_theta = np.array(info["theta"], float)
-        self.support_X = X(self.support_theta[:, 0], self.support_theta[:, 1], np.zeros(3))
-        self.support_rows = [(v, k) for v, comps in enumerate(info["components"]) for k in comps]
-        self.support_dofs = np.array(info["dofs"], int)
-        self.X_h = ngs.GridFunction(model.V)          # the reference position in the FE space
-        self.X_h.Set(self._reference_cf())
-        self.work = [ngs.GridFunction(model.V) for _ in range(3)]
-        self.cache: tuple | None = None
-
-    def _reference_cf(self):
         from growshell.fem.coefficients import matrix_to_cf
 
         cf = matrix_to_cf(self.model.region.refmap.X)
-        return self.ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3)))
+        return ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3)))
+
+
+class MeshDesignedShapes:
+    """The designed prisms ``x_s,v + Z_k n_s,v - X`` of a mesh history at the prism vertices (the
+    P1 part of a displacement of ``model.V``, the higher-order dofs zero, as
+    :meth:`growshell.fem.regions.PrismRegion.target_displacement`); the same questions as
+    :class:`DesignedShapes`, answered at the reference mesh's vertices."""
+
+    def __init__(self, model, history):
+        self.model, self.history = model, history
+        region = model.region
+        self.prisms = prisms = region.prisms
+        self.dofs = region.vertex_dofs(model)            # (mesh.nv, 3) of model.V
+        self.base_dofs = self.dofs[:prisms.n_vertices]
+        self.support_vertices = np.array(model.support_info["vertices"], int)
+        self.gf = model.ngs.GridFunction(model.V)
+
+    def displacement(self, s: float):
+        """A new vector of ``model.V`` (None where the designed shell is not finite)."""
+        from growshell.geometry.prisms import prism_points
+
+        prisms, h = self.prisms, self.history
+        x = h.positions(s)
+        shell = prism_points(x, h.normals(s, x), prisms.thickness, prisms.layers)
+        if not np.all(np.isfinite(shell)):
+            return None
+        self.gf.vec[:] = 0.0
+        self.gf.vec.FV().NumPy()[self.dofs] = shell - prisms.points
+        return self.gf.vec.CreateVector(copy=True)
+
+    def base_points(self, vec) -> np.ndarray:
+        """The base vertices ``X + u``, ``(nv, 3)``; ``vec`` of ``model.V``."""
+        return self.prisms.vertices + vec.FV().NumPy()[self.base_dofs]
+
+    def support_points(self, vec) -> np.ndarray:
+        """``X + u`` at the three support vertices, ``(3, 3)``."""
+        v = self.support_vertices
+        return self.prisms.vertices[v] + vec.FV().NumPy()[self.base_dofs[v]]
+
+    def reference_cf(self):
+        """The reference position: the prism mesh's own coordinates (``gradX = I``)."""
+        import ngsolve as ngs
+
+        return ngs.CoefficientFunction((ngs.x, ngs.y, ngs.z))
+
+
+class DesignedPredictor:
+    """``predictor(x, s, s_new)`` of :func:`growshell.fem.solver.grow` for a designed history;
+    ``shapes``: the kind's designed shells (:class:`DesignedShapes`, :class:`MeshDesignedShapes`)."""
+
+    def __init__(self, model, shapes):
+        import ngsolve as ngs
+
+        self.ngs, self.model, self.shapes = ngs, model, shapes
+        info = model.support_info
+        self.support_rows = [(v, k) for v, comps in enumerate(info["components"]) for k in comps]
+        self.support_dofs = np.array(info["dofs"], int)
+        self.X_h = ngs.GridFunction(model.V)          # the reference position in the FE space
+        self.X_h.Set(shapes.reference_cf())
+        self.work = [ngs.GridFunction(model.V) for _ in range(3)]
+        self.cache: tuple | None = None
 
     def _design(self, s: float):
         if self.cache is not None and self.cache[0] == s:
@@ -100,21 +172,12 @@ class DesignedPredictor:
         self.cache = (s, vec)
         return vec
 
-    def _evaluate(self, vec, t1, t2, z) -> np.ndarray:
-        from growshell.fem.postprocess import evaluate
-
-        g = self.work[1]
-        g.vec.data = vec
-        return evaluate(self.model, g, t1, t2, z)
-
     def _support_motion(self, u_old, u_new) -> tuple[np.ndarray, np.ndarray] | None:
         """The rigid motion ``(Q, c)`` that puts the held components of the support vertices
         of the state ``u_new`` back where ``u_old`` has them (Newton on the rotation vector and
         the translation; None when there is no such motion)."""
-        theta = self.support_theta
-        zeros = np.zeros(len(theta))
-        p = self.support_X + self._evaluate(u_new, theta[:, 0], theta[:, 1], zeros)
-        goal = self.support_X + self._evaluate(u_old, theta[:, 0], theta[:, 1], zeros)
+        p = self.shapes.support_points(u_new)
+        goal = self.shapes.support_points(u_old)
         rows = self.support_rows
 
         def residual(v):
@@ -142,8 +205,8 @@ class DesignedPredictor:
             return False
         model.gfu.vec.data = x
         u_old = model.u.vec.CreateVector(copy=True)
-        phi = self.X_points + self._evaluate(u_old, *self.points)
-        designed = self.X_points + self._evaluate(old, *self.points)
+        phi = self.shapes.base_points(u_old)
+        designed = self.shapes.base_points(old)
         R = kabsch(designed, phi)[0]               # the state turned against the design
         step, moved = self.work[0], self.work[2]
         step.vec.data = new - old
@@ -181,32 +244,31 @@ def _rotation_matrix(w: np.ndarray) -> np.ndarray:
 
 
 def grow_along_history(run) -> None:
-    """The phase ``"designed"``: grow the reference shell along ``run.shell.history``."""
-    from growshell.fem.phases import build_model, shape_error_of
+    """The phase ``"designed"``: grow the reference shell along the shell's growth history
+    (``run.shell.history_for(path)``; its ``step_growth``, ``predictor`` and ``members``)."""
+    from growshell.fem.run import build_model, shape_error_of
     from growshell.fem.postprocess import distortion
     from growshell.fem.report import FAR
     from growshell.fem.solver import grow
-    from growshell.growth.history import StepGrowth
 
-    history = run.shell.history
-    if history is None:
+    shell = run.shell
+    if shell.history_for(run.settings.path) is None:
         raise GrowshellError(f"simulation.path = \"{run.settings.path}\": the problem has no growth history")
     t0 = time.perf_counter()
     disc = run.plan.growth
     run.model = run.start_model = model = build_model(run, disc)
-    model.set_history(StepGrowth(history, run.shell.problem.reference, *model.ip.T))
+    model.set_history(shell.step_growth(model))
     run.x = x = model.gfu.vec
     model.set_growth(0.0)
     model.set_material(run.lam(disc), None)
-    predictor = DesignedPredictor(model, DesignedShapes(model, history))
+    predictor = shell.predictor(model)
     run.timings["setup_path"] = time.perf_counter() - t0
     run.record(0.0, "path")
     glog = run.logs["growth"]
-    family = history.family
 
     def on_step(s, _x, newton):
         run.record(s, "path")
-        err = shape_error_of(run, model, x, None if s >= 1.0 else family.positions(s))
+        err = shape_error_of(run, model, x, shell.members(s))
         run.history_steps.append({"s": round(float(s), 6), "newton": int(newton), "distortion": distortion(model),
                                   "shape_error_rms": err["rms"], "shape_error_max": err["max"]})
         run.report(s, {"phase": "growth", "step": glog.steps, "newton": newton, "value": s})

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from growshell.io.mesh_design_output import prism_cells
+from growshell.geometry.prisms import prism_cells
 
 __all__ = ["write_mesh_outputs", "write_vertex_csv", "VERTEX_COLUMNS"]
 
@@ -59,32 +59,13 @@ def _pvd(result, directory: Path, picks: int = 8) -> list[str]:
     return ["growth.pvd", *files]
 
 
-def shape_error_figure(result):
-    """The figure of ``shape_error.png``: the grown base surface coloured per face by the
-    distance to the target over the bounding-box diagonal (axes x, y, z, a labelled colour bar)."""
-    from matplotlib.colors import Normalize
-
-    from growshell.plot.figures import mesh_field_panel, new_figure
-
-    d = result.design
-    P, F = result.base_positions, d.reference.faces
-    values = result.distance[F].mean(axis=1) / d.target.diagonal
-    fig = new_figure(7, 5.5, layout=None)
-    fig.subplots_adjust(left=0.02, right=0.92, bottom=0.04, top=0.88)
-    err = result.shape_error
-    mesh_field_panel(fig, (1, 1, 1), P, F, values, colour_label="distance to the target / bbox diagonal",
-                     cmap="magma", norm=Normalize(vmin=0.0, vmax=float(np.max(values)) or 1.0))
-    fig.suptitle(f"{d.case.name}: grown base surface\nRMS {err.rms:.2e}, max {err.max:.2e} of the "
-                 "bounding-box diagonal", fontsize=10)
-    return fig
-
-
 def write_mesh_outputs(result, directory) -> list[str]:
-    """Write every file of a :class:`~growshell.fem.mesh_simulation.MeshSimulation` into ``directory``."""
+    """Write every file of a mesh case's :class:`~growshell.fem.problem.Simulation` into ``directory``."""
     import meshio
 
     from growshell.io import write_json
     from growshell.plot.figures import save_figure
+    from growshell.plot.simulation import shape_error_figure
 
     directory = Path(directory)
     d = result.design

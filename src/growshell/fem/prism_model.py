@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from growshell.io.mesh_design_output import prism_cells, prism_points
+from growshell.geometry.prisms import prism_cells, prism_points
 
 __all__ = ["PrismMesh", "prism_mesh", "choose_mesh_supports"]
 

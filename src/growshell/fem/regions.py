@@ -198,6 +198,27 @@ class PrismRegion:
             self._correction_ip = basis.fields(c, xi[:, 0], xi[:, 1], frame)
         return corrected(G, Zp, *self._correction_ip)
 
+    def growth_of_member(self, model, vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """The growth ``(N, 3, 3)`` at the points for the target mesh replaced by ``vertices``,
+        ``normals`` (nv, 3; the reference's faces): the design of a growth history's member
+        ``x_s`` (:class:`growshell.growth.mesh_history.MeshStepGrowth`), exact or first order as
+        :meth:`growth_at`, at the real thickness; a compensated design's correction is not applied
+        (a held shell, the only one compensated, grows along the ramp)."""
+        from growshell.growth.exact_thickness import shell_metric, symmetric_root
+        from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
+
+        F, f = self.prisms.faces, self.face_ip
+        V, N = np.asarray(vertices, float), np.asarray(normals, float)
+        p1, p2 = (V[F[:, 1]] - V[F[:, 0]])[f], (V[F[:, 2]] - V[F[:, 0]])[f]
+        n1, n2 = (N[F[:, 1]] - N[F[:, 0]])[f], (N[F[:, 2]] - N[F[:, 0]])[f]
+        x0 = np.stack([p1, p2, self.vertex_field(model, N)], axis=-1)
+        x1 = np.stack([n1, n2, np.zeros_like(n1)], axis=-1)
+        X0, X1 = self._jac_ip[:2]
+        if self.exact:
+            return symmetric_root(shell_metric(X0, X1, x0, x1, self.Z_ip))
+        U0, U1 = stretch_of_metric(*metric_of_jacobians(X0, X1, x0, x1))
+        return U0 + self.Z_ip[:, None, None] * U1
+
     def correction_fields(self, model, geometry) -> tuple[np.ndarray, np.ndarray]:
         """``(xi (N, 2), frame (N, 3, 3))`` of a mesh correction's coordinates at the points
         (the vertex values interpolated, the frame made tangent to the interpolated normal)."""
@@ -320,7 +341,7 @@ class PrismRegion:
     def target_displacement(self, model):
         """The displacement of the designed target prisms ``x_v + Z n_t,v``: their vertex values
         (the P1 part), the higher-order dofs zero; a new vector of the model's space."""
-        from growshell.io.mesh_design_output import prism_points
+        from growshell.geometry.prisms import prism_points
 
         prisms = self.prisms
         tgt = prism_points(self.target_vertices, self.target_normals, prisms.thickness, prisms.layers)

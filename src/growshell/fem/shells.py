@@ -12,7 +12,11 @@ and a mesh case (prisms extruded from a triangle mesh):
 - for the measurement: :meth:`base` (the grown and the target base surface at the same
   samples), :meth:`contact`, :meth:`target_start`, :meth:`target_distortion`,
   :meth:`stage_sample`, :meth:`mesh_record`, :meth:`sample` (the kind's data of a
-  :class:`~growshell.fem.problem.Simulation`).
+  :class:`~growshell.fem.problem.Simulation`);
+- for a growth history (the phase ``"designed"``, :mod:`growshell.fem.designed_path`):
+  :meth:`history_for` (the checked history of a path, kept as ``history``), :meth:`step_growth`
+  (``G_s`` at the model's points), :meth:`predictor` (each step's designed shell as the Newton
+  predictor) and :meth:`members` (``x_s``, for the shape error of each step).
 
 ``shell_of(problem_or_design)`` picks the kind.  Nothing here imports NGSolve on import.
 """
@@ -154,6 +158,28 @@ class FormulaShell:
         return FormulaSample(theta1=base["theta1"], theta2=base["theta2"], node_mask=base["node_mask"],
                              base_shape=tuple(base["shape"]))
 
+    # ------------------------------------------------------------------ growth history
+    def history_for(self, path: str):
+        """The problem's growth history (made for ``path`` with the problem:
+        :func:`growshell.fem.api.problem_of`), or None."""
+        return self.history
+
+    def step_growth(self, model):
+        """``G_s`` at the model's integration points (:class:`growshell.growth.history.StepGrowth`)."""
+        from growshell.growth.history import StepGrowth
+
+        return StepGrowth(self.history, self.problem.reference, *model.ip.T)
+
+    def predictor(self, model):
+        """The designed shell ``x_s + Z n_s`` of each step as the Newton predictor."""
+        from growshell.fem.designed_path import DesignedPredictor, DesignedShapes
+
+        return DesignedPredictor(model, DesignedShapes(model, self.history))
+
+    def members(self, s: float):
+        """``x_s`` as a function of (theta1, theta2) for :meth:`base`, None at s = 1 (the target)."""
+        return None if s >= 1.0 else self.history.family.positions(s)
+
     # ------------------------------------------------------------------ compensation
     def correction(self, degree: int):
         """The correction basis in (theta1, theta2) (:class:`growshell.growth.correction.CorrectionBasis`)."""
@@ -176,7 +202,7 @@ class FormulaShell:
 
     @staticmethod
     def write_design(design, directory) -> None:
-        from growshell.io.design_output import write_design
+        from growshell.growth.design_files import write_design
 
         write_design(design, directory)
 
@@ -290,6 +316,37 @@ class MeshShell:
         grown = run.model.region.current_points(run.model, run.x)
         return MeshSample(design=self.design, grown_points=grown @ R.T + t, faces=self.design.reference.faces)
 
+    # ------------------------------------------------------------------ growth history
+    def history_for(self, path: str):
+        """The checked growth history of the case for ``path``
+        (:func:`growshell.growth.mesh_history.mesh_history_of`: the straight blend or the
+        ``[growth_path]`` stages), kept as ``history``; None for the other paths."""
+        from growshell.growth.mesh_history import mesh_history_of
+
+        if self.history is None or self.history.kind != path:
+            d = self.design
+            self.history = mesh_history_of(d.case, path, d.reference, d.target)
+        return self.history
+
+    def step_growth(self, model):
+        """``G_s`` at the model's integration points: the design of ``x_s`` from the Jacobians of
+        both meshes (:meth:`growshell.fem.regions.PrismRegion.growth_of_member`)."""
+        from functools import partial
+
+        from growshell.growth.mesh_history import MeshStepGrowth
+
+        return MeshStepGrowth(self.history, partial(model.region.growth_of_member, model))
+
+    def predictor(self, model):
+        """The designed prisms ``x_s,v + Z n_s,v`` of each step as the Newton predictor."""
+        from growshell.fem.designed_path import DesignedPredictor, MeshDesignedShapes
+
+        return DesignedPredictor(model, MeshDesignedShapes(model, self.history))
+
+    def members(self, s: float):
+        """``x_s`` at the vertices for :meth:`base`, None at s = 1 (the target)."""
+        return None if s >= 1.0 else self.history.positions(s)
+
     # ------------------------------------------------------------------ compensation
     @cached_property
     def correction_geometry(self):
@@ -317,7 +374,7 @@ class MeshShell:
 
     @staticmethod
     def write_design(design, directory) -> None:
-        from growshell.io.mesh_design_output import write_mesh_design
+        from growshell.growth.mesh_design_files import write_mesh_design
 
         write_mesh_design(design, directory)
 

@@ -147,6 +147,8 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
             E = Et
             g = gt if gt is not None else model.gradient(x)
             gnorm = model.free_norm(g)
+            if gnorm == 0.0:   # the step landed exactly on the equilibrium: the next step would be 0
+                return NewtonResult(True, its, facts, E, alpha * step_rms, 0.0, shift, "converged")
             assembled = False
             if alpha < 1.0:
                 shift = max(2 * shift, floor)

@@ -1,4 +1,5 @@
-"""Parametric surfaces, fundamental forms, curvatures and their validity checks."""
+"""Parametric surfaces, fundamental forms, curvatures and their validity checks; triangle meshes
+and their files (:mod:`growshell.geometry.mesh_files`)."""
 
 from growshell.geometry.surface import ParametricSurface, SurfaceSample
 

@@ -31,7 +31,7 @@ import sympy
 from growshell.expressions import THETA, numeric_function
 from growshell.geometry.simplification import simplify_within
 
-__all__ = ["ParametricSurface", "SurfaceSample", "inverse_2x2"]
+__all__ = ["ParametricSurface", "SurfaceSample", "inverse_2x2", "closed_directions", "is_closed_in_theta1"]
 
 
 def _lambdify_vector(components, symbols):
@@ -339,3 +339,11 @@ def _cheap_simplify(expr: sympy.Expr, max_ops: int = 400) -> sympy.Expr:
     if expr.count_ops() > max_ops:
         return simplify_within(expr, sympy.cancel) if expr.is_rational_function() else expr
     return simplify_within(expr)
+
+
+def is_closed_in_theta1(reference, domain, samples: int = 41) -> bool:
+    """Whether the surface ``reference`` (three expressions in theta) closes up in theta1 over
+    ``domain`` (position and tangents equal at theta1 = a1 and b1, :func:`closed_directions`)."""
+    (a1, b1), (a2, b2) = domain
+    T1, T2 = np.meshgrid(np.linspace(a1, b1, samples), np.linspace(a2, b2, samples), indexing="ij")
+    return closed_directions(ParametricSurface(tuple(reference)).evaluate(T1, T2))[0]

@@ -18,6 +18,7 @@ vertex values average ``C0, C1`` of the vertex's corners (angle weights) before 
 
 from __future__ import annotations
 
+import json
 import logging
 import time
 from dataclasses import dataclass, field
@@ -25,13 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
+from growshell.errors import GrowshellError
 from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians
 from growshell.growth.mesh_checks import (CORNERS, curvature_consistency, growth_positivity, metric_identity,
                                           thin_shell_margin)
+from growshell.growth.mesh_design_files import MESH_GROWTH_FILE
 from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
 from growshell.growth.validity import SelfCheckedDesign, report_failed_checks
 
-__all__ = ["MeshDesign", "design_mesh", "mesh_growth", "principal_stretches"]
+__all__ = ["MeshDesign", "design_mesh", "mesh_growth", "principal_stretches", "MESH_GROWTH_FILE"]
 
 log = logging.getLogger(__name__)
 
@@ -97,6 +100,8 @@ class MeshDesign(SelfCheckedDesign):
     checks: dict
     timings: dict = field(default_factory=dict)
     scheme: str = "mesh"
+    #: The kind of case (a formula design's is ``"formula"``).
+    kind = "mesh"
 
     def G_faces_at(self, Z: float) -> np.ndarray:
         return self.G0_faces + Z * self.G1_faces
@@ -108,25 +113,49 @@ class MeshDesign(SelfCheckedDesign):
         return principal_stretches(self.G0_vertices, self.reference.normals)
 
     def save(self, directory, *, figures: bool = True, force: bool = False, protect=()) -> Path:
-        """Write the design's files into ``directory`` (all or none; :mod:`growshell.io.mesh_design_output`)."""
-        import os
-
+        """Write the design's files into ``directory``, all or none
+        (:func:`growshell.growth.mesh_design_files.write_mesh_design`, the output-directory
+        rules of :func:`growshell.io.atomic_output_dir`; never a directory holding the case or
+        its mesh files); returns ``directory``."""
+        from growshell.growth.mesh_design_files import write_mesh_design
         from growshell.io import atomic_output_dir
-        from growshell.io.mesh_design_output import write_mesh_design
 
-        inputs = [self.case.source, *self.case.input_files()]
-        protect = [*(p for p in inputs if os.path.exists(p)), *protect]
-        with atomic_output_dir(directory, command="design", force=force, protect=protect) as tmp:
+        inputs = [p for p in (self.case.source, *self.case.input_files()) if p is not None and Path(p).exists()]
+        with atomic_output_dir(directory, command="design", force=force, protect=[*inputs, *protect]) as tmp:
             write_mesh_design(self, tmp, figures=figures)
         return Path(directory)
 
     @classmethod
     def read(cls, directory, *, case=None) -> "MeshDesign":
-        """The mesh design saved in ``directory`` (:func:`growshell.io.mesh_design_output.read_mesh_design`)."""
-        from growshell.io.mesh_design_output import read_mesh_design
+        """The mesh design saved in ``directory`` (meshes from its ``growth_mesh.npz``, so the
+        case's mesh files need not be at hand); ``case`` replaces the saved case (its
+        simulation settings apply) and must have the same thickness."""
+        from growshell.case import parse_case
 
-        return read_mesh_design(directory, case=case)
-
+        directory = Path(directory)
+        npz = directory / MESH_GROWTH_FILE
+        if not npz.is_file():
+            raise GrowshellError(f"{npz}: no such file (expected the output of 'growshell design' for a mesh case)")
+        saved = parse_case((directory / "case.toml").read_text(encoding="utf-8"), str(directory / "case.toml"))
+        case = saved if case is None else case
+        try:
+            with np.load(npz) as data:
+                arrays = {k: data[k] for k in data.files}
+            summary = json.loads((directory / "summary.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError, KeyError) as exc:
+            raise GrowshellError(f"{directory}: not a readable mesh design ({exc})") from None
+        if not np.isclose(float(arrays["thickness"]), case.thickness):
+            raise GrowshellError(f"{directory}: designed for thickness {float(arrays['thickness']):g}, the case "
+                                 f"has {case.thickness:g}")
+        reference = TriangleMesh(arrays["reference_vertices"], arrays["faces"], normals=arrays["reference_normals"],
+                                 source=f"{directory}: reference")
+        target = TriangleMesh(arrays["target_vertices"], arrays["faces"], normals=arrays["target_normals"],
+                              source=f"{directory}: target")
+        return cls(case=case, reference=reference, target=target, G0_faces=arrays["G0_faces"],
+                   G1_faces=arrays["G1_faces"], G0_vertices=arrays["G0_vertices"],
+                   G1_vertices=arrays["G1_vertices"],
+                   checks={**summary["checks"], "warnings": summary.get("warnings", [])},
+                   timings=summary.get("timings_s", {}))
 
 def _growth_range(design_parts: dict, reference: TriangleMesh, case) -> dict:
     p = principal_stretches(design_parts["G0_faces"], reference.face_normals)

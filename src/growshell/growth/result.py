@@ -1,7 +1,7 @@
 """The result of a design: :class:`Design`, its typed parts, and its save and read.
 
-A design directory (:meth:`Design.save`, written by
-:func:`growshell.io.design_output.write_design`) holds ``growth.npz`` (the tables),
+A design directory (written by :meth:`Design.save`, the files by
+:func:`growshell.growth.design_files.write_design`) holds ``growth.npz`` (the tables),
 ``summary.json`` (scheme, checks, timings) and ``case.toml`` (the case file's text);
 :meth:`Design.read` turns it back into a :class:`Design` with tabulated ``G0, G1`` and
 no symbolic parts.
@@ -125,6 +125,8 @@ class Design(SelfCheckedDesign):
 
     case: Case
     scheme: str
+    #: The kind of case (a mesh design's is ``"mesh"``).
+    kind = "formula"
     theta1: np.ndarray
     theta2: np.ndarray
     G0: np.ndarray
@@ -168,17 +170,16 @@ class Design(SelfCheckedDesign):
 
     def save(self, directory: str | os.PathLike, *, figures: bool = True, force: bool = False,
              protect=()) -> Path:
-        """Write the design into ``directory`` (all files or none); return its path.
-
-        An existing ``directory`` is replaced only when it is an earlier design output, or
-        with ``force``, and never when it holds the case file, one of the ``protect`` paths or
-        the current directory (see :func:`growshell.io.atomic_output_dir`).
-        """
+        """Write the design's files into ``directory``, all or none
+        (:func:`growshell.growth.design_files.write_design`, the output-directory rules of
+        :func:`growshell.io.atomic_output_dir`: an existing directory is replaced only when it is
+        an earlier design output, or with ``force``, and never when it holds the case file or one
+        of the ``protect`` paths); returns ``directory``."""
+        from growshell.growth.design_files import write_design
         from growshell.io import atomic_output_dir
-        from growshell.io.design_output import write_design
 
-        protect = [*([self.case.source] if os.path.exists(self.case.source) else []), *protect]
-        with atomic_output_dir(directory, command="design", force=force, protect=protect) as tmp:
+        inputs = [p for p in (self.case.source,) if p is not None and os.path.exists(p)]
+        with atomic_output_dir(directory, command="design", force=force, protect=[*inputs, *protect]) as tmp:
             write_design(self, tmp, figures=figures)
         return Path(directory)
 
@@ -189,7 +190,7 @@ class Design(SelfCheckedDesign):
         Parameters
         ----------
         directory : path-like
-            A :meth:`save` (or ``growshell design``) output.
+            A :func:`growshell.save_design` (or ``growshell design``) output.
         case : Case, optional
             Use this case instead of the directory's ``case.toml`` (``growshell simulate
             CASE --design DIR``: its settings apply); it must have the saved case's surfaces,

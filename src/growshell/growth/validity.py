@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import logging
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -23,7 +24,7 @@ from growshell.growth import checks
 from growshell.growth.tensor_algebra import masked_max, outer
 from growshell.tolerances import TOL
 
-__all__ = ["SelfCheckError", "principal_growth_stretches", "validity_margins", "design_warnings", "verdict",
+__all__ = ["GrowthDesign", "SelfCheckError", "principal_growth_stretches", "validity_margins", "design_warnings", "verdict",
            "require_passed", "report_failed_checks", "SelfCheckedDesign", "failed_checks", "design_verdict", "check_failure", "record_warnings", "require_finite", "INSIDE_OUT_WARNING", "INSIDE_OUT_WHOLE", "STRETCH_DEFINITION"]
 
 # share of a closed shell turned inside out above which the design warns (checks.inside_out_fraction),
@@ -208,6 +209,37 @@ def design_verdict(design_checks: dict) -> str:
         return "PASSED: every self-check within its tolerance"
     counted = f"{len(judged)} self-checks within their tolerance" if len(judged) > 1 else "1 self-check within its tolerance"
     return f"PASSED: {counted} (largest residual {worst[0]:.2e} in '{worst[1]}', tolerance {worst[2]:g})"
+
+
+@runtime_checkable
+class GrowthDesign(Protocol):
+    """What every design is, of a formula case (:class:`~growshell.growth.result.Design`) or of a
+    mesh case (:class:`~growshell.growth.mesh_design.MeshDesign`): the one protocol the
+    simulation, the compensation, the API and the command line use.
+
+    ``kind``: ``"formula"`` or ``"mesh"``; ``case``: the case it was designed for; ``checks``:
+    the self-checks (JSON-ready); ``passed``, ``verdict``, ``warnings`` (:class:`SelfCheckedDesign`);
+    ``save(directory, *, figures, force, protect)`` its files, all or none;
+    ``read(directory, *, case=None)`` (a class method) reads them back.
+    """
+
+    kind: str
+    case: Any
+    checks: dict
+
+    @property
+    def passed(self) -> bool: ...
+
+    @property
+    def verdict(self) -> str: ...
+
+    @property
+    def warnings(self) -> list[str]: ...
+
+    def save(self, directory, *, figures: bool = True, force: bool = False, protect=()) -> Any: ...
+
+    @classmethod
+    def read(cls, directory, *, case=None) -> Any: ...
 
 
 class SelfCheckedDesign:

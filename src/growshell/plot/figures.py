@@ -1,4 +1,4 @@
-"""Matplotlib figures of growth designs, written straight to image files.
+"""Matplotlib figures of growth designs (formula and mesh cases), written straight to image files.
 
 Figures are built with :class:`matplotlib.figure.Figure` on an Agg canvas, never through
 ``pyplot``: nothing is registered with a GUI backend, no global backend is switched and
@@ -253,6 +253,31 @@ def mesh_field_panel(fig: Figure, position, vertices: np.ndarray, faces: np.ndar
     colourbar = fig.colorbar(mappable, ax=ax, shrink=0.6, pad=COLOURBAR_PAD_3D, label=colour_label)
     colourbar.ax.tick_params(labelsize=8)
     return ax, colourbar
+
+
+#: The panels of ``growth_stretches.png``: key of ``MeshDesign.principal``, symbol, description.
+STRETCH_PANELS = (("lambda1", "λ₁", "larger in-plane principal growth stretch"),
+                  ("lambda2", "λ₂", "smaller in-plane principal growth stretch"))
+
+
+def stretch_figure(design) -> Figure:
+    """The figure of ``growth_stretches.png`` of a mesh design: the in-plane principal growth
+    stretches at Z = 0, per face, on the target mesh (one 3D panel each, axes x, y, z, a
+    labelled colour bar).
+
+    ``design`` is a mesh design: ``principal("faces")`` (a dict with ``lambda1``, ``lambda2``,
+    each (nf,)), ``target`` (``vertices (nv, 3)``, ``faces (nf, 3)``) and ``case.name``.
+    """
+    p = design.principal("faces")
+    tgt = design.target
+    fig = new_figure(11, 4.8, layout=None)
+    fig.subplots_adjust(left=0.02, right=0.95, bottom=0.04, top=0.86, wspace=0.12)
+    for k, (key, symbol, description) in enumerate(STRETCH_PANELS):
+        mesh_field_panel(fig, (1, 2, k + 1), tgt.vertices, tgt.faces, p[key],
+                         colour_label=f"principal growth stretch {symbol}\n(grown length / reference length)",
+                         title=f"{symbol}: {description}")
+    fig.suptitle(f"{design.case.name}: principal growth stretches at Z = 0 on the target (per face)", fontsize=11)
+    return fig
 
 
 def _two_sided_shading(points: np.ndarray, colour) -> np.ndarray:

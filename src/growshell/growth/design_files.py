@@ -1,6 +1,6 @@
 """Write a :class:`~growshell.growth.result.Design` into an output directory.
 
-Files (the contract with users' scripts is described in the README, "Outputs"):
+Files (the contract with users' scripts is described in docs/outputs.md):
 
 - ``growth.csv`` / ``growth.npz``: ``theta1, theta2``, the 18 Cartesian components of
   ``G0`` and ``G1`` (``G = G0 + Z G1 + O(Z^2)``), then the design's extra fields

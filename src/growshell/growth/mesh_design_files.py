@@ -16,25 +16,28 @@
   ``abaqus/growth_points.csv``: ``element,face,layer,point,Z,G_xx,...,G_zz``, G at the two
   through-thickness integration points of each C3D6 element (the face centroid at
   ``Z = layer middle -+ layer thickness / (2 sqrt 3)``);
-- ``summary.json``, ``case.toml``, ``growth_stretches.png``.
+- ``summary.json``, ``case.toml``, ``growth_stretches.png``
+  (:func:`growshell.plot.figures.stretch_figure`).
+
+:meth:`growshell.growth.mesh_design.MeshDesign.read` reads the directory back.
 """
 
 from __future__ import annotations
 
-import json
 import platform
 from pathlib import Path
 
 import numpy as np
 
 from growshell import __version__
-from growshell.errors import GrowshellError
+from growshell.geometry.prisms import prism_cells, prism_points
 from growshell.io.tables import write_json
 
-__all__ = ["write_mesh_design", "read_mesh_design", "prism_points", "prism_cells", "TENSOR_COLUMNS",
-           "MESH_GROWTH_FILE"]
+__all__ = ["write_mesh_design", "TENSOR_COLUMNS", "MESH_GROWTH_FILE"]
 
+#: The file of a saved mesh design that :meth:`MeshDesign.read` reads back (both meshes, G0, G1).
 MESH_GROWTH_FILE = "growth_mesh.npz"
+
 _AXES = ("x", "y", "z")
 TENSOR_COLUMNS = tuple(f"G{k}_{a}{b}" for k in (0, 1) for a in _AXES for b in _AXES)
 
@@ -45,19 +48,6 @@ def _write_table(path: Path, index_name: str, G0: np.ndarray, G1: np.ndarray) ->
     fmt = ["%d"] + ["%.17g"] * 18
     with open(path, "w", encoding="utf-8", newline="\n") as fh:
         np.savetxt(fh, table, fmt=fmt, delimiter=",", header=",".join((index_name,) + TENSOR_COLUMNS), comments="")
-
-
-def prism_points(vertices: np.ndarray, normals: np.ndarray, thickness: float, layers: int) -> np.ndarray:
-    """``(layers + 1) * nv`` points: layer k at ``X = p + Z_k n``, ``Z_k = k 2h / layers``."""
-    Z = np.linspace(0.0, thickness, layers + 1)
-    return np.concatenate([vertices + z * normals for z in Z])
-
-
-def prism_cells(faces: np.ndarray, n_vertices: int, layers: int) -> np.ndarray:
-    """``(layers * nf, 6)`` prisms, layer-major: base triangle (counter-clockwise seen along the
-    normal) then the triangle above it."""
-    return np.concatenate([np.hstack([faces + k * n_vertices, faces + (k + 1) * n_vertices])
-                           for k in range(layers)])
 
 
 def _abaqus(design, directory: Path, layers: int) -> list[str]:
@@ -112,28 +102,6 @@ def _vtu(design, directory: Path) -> list[str]:
     return out
 
 
-#: The panels of ``growth_stretches.png``: key of ``MeshDesign.principal``, symbol, description.
-STRETCH_PANELS = (("lambda1", "λ₁", "larger in-plane principal growth stretch"),
-                  ("lambda2", "λ₂", "smaller in-plane principal growth stretch"))
-
-
-def stretch_figure(design):
-    """The figure of ``growth_stretches.png``: the in-plane principal growth stretches at Z = 0,
-    per face, on the target mesh (one 3D panel each, axes x, y, z, a labelled colour bar)."""
-    from growshell.plot.figures import mesh_field_panel, new_figure
-
-    p = design.principal("faces")
-    tgt = design.target
-    fig = new_figure(11, 4.8, layout=None)
-    fig.subplots_adjust(left=0.02, right=0.95, bottom=0.04, top=0.86, wspace=0.12)
-    for k, (key, symbol, description) in enumerate(STRETCH_PANELS):
-        mesh_field_panel(fig, (1, 2, k + 1), tgt.vertices, tgt.faces, p[key],
-                         colour_label=f"principal growth stretch {symbol}\n(grown length / reference length)",
-                         title=f"{symbol}: {description}")
-    fig.suptitle(f"{design.case.name}: principal growth stretches at Z = 0 on the target (per face)", fontsize=11)
-    return fig
-
-
 def mesh_design_summary(design, files: list[str]) -> dict:
     case, ref = design.case, design.reference
     return {
@@ -152,7 +120,7 @@ def mesh_design_summary(design, files: list[str]) -> dict:
 
 def write_mesh_design(design, directory: Path, figures: bool = True) -> dict:
     """Write every file of a :class:`~growshell.growth.mesh_design.MeshDesign` into ``directory``."""
-    from growshell.io.design_output import case_text
+    from growshell.growth.design_files import case_text
 
     directory = Path(directory)
     (directory / "case.toml").write_text(case_text(design.case), encoding="utf-8")
@@ -171,44 +139,10 @@ def write_mesh_design(design, directory: Path, figures: bool = True) -> dict:
     layers = design.case.simulation.layers if design.case.simulation is not None else 1
     files += _abaqus(design, directory, layers)
     if figures:
-        from growshell.plot.figures import save_figure
+        from growshell.plot.figures import save_figure, stretch_figure
 
         save_figure(stretch_figure(design), directory / "growth_stretches.png")
         files.append("growth_stretches.png")
     summary = mesh_design_summary(design, files)
     write_json(directory / "summary.json", summary)
     return summary
-
-
-def read_mesh_design(directory, case=None):
-    """The :class:`~growshell.growth.mesh_design.MeshDesign` saved in ``directory`` (meshes from its
-    NPZ, so the case's mesh files need not be at hand); ``case`` replaces the saved case (its
-    simulation settings apply) and must have the same thickness."""
-    from growshell.case import parse_case
-    from growshell.geometry.triangle_mesh import TriangleMesh
-    from growshell.growth.mesh_design import MeshDesign
-
-    directory = Path(directory)
-    npz = directory / MESH_GROWTH_FILE
-    if not npz.is_file():
-        raise GrowshellError(f"{npz}: no such file (expected the output of 'growshell design' for a mesh case)")
-    saved = parse_case((directory / "case.toml").read_text(encoding="utf-8"), str(directory / "case.toml"))
-    case = saved if case is None else case
-    try:
-        with np.load(npz) as data:
-            arrays = {k: data[k] for k in data.files}
-        summary = json.loads((directory / "summary.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError, KeyError) as exc:
-        raise GrowshellError(f"{directory}: not a readable mesh design ({exc})") from None
-    if not np.isclose(float(arrays["thickness"]), case.thickness):
-        raise GrowshellError(f"{directory}: designed for thickness {float(arrays['thickness']):g}, the case has "
-                             f"{case.thickness:g}")
-    reference = TriangleMesh(arrays["reference_vertices"], arrays["faces"], normals=arrays["reference_normals"],
-                             source=f"{directory}: reference")
-    target = TriangleMesh(arrays["target_vertices"], arrays["faces"], normals=arrays["target_normals"],
-                          source=f"{directory}: target")
-    return MeshDesign(case=case, reference=reference, target=target, G0_faces=arrays["G0_faces"],
-                      G1_faces=arrays["G1_faces"], G0_vertices=arrays["G0_vertices"],
-                      G1_vertices=arrays["G1_vertices"],
-                      checks={**summary["checks"], "warnings": summary.get("warnings", [])},
-                      timings=summary.get("timings_s", {}))

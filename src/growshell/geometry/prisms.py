@@ -1,0 +1,21 @@
+"""Prisms extruded from a triangle mesh along its vertex normals: the layers of a shell
+``X = p + Z n``, ``0 <= Z <= 2h`` (the points and the cells, in one numbering)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["prism_points", "prism_cells"]
+
+
+def prism_points(vertices: np.ndarray, normals: np.ndarray, thickness: float, layers: int) -> np.ndarray:
+    """``(layers + 1) * nv`` points: layer k at ``X = p + Z_k n``, ``Z_k = k 2h / layers``."""
+    Z = np.linspace(0.0, thickness, layers + 1)
+    return np.concatenate([vertices + z * normals for z in Z])
+
+
+def prism_cells(faces: np.ndarray, n_vertices: int, layers: int) -> np.ndarray:
+    """``(layers * nf, 6)`` prisms, layer-major: base triangle (counter-clockwise seen along the
+    normal) then the triangle above it."""
+    return np.concatenate([np.hstack([faces + k * n_vertices, faces + (k + 1) * n_vertices])
+                           for k in range(layers)])
