@@ -6,7 +6,7 @@ thicknesses, including degenerate, singular, NaN-producing and huge inputs) and 
 ``growshell -q design CASE --out DIR --grid 9 9 --no-figures`` in-process.  Each run must
 end in one of two ways, within :data:`SECONDS` seconds:
 
-- exit 0 and every output the README lists for ``design`` (figures aside);
+- exit 0 and every output docs/outputs.md lists for ``design`` (figures aside);
 - exit 2, exactly one stderr line starting ``growshell: error: `` naming the case file, and
   no output directory (nor any temporary sibling of it).
 
@@ -119,8 +119,8 @@ def case_files(draw) -> str:
 
 # ------------------------------------------------------------------------------- one run
 def design_outputs() -> set[str]:
-    """The files the README's table "Outputs of `growshell design`" lists, figures aside."""
-    text = (ROOT / "README.md").read_text()
+    """The files the table "Outputs of `growshell design`" of docs/outputs.md lists, figures aside."""
+    text = (ROOT / "docs" / "outputs.md").read_text()
     section = text.split("## Outputs of `growshell design`", 1)[1].split("\n## ", 1)[0]
     names = set()
     for row in re.findall(r"^\| (.*) \|$", section, flags=re.M):

@@ -6,10 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from growshell.api import bundled_examples
+from growshell.api import bundled_examples, example_files
 from growshell.errors import GrowshellError
 from growshell.io.atomic import check_new_file, write_new_file
-from growshell.mesh_examples import MESH_EXAMPLES, mesh_example_files
+from growshell.mesh_examples import MESH_EXAMPLES
 
 __all__ = ["add_args", "run", "bundled_examples"]
 
@@ -35,13 +35,6 @@ def _titles() -> dict[str, str]:
     return dict(sorted(titles.items()))
 
 
-def _files(name: str) -> dict[str, str]:
-    """``{file name: text}`` of an example: its case file (and, for a mesh case, its meshes)."""
-    if name in MESH_EXAMPLES:
-        return mesh_example_files(name)
-    return {f"{name}.toml": bundled_examples()[name]}
-
-
 def run(args: argparse.Namespace) -> int:
     titles = _titles()
     names = list(titles) if args.all else args.names
@@ -53,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in titles]
     if unknown:
         raise GrowshellError(f"examples: unknown example {unknown[0]!r} (available: {', '.join(titles)})")
-    targets = {args.out / file_name: text for name in names for file_name, text in _files(name).items()}
+    targets = {args.out / file_name: text for name in names for file_name, text in example_files(name).items()}
     for path, text in targets.items():  # refuse before writing anything
         check_new_file(path, text, force=args.force, what="the bundled example")
     for path, text in targets.items():

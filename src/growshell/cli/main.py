@@ -25,6 +25,8 @@ SUBCOMMANDS = {
     "simulate": ("growshell.cli.simulate", "verify a design by a nonlinear FE simulation of the growth (needs growshell[fem])"),
     "compensate": ("growshell.cli.compensate", "correct the growth of a held, loaded shell until it takes the target shape (needs growshell[fem])"),
     "examples": ("growshell.cli.examples", "list the bundled example cases or write them out"),
+    "demo": ("growshell.cli.demo", "the main job on a bundled example in one output directory: its case file, "
+                                   "its design and the simulation of its growth (needs growshell[fem])"),
 }
 
 #: exit statuses
