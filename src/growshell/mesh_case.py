@@ -19,16 +19,20 @@ a contract with users):
     thickness = 0.02
     [simulation]                   # as for formula cases; layers = 1 (prisms through the
     layers = 1                     # thickness) instead of elements
+    [growth_path]                  # optional: intermediate targets of a growth history
+    meshes = ["stage-1.obj", "stage-2.obj"]   # the target's vertices and faces
+    s = [0.4, 0.7]                 # strictly increasing in (0, 1); selects path = "designed"
 
 :meth:`MeshCase.meshes` reads and checks both meshes
 (:class:`growshell.geometry.triangle_mesh.TriangleMesh`), every failure one line naming the
-file and the first offending face or vertex.
+file and the first offending face or vertex; :meth:`MeshCase.stage_meshes` reads the
+stages of a ``[growth_path]`` (:mod:`growshell.growth.mesh_history` makes the history).
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -37,18 +41,32 @@ from growshell.errors import CaseFileError, GrowshellError
 from growshell.geometry.triangle_mesh import MeshError, TriangleMesh, numbered, same_connectivity
 from growshell.settings import DEFAULT_THICKNESS_ORDER, SimulationSettings
 
-__all__ = ["MeshCase", "is_mesh_case", "REFERENCE_KINDS"]
+__all__ = ["MeshCase", "MeshGrowthPath", "is_mesh_case", "REFERENCE_KINDS"]
 
 #: The ways of giving the reference of a mesh case.
 REFERENCE_KINDS = ("mesh", "flatten", "position")
 _REFERENCE_KEYS = ("mesh", "flatten", "scale", "position")
 _TARGET_KEYS = ("mesh", "theta")
-_TABLES = ("reference", "target", "shell", "design", "simulation")
+_GROWTH_PATH_KEYS = ("meshes", "s")
+_TABLES = ("reference", "target", "shell", "design", "simulation", "growth_path")
 
 
 def is_mesh_case(doc: dict) -> bool:
     """Whether a parsed case document describes a mesh case (``[target] mesh``)."""
     return isinstance(doc.get("target"), dict) and "mesh" in doc["target"]
+
+
+@dataclass(frozen=True)
+class MeshGrowthPath:
+    """``[growth_path]`` of a mesh case: the stages ``x_{s_k}`` of a growth history.
+
+    ``meshes`` (file names as written, relative to the case file) are the members at ``s``
+    (strictly increasing in (0, 1)); the history is piecewise linear in s through the
+    reference (s = 0), the stages and the target (s = 1).
+    """
+
+    meshes: tuple[str, ...]
+    s: tuple[float, ...]
 
 
 @dataclass(frozen=True)
@@ -77,6 +95,9 @@ class MeshCase:
         ``[design] thickness_order``: ``"exact"`` (default) or ``"first"`` (the FE's exact growth
         ``sqrt(C(Z))`` at each integration point; checked at the ``z_samples``).
     z_samples : int
+    growth_path : MeshGrowthPath or None
+        ``[growth_path]``: the stages of a growth history (with no ``path`` key in
+        ``[simulation]`` it selects ``path = "designed"``).
     base : str
         The directory paths are relative to (the case file's).
     text : str
@@ -96,6 +117,7 @@ class MeshCase:
     simulation: SimulationSettings | None = None
     thickness_order: str = DEFAULT_THICKNESS_ORDER
     z_samples: int = 3
+    growth_path: MeshGrowthPath | None = None
     base: str = "."
     text: str = field(default="", compare=False, repr=False)
 
@@ -104,7 +126,8 @@ class MeshCase:
 
     def input_files(self) -> list[Path]:
         """The files the case reads (never to be replaced by an output directory)."""
-        names = [self.target_mesh, self.reference_mesh, self.theta]
+        names = [self.target_mesh, self.reference_mesh, self.theta,
+                 *(self.growth_path.meshes if self.growth_path is not None else ())]
         return [self.path(n) for n in names if n is not None]
 
     def shown(self, name: str) -> str:
@@ -113,7 +136,7 @@ class MeshCase:
 
     def meshes(self) -> tuple[TriangleMesh, TriangleMesh]:
         """The checked ``(reference, target)`` meshes, with the same vertices and faces."""
-        from growshell.io.mesh_files import read_mesh_file
+        from growshell.geometry.mesh_files import read_mesh_file
 
         data = read_mesh_file(self.path(self.target_mesh), self.shown(self.target_mesh))
         target = TriangleMesh(data.vertices, data.faces, source=data.path, uv=data.uv)
@@ -129,6 +152,35 @@ class MeshCase:
         same_connectivity(reference, target)
         _check_orientation(reference, target)
         return reference, target
+
+    def stage_meshes(self, target: TriangleMesh) -> list[TriangleMesh]:
+        """The checked stage meshes of ``[growth_path]`` (empty without one): each read like the
+        target and with its vertex count and faces (in the same order), else one line naming
+        ``growth_path.meshes[k]``."""
+        from growshell.geometry.mesh_files import read_mesh_file
+
+        if self.growth_path is None:
+            return []
+        stages = []
+        for k, name in enumerate(self.growth_path.meshes):
+            field_name, shown = f"growth_path.meshes[{k}]", self.shown(name)
+            data = read_mesh_file(self.path(name), shown)
+            if len(data.vertices) != target.n_vertices:
+                raise MeshError(f"{self.source}: {field_name}: {shown} has {len(data.vertices)} vertices, the target "
+                                f"{target.n_vertices}")
+            if len(data.faces) != target.n_faces:
+                raise MeshError(f"{self.source}: {field_name}: {shown} has {len(data.faces)} faces, the target "
+                                f"{target.n_faces}")
+            same = np.zeros(target.n_faces, bool)
+            for shift in range(3):
+                same |= np.all(np.roll(data.faces, shift, axis=1) == target.faces, axis=1)
+            if not np.all(same):
+                f = int(np.flatnonzero(~same)[0])
+                raise MeshError(f"{self.source}: {field_name}: " + numbered(
+                    f"{shown} has face {f} = {data.faces[f].tolist()}, the target {target.faces[f].tolist()} (a stage "
+                    "has the target's faces in the same order)"))
+            stages.append(TriangleMesh(data.vertices, data.faces, source=data.path))
+        return stages
 
     def _theta(self, target: TriangleMesh, data) -> np.ndarray:
         if self.theta is not None:
@@ -216,7 +268,7 @@ class _MeshReader:
         self.base = base
 
     def file(self, value, field_name: str) -> str:
-        from growshell.io.mesh_files import MESH_SUFFIXES
+        from growshell.geometry.mesh_files import MESH_SUFFIXES
 
         if not isinstance(value, str) or not value.strip():
             self.reader.fail(f"{field_name}: expected a file name, found {value!r}")
@@ -283,10 +335,8 @@ class _MeshReader:
                 if key in sim:
                     self.reader.fail(f"simulation.{key}: not for a mesh case (the FE mesh is the prisms of the "
                                      "reference mesh; set layers = N through the thickness)")
-            if sim.get("path") in ("designed", "blend"):
-                self.reader.fail(f"simulation.path: {sim['path']!r} is not available for a mesh case "
-                                 "(\"compressible-start\", \"direct\" or \"from-target\")")
             sim = self.reader.simulation(sim)
+        growth_path, sim = self.growth_path(doc.get("growth_path"), sim)
         design = doc.get("design")
         if design is not None and not isinstance(design, dict):
             self.reader.fail("design: expected a table [design]")
@@ -297,7 +347,60 @@ class _MeshReader:
         order, z_samples = self.reader.design_options(design)
         return MeshCase(name=name, source=self.reader.source, target_mesh=self.file(target["mesh"], "target.mesh"),
                         thickness=thickness, theta=theta, simulation=sim, base=self.base, thickness_order=order,
-                        z_samples=z_samples, **ref)
+                        z_samples=z_samples, growth_path=growth_path, **ref)
+
+    def growth_path(self, table, sim: SimulationSettings | None):
+        """``[growth_path]`` (stage meshes and their s) and the settings with the path it selects,
+        as for a formula case: a table and no ``path`` key select ``"designed"``."""
+        path = None if sim is None or "path" not in sim.given else sim.path
+        if table is None:
+            if path == "designed":
+                self.reader.fail("simulation.path: \"designed\" needs a [growth_path] table with meshes = "
+                                 "[\"stage.obj\", ...] and s = [...]")
+            return None, sim
+        if not isinstance(table, dict):
+            self.reader.fail("growth_path: expected a table [growth_path]")
+        for key in table:
+            if key not in _GROWTH_PATH_KEYS:
+                self.reader.fail(f"unknown key {key!r} in [growth_path] of a mesh case (allowed: "
+                                 f"{', '.join(_GROWTH_PATH_KEYS)})")
+        for key in _GROWTH_PATH_KEYS:
+            if key not in table:
+                self.reader.fail(f"missing key {key!r} in [growth_path] (a mesh case's growth path is meshes = "
+                                 "[\"stage.obj\", ...] at s = [...])")
+        meshes, values = table["meshes"], table["s"]
+        if not isinstance(meshes, list) or not meshes:
+            self.reader.fail(f"growth_path.meshes: expected a non-empty list of mesh files, found {meshes!r} "
+                             "(simulation.path = \"blend\" is the straight blend without stages)")
+        names = []
+        for k, name in enumerate(meshes):
+            field_name = f"growth_path.meshes[{k}]"
+            self.file(name, field_name)
+            if Path(name).suffix.lower() not in _mesh_suffixes():
+                self.reader.fail(f"{field_name}: unknown mesh format {Path(name).suffix or '(no suffix)'!r} "
+                                 f"(supported: {', '.join(_mesh_suffixes())})")
+            names.append(name)
+        if not isinstance(values, list) or len(values) != len(names):
+            found = f"{len(values)}" if isinstance(values, list) else repr(values)
+            self.reader.fail(f"growth_path.s: expected {len(names)} numbers in a list (one per mesh), found {found}")
+        s = []
+        for k, v in enumerate(values):
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and 0.0 < v < 1.0
+            if not ok:
+                self.reader.fail(f"growth_path.s[{k}]: expected a number in (0, 1), found {v!r}")
+            if s and not v > s[-1]:
+                self.reader.fail(f"growth_path.s[{k}]: {v!r} is not above growth_path.s[{k - 1}] = {s[-1]!r} "
+                                 "(expected strictly increasing values)")
+            s.append(float(v))
+        if path is None:
+            sim = replace(sim or SimulationSettings(), path="designed")
+        return MeshGrowthPath(tuple(names), tuple(s)), sim
+
+
+def _mesh_suffixes() -> tuple[str, ...]:
+    from growshell.geometry.mesh_files import MESH_SUFFIXES
+
+    return MESH_SUFFIXES
 
 
 def parse_mesh_case(doc: dict, reader, base: str) -> MeshCase:

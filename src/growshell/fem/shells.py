@@ -172,7 +172,7 @@ class FormulaShell:
 
     def predictor(self, model):
         """The designed shell ``x_s + Z n_s`` of each step as the Newton predictor."""
-        from growshell.fem.designed_path import DesignedPredictor, DesignedShapes
+        from growshell.fem.designed_predictor import DesignedPredictor, DesignedShapes
 
         return DesignedPredictor(model, DesignedShapes(model, self.history))
 
@@ -339,7 +339,7 @@ class MeshShell:
 
     def predictor(self, model):
         """The designed prisms ``x_s,v + Z n_s,v`` of each step as the Newton predictor."""
-        from growshell.fem.designed_path import DesignedPredictor, MeshDesignedShapes
+        from growshell.fem.designed_predictor import DesignedPredictor, MeshDesignedShapes
 
         return DesignedPredictor(model, MeshDesignedShapes(model, self.history))
 
