@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT / "src"))
 from growshell.case import load_case  # noqa: E402
 from growshell.errors import GrowshellError  # noqa: E402
 from growshell.fem import settings_from_case, simulate_growth, write_outputs  # noqa: E402
-from growshell.fem.api import problem_from_design  # noqa: E402
+from growshell.fem.pipeline.simulate import problem_from_design  # noqa: E402
 from growshell.growth.design import design  # noqa: E402
 from growshell.growth.history import history_of  # noqa: E402
 from growshell.settings import PATHS  # noqa: E402

@@ -24,14 +24,18 @@ def test_dir_lists_the_public_names():
 
 #: The public names by kind: the case, design and simulation types, the functions over them and
 #: the one error family (README "Python API").
-PUBLIC_CLASSES = {"Case", "Design", "GrowthDesign", "GrowthHistory", "Loads", "MeshCase", "MeshDesign",
-                  "ParametricSurface", "Simulation", "SimulationSettings", "Supports", "TriangleMesh"}
+PUBLIC_CLASSES = {"Case", "Compensation", "Design", "GrowthDesign", "GrowthHistory", "Loads", "MeshCase", "MeshDesign",
+                  "MeshSimulation", "ParametricSurface", "Simulation", "SimulationSettings", "Supports", "TriangleMesh"}
+#: The protocols (typing.Protocol): what every design of either kind is.
+PUBLIC_PROTOCOLS = {"DesignProtocol"}
 PUBLIC_FUNCTIONS = {"bundled_examples", "compensate", "design", "example_names", "history_of", "load_case",
                     "load_example", "parse_case", "read_design", "save_design", "simulate"}
 
 
 def test_the_public_names_are_the_classes_the_functions_and_the_error():
-    assert set(gs.__all__) == PUBLIC_CLASSES | PUBLIC_FUNCTIONS | {"GrowshellError", "__version__"}
+    assert set(gs.__all__) == PUBLIC_CLASSES | PUBLIC_PROTOCOLS | PUBLIC_FUNCTIONS | {"GrowshellError", "__version__"}
+    assert gs.MeshSimulation is gs.Simulation  # one simulation type for both kinds of case
+    assert {"kind", "case", "checks", "passed", "save", "read"} <= set(dir(gs.DesignProtocol)) | set(gs.DesignProtocol.__annotations__)
     assert gs.__version__ == importlib.metadata.version("growshell")
     assert issubclass(gs.GrowshellError, ValueError) and gs.GrowshellError.__module__ == "growshell.errors"
     assert gs.GrowthDesign is gs.Design  # the formula design under both names
@@ -146,17 +150,17 @@ def test_unknown_simulation_setting_names_its_key(monkeypatch):
 
 
 def test_both_kinds_of_design_follow_one_protocol(tmp_path):
-    """A formula and a mesh design: the same GrowthDesign protocol (kind, case, checks, passed,
+    """A formula and a mesh design: the same DesignProtocol (kind, case, checks, passed,
     verdict, warnings, save, read), saved and read back by the same calls."""
     import growshell as gs
-    from growshell.growth.validity import GrowthDesign
+    from growshell.growth.validity import DesignProtocol
     from growshell.references import WIDER_CYLINDER_CASE
 
     formula = gs.design(gs.parse_case(WIDER_CYLINDER_CASE), grid=(11, 11))
     gs.load_example("plate-saddle", tmp_path / "case")
     mesh = gs.design(tmp_path / "case" / "plate-saddle.toml")
     for design, kind in ((formula, "formula"), (mesh, "mesh")):
-        assert isinstance(design, GrowthDesign) and design.kind == kind
+        assert isinstance(design, DesignProtocol) and design.kind == kind
         assert design.passed and design.verdict.startswith("PASSED") and design.warnings == []
         out = design.save(tmp_path / kind, figures=False)
         back = type(design).read(out)

@@ -45,7 +45,7 @@ def test_first_order_expansion_for_a_thickened_path_shell(name):
     """``ExactGrowth.first_order`` is ``G(0) + Z dG/dZ(0)`` (symbolic and numeric), and it is
     what a path shell c times thicker grows by: at c Z with c 2h |kappa| > 1 the exact root is
     that of a folded target shell (|1 - kappa c Z| instead of 1 - kappa c Z), far from it."""
-    from growshell.fem.growthfield import GrowthField
+    from growshell.fem.model.growth_field import GrowthField
     from growshell.fem.problem import GrowthProblem
 
     design = gs.design(_case(name, 0.08), grid=(21, 21))

@@ -127,14 +127,14 @@ class _LinearCompensator:
 
 
 def test_compensation_logs_each_gradient_with_the_iteration_it_belongs_to(caplog):
-    from growshell.fem.compensation import fit_correction
+    from growshell.fem.compensation.fit import fit_correction
 
     events = []
 
     def progress(s, info):
         events.append((len(caplog.records), info))
 
-    with caplog.at_level(logging.INFO, logger="growshell.fem.compensation"):
+    with caplog.at_level(logging.INFO, logger="growshell.fem.compensation.fit"):
         out = fit_correction(_LinearCompensator(), tolerance=1e-12, max_iterations=5, progress=progress)
     history = {step.iteration: step for step in out.history}
     lines = [r.getMessage() for r in caplog.records if "compensate: iteration" in r.getMessage()]
@@ -155,20 +155,20 @@ def test_compensation_logs_each_gradient_with_the_iteration_it_belongs_to(caplog
 @pytest.mark.parametrize("periodic, words", [(True, "theta1 closed (periodic)"), (False, "theta1 open")])
 def test_simulate_log_says_in_words_whether_theta1_is_closed(monkeypatch, caplog, periodic, words):
     pytest.importorskip("ngsolve")
-    import growshell.fem.phases as phases
-    import growshell.fem.report as report
-    from growshell.fem import api
+    import growshell.fem.pipeline.phases as phases
+    import growshell.fem.measurement.report as report
+    from growshell.fem.pipeline import simulate as api
 
     disc = SimpleNamespace(elements=(4, 8, 1), order=2)
     the_plan = SimpleNamespace(final=disc, growth=disc, path="direct", periodic=periodic)
-    from growshell.fem.shells import FormulaShell
+    from growshell.fem.discretisations.shells import FormulaShell
 
     shell = SimpleNamespace(describe_elements=lambda e: "x".join(map(str, e)),
                             describe_closure=lambda p: FormulaShell.describe_closure(None, p))
     monkeypatch.setattr(api, "new_run", lambda *a, **k: SimpleNamespace(timings={}, name="tube", shell=shell))
     monkeypatch.setattr(phases, "run_phases", lambda run: None)
     monkeypatch.setattr(report, "postprocess", lambda run: "result")
-    with caplog.at_level(logging.INFO, logger="growshell.fem.api"):
+    with caplog.at_level(logging.INFO, logger="growshell.fem.pipeline.simulate"):
         assert api._execute(SimpleNamespace(name="tube"), SimpleNamespace(threads=1), the_plan, None) == "result"
     line = next(r.getMessage() for r in caplog.records if r.getMessage().startswith("simulate tube"))
     assert line.endswith(words) and "periodic=" not in line
@@ -177,7 +177,7 @@ def test_simulate_log_says_in_words_whether_theta1_is_closed(monkeypatch, caplog
 # --------------------------------------------------------- the thickness factor recorded
 def test_the_record_names_the_thickness_factor_used():
     """One record for formula and mesh runs (report._steps of the one pipeline)."""
-    from growshell.fem.report import THICKNESS_FACTOR_NOTE, _steps
+    from growshell.fem.measurement.report import THICKNESS_FACTOR_NOTE, _steps
 
     log = SimpleNamespace(steps=2, tried=2, cutbacks=0, s_history=[0.5, 1.0], its_history=[3, 3], outer=0,
                           snaps=0, newton=6)

@@ -9,7 +9,7 @@ import growshell.growth.checks as design_checks
 import growshell.growth.mesh_design as mesh_design
 from growshell.cli.main import main
 from growshell.cli.verdict import EXIT_FAILED
-from growshell.fem.shape_error import simulation_verdict
+from growshell.fem.measurement.shape_error import simulation_verdict
 from growshell.growth.validity import design_verdict
 from growshell.references import WIDER_CYLINDER_CASE
 

@@ -17,6 +17,7 @@ messages naming the file and field.  NGSolve is imported only by :func:`simulate
 
 from __future__ import annotations
 
+import importlib
 import os
 from importlib import resources
 from typing import TYPE_CHECKING
@@ -106,6 +107,11 @@ def _as_case(case) -> Case:
     raise TypeError(f"expected a Case or the path of a case file, not {type(case).__name__}")
 
 
+#: The designer and the design type of each kind of case (``case.kind``).
+_DESIGNERS = {"formula": ("growshell.growth.design", "design"), "mesh": ("growshell.growth.mesh_design", "design_mesh")}
+_DESIGN_TYPES = {"formula": ("growshell.growth.result", "Design"), "mesh": ("growshell.growth.mesh_design", "MeshDesign")}
+
+
 def design(case, grid: tuple[int, int] = (101, 101)):
     """The checked stress-free growth tensor of ``case`` on an ``n1 x n2`` grid over Omega_r.
 
@@ -123,15 +129,10 @@ def design(case, grid: tuple[int, int] = (101, 101)):
         mesh case (:mod:`growshell.mesh_case`) per face and vertex
         (:class:`growshell.growth.mesh_design.MeshDesign`; ``grid`` unused).
     """
-    from growshell.growth.design import design as _design
-    from growshell.mesh_case import MeshCase
-
     case = _as_case(case)
-    if isinstance(case, MeshCase):
-        from growshell.growth.mesh_design import design_mesh
-
-        return design_mesh(case)
-    return _design(case, grid=tuple(int(n) for n in grid))
+    module, name = _DESIGNERS[case.kind]
+    designer = getattr(importlib.import_module(module), name)
+    return designer(case, grid=tuple(int(n) for n in grid))
 
 
 def save_design(design, directory: str | os.PathLike, *, figures: bool = True, force: bool = False,
@@ -147,16 +148,13 @@ def read_design(directory: str | os.PathLike, case=None):
     ``case``: the case it is used for (its simulation settings apply)."""
     from pathlib import Path
 
-    from growshell.growth.design import Design
-    from growshell.growth.mesh_design import MESH_GROWTH_FILE, MeshDesign
-    from growshell.mesh_case import MeshCase
+    from growshell.growth.mesh_design import MESH_GROWTH_FILE
 
-    mesh_dir = (Path(directory) / MESH_GROWTH_FILE).is_file()
-    if isinstance(case, MeshCase) or (case is None and mesh_dir):
-        return MeshDesign.read(directory, case=case)
-    if mesh_dir:
-        raise GrowshellError(f"{directory}: a mesh design, not one of the formula case {case.source}")
-    return Design.read(directory, case=case)
+    saved = "mesh" if (Path(directory) / MESH_GROWTH_FILE).is_file() else "formula"
+    if case is not None and case.kind != saved:
+        raise GrowshellError(f"{directory}: a {saved} design, not one of the {case.kind} case {case.source}")
+    module, name = _DESIGN_TYPES[saved]
+    return getattr(importlib.import_module(module), name).read(directory, case=case)
 
 
 def require_fem() -> None:
@@ -220,14 +218,14 @@ def compensate(case_or_design, *, degree: int = 3, tolerance: float | None = Non
 
     Returns
     -------
-    growshell.fem.compensated.Compensation
+    growshell.fem.compensation.compensate.Compensation
     """
     from growshell.case import Case
     from growshell.mesh_case import MeshCase
 
     require_fem()
     from growshell import fem
-    from growshell.fem.compensated import compensate_growth
+    from growshell.fem.compensation.compensate import compensate_growth
 
     if isinstance(case_or_design, (str, os.PathLike)):
         case_or_design = load_case(case_or_design)

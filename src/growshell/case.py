@@ -123,6 +123,9 @@ class Case:
         part of equality or the repr.
     """
 
+    #: The kind of case (a mesh case's is ``"mesh"``): the axis along which design and simulation differ.
+    kind = "formula"
+
     name: str
     source: str
     domain: Domain

@@ -44,7 +44,7 @@ __all__ = ["Supports", "Loads", "LoadSettingError", "SUPPORT_KEYS", "LOAD_KEYS",
 SUPPORT_KEYS = ("clamped",)
 LOAD_KEYS = ("gravity", "density", "pressure", "pressure_face", "load_after_growth")
 PRESSURE_FACES = ("base", "top")
-#: The lateral faces of the parameter box (``growshell.fem.mesh.BOUNDARIES`` less base and top).
+#: The lateral faces of the parameter box (``growshell.fem.discretisations.box.BOUNDARIES`` less base and top).
 EDGE_NAMES = ("theta1_start", "theta1_end", "theta2_start", "theta2_end")
 
 

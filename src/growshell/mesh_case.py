@@ -104,6 +104,9 @@ class MeshCase:
         The TOML source.
     """
 
+    #: The kind of case (a formula case's is ``"formula"``).
+    kind = "mesh"
+
     name: str
     source: str
     reference_kind: str

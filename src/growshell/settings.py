@@ -120,7 +120,7 @@ class SimulationSettings:
     elements : (n1, n2, n3) or None
         Hexahedra along theta1, theta2 and through the thickness.  ``None`` chooses them
         from the target (turning of its normal and variation of its metric), see
-        :func:`growshell.fem.mesh.auto_elements`.
+        :func:`growshell.fem.discretisations.box.auto_elements`.
     order : int
         Polynomial order of the displacement (>= 3 advised: order 2 locks in bending).
     youngs_modulus, poisson_ratio : float

@@ -31,10 +31,10 @@ def _solved_run(text: str):
     import ngsolve as ngs
 
     from growshell.fem import problem_from_design
-    from growshell.fem.api import new_run
+    from growshell.fem.pipeline.simulate import new_run
     from growshell.settings import settings_from_case
-    from growshell.fem.phases import run_phases
-    from growshell.fem.simulation_plan import plan
+    from growshell.fem.pipeline.phases import run_phases
+    from growshell.fem.pipeline.plan import plan
 
     case = gs.parse_case(text)
     design = gs.design(case, grid=(11, 11))
@@ -49,7 +49,7 @@ def _solved_run(text: str):
 @pytest.mark.needs_ngsolve
 def test_sensitivities_match_finite_differences_of_the_equilibrium():
     """dr/dc_k from K du = -dg/dc_k equals (r(c + e) - r(c - e)) / 2e of re-solved equilibria."""
-    from growshell.fem.compensation import formula_compensator
+    from growshell.fem.compensation.fit import formula_compensator
     from growshell.growth.correction import CorrectionBasis
 
     run = _solved_run(STRIP)

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from growshell.fem.interrupts import watch_interrupts
+from growshell.fem.model.interrupts import watch_interrupts
 from growshell.references import WIDER_CYLINDER_CASE
 
 CASE = WIDER_CYLINDER_CASE + """\

@@ -10,7 +10,7 @@ import sympy
 from paper_examples import EXAMPLES, R0, paper_problem
 
 from growshell.expressions import THETA1, THETA2, Z
-from growshell.fem.coefficients import lambdify_matrix
+from growshell.fem.model.coefficients import lambdify_matrix
 
 needs_ngsolve = pytest.mark.skipif(importlib.util.find_spec("ngsolve") is None, reason="needs NGSolve (fem extra)")
 
@@ -20,7 +20,7 @@ def test_design_matches_the_printed_growth_functions():
     from importlib.resources import files
 
     from growshell.case import load_case
-    from growshell.fem.api import problem_from_design
+    from growshell.fem.pipeline.simulate import problem_from_design
     from growshell.growth.design import design
 
     import dataclasses

@@ -305,7 +305,7 @@ def test_rotated_growth_reaches_the_same_shape(load):
 def test_stage_fields_are_undefined_where_the_growth_degenerates():
     """A pole of the target (lambda = 0, 0/0 in the growth formula) on a sampled line gives NaN
     growth and stress there, finite values elsewhere, and no failure of the post-processing."""
-    from growshell.fem.postprocess import sample_stage
+    from growshell.fem.measurement.sampling import sample_stage
 
     p = GrowthProblem(REF, REF, DOMAIN, 0.02, growth_symbolic=sympy.eye(3), name="identity")
     model, x = simulate_growth(p, SimulationSettings(**FAST)).state

@@ -14,10 +14,10 @@ import sympy
 from growshell.errors import GrowshellError
 from growshell.expressions import THETA1, THETA2, Z
 from growshell.fem import GrowthProblem, SimulationSettings, kabsch, shape_error
-from growshell.fem.mesh import auto_elements
-from growshell.fem.simulation_plan import Discretisation, is_closed_in_theta1, plan
-from growshell.fem.report import final_state_warnings
-from growshell.fem.shape_error import mirror_error, self_contact
+from growshell.fem.discretisations.box import auto_elements
+from growshell.fem.pipeline.plan import Discretisation, is_closed_in_theta1, plan
+from growshell.fem.measurement.report import final_state_warnings
+from growshell.fem.measurement.shape_error import mirror_error, self_contact
 
 needs_ngsolve = pytest.mark.skipif(importlib.util.find_spec("ngsolve") is None, reason="needs NGSolve (fem extra)")
 
@@ -56,7 +56,7 @@ def _coil(pitch, n1=53, n2=101):
 
 @pytest.mark.parametrize("pitch, overlaps", [(4.0, False), (2.4, False), (1.8, True), (1.2, True)])
 def test_self_contact_finds_overlapping_turns(pitch, overlaps):
-    from growshell.fem.shape_error import self_contact
+    from growshell.fem.measurement.shape_error import self_contact
 
     target, shape = _coil(4.0)
     grown, _ = _coil(pitch)
@@ -70,8 +70,25 @@ def test_self_contact_finds_overlapping_turns(pitch, overlaps):
         assert found["target_distance"] > 1.5 and found["closest"] < 0.1 and 0 < found["fraction"] < 1
 
 
+@pytest.mark.parametrize("pitch, overlaps", [(4.0, False), (2.4, False), (1.8, True), (1.2, True)])
+def test_mesh_self_contact_equals_the_grids_on_the_same_coil(pitch, overlaps):
+    """The mesh route's self-contact (a vertex's spacing: its longest edge) finds the same
+    overlapping turns as the grid's, on the coil's grid triangulated."""
+    from growshell.fem.measurement.shape_error import mesh_self_contact
+    from growshell.mesh_examples import parameter_mesh
+
+    n1, n2 = 53, 101
+    _, faces = parameter_mesh(((0.0, 1.0), (0.0, 1.0)), (n1, n2))
+    target, _ = _coil(4.0, n1, n2)
+    grown, _ = _coil(pitch, n1, n2)
+    found = mesh_self_contact(grown, target, faces)
+    assert (found["pairs"] > 0) == overlaps
+    if overlaps:
+        assert found["target_distance"] > 1.5 and found["closest"] < 0.1 and 0 < found["fraction"] < 1
+
+
 def test_mirror_error_recognises_the_opposite_handedness():
-    from growshell.fem.shape_error import mirror_error
+    from growshell.fem.measurement.shape_error import mirror_error
 
     target, _ = _coil(4.0, 21, 41)
     left = target * [1.0, -1.0, 1.0]  # the left-handed coil, same metric at every theta
@@ -81,7 +98,7 @@ def test_mirror_error_recognises_the_opposite_handedness():
 
 
 def test_self_contact_ignores_seams_and_poles():
-    from growshell.fem.shape_error import self_contact
+    from growshell.fem.measurement.shape_error import self_contact
 
     # a sphere from pole to pole, closed in theta1: the seam and the poles join target points
     T1, T2 = np.meshgrid(np.linspace(0, 2 * np.pi, 41), np.linspace(0, np.pi, 31), indexing="ij")
@@ -113,8 +130,8 @@ def test_problem_validation():
     THETA1 ** sympy.Rational(5, 2) + (THETA2 + 1) ** -2 + sympy.Max(THETA1, THETA2) + Z * sympy.cosh(THETA1),
 ])
 def test_sympy_to_cf_matches_sympy(expr):
-    from growshell.fem.coefficients import sympy_to_cf
-    from growshell.fem.mesh import box_mesh
+    from growshell.fem.model.coefficients import sympy_to_cf
+    from growshell.fem.discretisations.box import box_mesh
 
     box = box_mesh(((0.0, 1.0), (0.0, 1.0)), 0.5, (2, 2, 1))
     cf = sympy_to_cf(expr)
@@ -128,7 +145,7 @@ def test_sympy_to_cf_matches_sympy(expr):
 @needs_ngsolve
 def test_sympy_to_cf_rejects_unknown():
     from growshell.errors import ExpressionError
-    from growshell.fem.coefficients import sympy_to_cf
+    from growshell.fem.model.coefficients import sympy_to_cf
 
     with pytest.raises(ExpressionError):
         sympy_to_cf(sympy.Symbol("q") + THETA1)
@@ -137,7 +154,7 @@ def test_sympy_to_cf_rejects_unknown():
 
 
 def test_table_interpolant_reproduces_smooth_field():
-    from growshell.fem.coefficients import TableInterpolant
+    from growshell.fem.model.coefficients import TableInterpolant
 
     t1 = np.linspace(0, np.pi, 41)
     t2 = np.linspace(0, 4, 33)
@@ -159,7 +176,7 @@ def test_table_interpolant_reproduces_smooth_field():
 def test_periodic_box_mesh_identifies_seam():
     import ngsolve
 
-    from growshell.fem.mesh import box_mesh
+    from growshell.fem.discretisations.box import box_mesh
 
     box = box_mesh(((0, 2 * math.pi), (0, 4)), 0.02, (6, 2, 1), periodic=True)
     V = ngsolve.Periodic(ngsolve.H1(box.mesh, order=2))
@@ -233,7 +250,7 @@ def test_plan_closed_reference_and_auto_elements():
 def test_auto_elements_follow_the_turning_of_the_normal(order, span, expected):
     """On a cylinder the normal turns by the angle spanned; one element per ALPHA (order / 4)
     radians (on the staggered sample: 160/161 of the span), at least 6 elements."""
-    from growshell.fem.mesh import ALPHA
+    from growshell.fem.discretisations.box import ALPHA
 
     n1, n2, n3 = auto_elements(CYLINDER, ((0.0, span), (0.0, 2.0)), order, False, 0.02)
     assert n1 == expected == max(6, math.ceil(span * 160 / 161 / (ALPHA * order / 4)))
@@ -318,7 +335,7 @@ def test_grid_triangles_cover_every_cell_once():
 
 
 def test_supports_span_a_large_triangle_with_the_fixed_vertex_nearest_the_middle():
-    from growshell.fem.mesh import BoxMesh, choose_supports
+    from growshell.fem.discretisations.box import BoxMesh, choose_supports
     from growshell.geometry.surface import position_function
 
     t1, t2 = np.linspace(0, math.pi / 2, 9), np.linspace(0, 2, 5)
@@ -334,7 +351,7 @@ def test_supports_span_a_large_triangle_with_the_fixed_vertex_nearest_the_middle
 
 
 def test_right_stretch_is_the_polar_factor():
-    from growshell.fem.model import right_stretch
+    from growshell.fem.model.shell_model import right_stretch
 
     rng = np.random.default_rng(3)
     G = np.eye(3) + 0.4 * rng.standard_normal((20, 3, 3))

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from growshell.errors import ConvergenceError
-from growshell.fem.simulation_plan import StepControl
+from growshell.fem.pipeline.plan import StepControl
 from growshell.fem.solver import GrowthLog, Scales, grow, solve_state, trust_region_newton
 
 
@@ -127,7 +127,7 @@ class ToyModel:
     def values(v) -> np.ndarray:
         return np.array(v.FV().NumPy())
 
-    # --- the interface of growshell.fem.model.ShellModel that the solver calls
+    # --- the interface of growshell.fem.model.shell_model.ShellModel that the solver calls
     def new_vector(self):
         return self.vectors.new(self.n)
 

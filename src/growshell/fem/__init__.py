@@ -27,9 +27,9 @@ from __future__ import annotations
 import importlib
 
 from growshell.expressions import THETA1, THETA2, Z
-from growshell.fem.simulation_plan import SimulationPlan, StepControl, plan
+from growshell.fem.pipeline.plan import SimulationPlan, StepControl, plan
 from growshell.fem.problem import GrowthProblem, MeshSimulation, ShapeError, Simulation, SimulationResult
-from growshell.fem.shape_error import kabsch, shape_error
+from growshell.fem.measurement.shape_error import kabsch, shape_error
 from growshell.settings import DEFAULTS, SimulationSettings, settings_from_case
 
 __all__ = [
@@ -41,11 +41,11 @@ __all__ = [
 ]
 
 _LAZY = {
-    "simulate_growth": "growshell.fem.api",
-    "resolve_on_mesh": "growshell.fem.api",
-    "problem_from_design": "growshell.fem.api",
-    "problem_of": "growshell.fem.api",
-    "write_outputs": "growshell.fem.outputs",
+    "simulate_growth": "growshell.fem.pipeline.simulate",
+    "resolve_on_mesh": "growshell.fem.pipeline.simulate",
+    "problem_from_design": "growshell.fem.pipeline.simulate",
+    "problem_of": "growshell.fem.pipeline.simulate",
+    "write_outputs": "growshell.fem.outputs.formula",
 }
 
 

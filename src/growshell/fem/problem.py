@@ -15,8 +15,8 @@ import numpy as np
 import sympy
 
 from growshell.errors import GrowshellError
-from growshell.fem.reference import rename_symbols
-from growshell.fem.shape_error import simulation_verdict
+from growshell.fem.model.reference_map import rename_symbols
+from growshell.fem.measurement.shape_error import simulation_verdict
 from growshell.settings import DEFAULT_THICKNESS_ORDER
 
 __all__ = ["GrowthProblem", "Simulation", "SimulationResult", "MeshSimulation", "FormulaSample", "MeshSample",
@@ -173,7 +173,7 @@ class FormulaSample:
     kind = "formula"
 
     def write(self, result, directory) -> None:
-        from growshell.fem.outputs import write_outputs
+        from growshell.fem.outputs.formula import write_outputs
 
         write_outputs(result, directory)
 
@@ -192,7 +192,7 @@ class MeshSample:
     kind = "mesh"
 
     def write(self, result, directory) -> None:
-        from growshell.fem.mesh_outputs import write_mesh_outputs
+        from growshell.fem.outputs.mesh import write_mesh_outputs
 
         write_mesh_outputs(result, directory)
 
@@ -225,13 +225,13 @@ class Simulation(JudgedSimulation):
         ``base_shape`` of a formula case; ``design``, ``grown_points``, ``faces`` of a mesh
         case), also readable as attributes of the simulation.
     plan : SimulationPlan or None
-        What the run did (:func:`growshell.fem.simulation_plan.plan`).
+        What the run did (:func:`growshell.fem.pipeline.plan.plan`).
     stages : list
         Recorded growth stages, for outputs (formula: dicts of sampled fields; mesh:
         ``(s, grown prism points)``).
     state : (model, vector) or None
         The final solver state, to re-solve it on another mesh
-        (:func:`growshell.fem.api.resolve_on_mesh`).
+        (:func:`growshell.fem.pipeline.simulate.resolve_on_mesh`).
     """
 
     summary: dict
@@ -285,8 +285,8 @@ class Simulation(JudgedSimulation):
         return (p + u) @ self.rotation.T + self.translation
 
     def save(self, directory, *, force: bool = False, protect=()) -> Path:
-        """Write every output into ``directory`` (:func:`growshell.fem.outputs.write_outputs`,
-        :func:`growshell.fem.mesh_outputs.write_mesh_outputs`), atomically
+        """Write every output into ``directory`` (:func:`growshell.fem.outputs.formula.write_outputs`,
+        :func:`growshell.fem.outputs.mesh.write_mesh_outputs`), atomically
         (:func:`growshell.io.atomic_output_dir`, command ``"simulate"``): an existing
         non-empty directory is replaced only when it is an earlier ``simulate`` output, or with
         ``force`` (never the cwd, a parent of it, or a directory holding one of the ``protect``

@@ -192,8 +192,9 @@ def _first_order_remainder(case, reference: TriangleMesh, target: TriangleMesh, 
                                  case.thickness, target.diagonal, reference.face_areas, shape_tolerance_of(case))
 
 
-def design_mesh(case) -> MeshDesign:
-    """The checked growth design of a :class:`growshell.mesh_case.MeshCase`."""
+def design_mesh(case, grid=None) -> MeshDesign:
+    """The checked growth design of a :class:`growshell.mesh_case.MeshCase` (per face and vertex
+    of its meshes; ``grid``, the formula designer's sampling, is not used)."""
     t0 = time.perf_counter()
     reference, target = case.meshes()
     t_read = time.perf_counter() - t0

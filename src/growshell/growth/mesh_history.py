@@ -136,7 +136,7 @@ class MeshStepGrowth:
 
     ``growth_of_member(vertices, normals) -> (N, 3, 3)`` is the design at the points for a
     target mesh with those vertices and vertex normals (the region's:
-    :meth:`growshell.fem.regions.PrismRegion.growth_of_member`).  The last ``G(s)`` is kept.
+    :meth:`growshell.fem.discretisations.regions.PrismRegion.growth_of_member`).  The last ``G(s)`` is kept.
     """
 
     def __init__(self, history: MeshHistory, growth_of_member: Callable[[np.ndarray, np.ndarray], np.ndarray]):

@@ -24,7 +24,7 @@ from growshell.growth import checks
 from growshell.growth.tensor_algebra import masked_max, outer
 from growshell.tolerances import TOL
 
-__all__ = ["GrowthDesign", "SelfCheckError", "principal_growth_stretches", "validity_margins", "design_warnings", "verdict",
+__all__ = ["DesignProtocol", "SelfCheckError", "principal_growth_stretches", "validity_margins", "design_warnings", "verdict",
            "require_passed", "report_failed_checks", "SelfCheckedDesign", "failed_checks", "design_verdict", "check_failure", "record_warnings", "require_finite", "INSIDE_OUT_WARNING", "INSIDE_OUT_WHOLE", "STRETCH_DEFINITION"]
 
 # share of a closed shell turned inside out above which the design warns (checks.inside_out_fraction),
@@ -212,7 +212,7 @@ def design_verdict(design_checks: dict) -> str:
 
 
 @runtime_checkable
-class GrowthDesign(Protocol):
+class DesignProtocol(Protocol):
     """What every design is, of a formula case (:class:`~growshell.growth.result.Design`) or of a
     mesh case (:class:`~growshell.growth.mesh_design.MeshDesign`): the one protocol the
     simulation, the compensation, the API and the command line use.

@@ -5,7 +5,7 @@ dicts only (:mod:`~growshell.io.atomic`, :mod:`~growshell.io.tables`, :mod:`~gro
 they import nothing of growshell but its errors, so every layer above writes through them: the
 files of a design are :mod:`growshell.growth.design_files` (formula case) and
 :mod:`growshell.growth.mesh_design_files` (mesh case), written by ``Design.save`` and
-``MeshDesign.save``; a simulation's are :mod:`growshell.fem.outputs`.
+``MeshDesign.save``; a simulation's are :mod:`growshell.fem.outputs.formula`.
 """
 
 from growshell.io.atomic import MARKER, OutputExistsError, atomic_output_dir, check_new_file, check_output_dir, write_new_file

@@ -1,13 +1,13 @@
 """The shared state of a simulation's phases (:class:`Run`), its recorded stages and the model
-of a discretisation (:func:`build_model`): what every phase unit (:mod:`growshell.fem.phases`,
-:mod:`growshell.fem.designed_path`) takes, for formula and mesh cases alike."""
+of a discretisation (:func:`build_model`): what every phase unit (:mod:`growshell.fem.pipeline.phases`,
+:mod:`growshell.fem.pipeline.designed_path`) takes, for formula and mesh cases alike."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-from growshell.fem.simulation_plan import Discretisation, SimulationPlan
+from growshell.fem.pipeline.plan import Discretisation, SimulationPlan
 from growshell.fem.solver import GrowthLog, Scales
 
 __all__ = ["Run", "Stage", "build_model", "shape_error_of"]
@@ -34,8 +34,8 @@ class Stage:
 class Run:
     """The state the phases share: fixed inputs (shell ... scales) and what they produce.
 
-    ``shell``: the kind of case (:class:`growshell.fem.shells.FormulaShell` or
-    :class:`~growshell.fem.shells.MeshShell`), asked for what differs between them.
+    ``shell``: the kind of case (:class:`growshell.fem.discretisations.shells.FormulaShell` or
+    :class:`~growshell.fem.discretisations.shells.MeshShell`), asked for what differs between them.
     """
 
     shell: Any
@@ -87,8 +87,8 @@ class Run:
 def build_model(run: Run, disc: Discretisation, formulation: str | None = None):
     """A :class:`ShellModel` of ``disc`` on the shell's region, held and loaded as the plan
     says (nothing held: its three supports only remove the rigid motions)."""
-    from growshell.fem.loading import Boundary
-    from growshell.fem.model import ShellModel
+    from growshell.fem.model.boundary import Boundary
+    from growshell.fem.model.shell_model import ShellModel
 
     plan = run.plan
     region = run.shell.region(disc.elements)
@@ -103,7 +103,7 @@ def shape_error_of(run: Run, model, x, members=None) -> dict:
     """RMS / max shape error of the state ``x`` (relative to the target's bounding-box
     diagonal, after the best rigid motion unless the shell is held) against the target or
     the members ``x_s`` of a history."""
-    from growshell.fem.shape_error import shape_error
+    from growshell.fem.measurement.shape_error import shape_error
 
     base = run.shell.base(model, x, members)
     err = shape_error(base["simulated"], base["target"], align=model.held is None)

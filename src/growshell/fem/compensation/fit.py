@@ -156,10 +156,10 @@ class FitResult:
 
 
 def formula_compensator(run, basis: CorrectionBasis) -> Compensator:
-    """The :class:`Compensator` of a finished formula :class:`growshell.fem.run.Run`: the
+    """The :class:`Compensator` of a finished formula :class:`growshell.fem.pipeline.run.Run`: the
     basis in (theta1, theta2), the frame of the reference map, the shape error at the base
-    sample grid of :func:`growshell.fem.postprocess.base_sample`."""
-    from growshell.fem.postprocess import base_grid, evaluate
+    sample grid of :func:`growshell.fem.measurement.sampling.base_sample`."""
+    from growshell.fem.measurement.sampling import base_grid, evaluate
 
     model = run.model
     ip = model.ip

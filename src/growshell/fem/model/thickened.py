@@ -12,7 +12,7 @@ __all__ = ["ThickenedShellMixin"]
 
 
 class ThickenedShellMixin:
-    """The thickness factor of a :class:`growshell.fem.model.ShellModel` (1: the real shell)."""
+    """The thickness factor of a :class:`growshell.fem.model.shell_model.ShellModel` (1: the real shell)."""
 
     thickness_factor = 1.0
 

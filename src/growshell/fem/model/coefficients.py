@@ -15,7 +15,7 @@ import sympy
 
 from growshell.errors import ExpressionError
 from growshell.expressions import numeric_function
-from growshell.fem.symbols import COORDINATE_OF
+from growshell.fem.model.symbols import COORDINATE_OF
 
 __all__ = ["sympy_to_cf", "matrix_to_cf", "coordinate_cfs", "TableInterpolant", "lambdify_matrix"]
 

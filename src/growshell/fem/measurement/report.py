@@ -13,7 +13,7 @@ import math
 import time
 
 from growshell.fem.problem import ShapeError, Simulation
-from growshell.fem.shape_error import mirror_error, self_contact, shape_error
+from growshell.fem.measurement.shape_error import mirror_error, self_contact, shape_error
 
 __all__ = ["postprocess", "final_state_warnings", "ramp_text", "FAR", "thickness_factor_record"]
 
@@ -47,9 +47,9 @@ def final_state_warnings(distortion: float, target_distortion: float, contact: d
     ----------
     distortion, target_distortion : float
         Mean distortion of the final state and of the designed target shell
-        (:func:`growshell.fem.postprocess.distortion`); NaN where undefined.
+        (:func:`growshell.fem.measurement.sampling.distortion`); NaN where undefined.
     contact : dict
-        :func:`growshell.fem.shape_error.self_contact` of the final base surface.
+        :func:`growshell.fem.measurement.shape_error.self_contact` of the final base surface.
     rms, mirror_rms : float
         Shape error after the best proper and improper motion (of the bbox diagonal).
     loaded : bool
@@ -152,7 +152,7 @@ _AFTER = {"from-target": " (the target start has no growth path)",
 
 def _loads(run) -> dict | None:
     """What loaded the shell, in SI units, how the loads were ramped and where a step snapped."""
-    from growshell.fem.loading import loads_record
+    from growshell.fem.model.boundary import loads_record
 
     plan = run.plan
     if not plan.loads.any:
@@ -184,7 +184,7 @@ def _shape(err, err_nodes, mirror, tolerance) -> ShapeError:
 def _measure(run) -> dict:
     """The final state's base samples, shape errors (proper and mirrored), energy measures,
     distortions, self-contact and warnings (no summary yet)."""
-    from growshell.fem.postprocess import distortion, final_measures
+    from growshell.fem.measurement.sampling import distortion, final_measures
 
     shell, model, xf = run.shell, run.model, run.x
     base = shell.base(model, xf)

@@ -1,8 +1,8 @@
-"""The two discretisations a :class:`~growshell.fem.model.ShellModel` takes (NGSolve).
+"""The two discretisations a :class:`~growshell.fem.model.shell_model.ShellModel` takes (NGSolve).
 
 A region is the mesh of one model and what its geometry answers: the reference map's
 Jacobian ``gradX`` and the growth ``G`` at the integration points, the same for a shell
-thickened ``c`` times (:mod:`growshell.fem.thickened`), the supports, the held dofs and the
+thickened ``c`` times (:mod:`growshell.fem.model.thickened`), the supports, the held dofs and the
 pressure's face potential.  Everything else (energy, Newton, laws, loads) is the model's.
 
 - :class:`BoxRegion`: hexahedra of the parameter box ``Omega_r x [0, 2h]`` of a formula case,
@@ -36,9 +36,9 @@ class BoxRegion:
 
     Parameters
     ----------
-    box : growshell.fem.mesh.BoxMesh
-    refmap : growshell.fem.reference.ReferenceMap
-    growth : growshell.fem.growthfield.GrowthField
+    box : growshell.fem.discretisations.box.BoxMesh
+    refmap : growshell.fem.model.reference_map.ReferenceMap
+    growth : growshell.fem.model.growth_field.GrowthField
     target : tuple of 3 sympy.Expr
         The target base surface (where the clamps hold the shell).
     """
@@ -51,7 +51,7 @@ class BoxRegion:
 
     def reference_fields(self, model) -> tuple[np.ndarray, np.ndarray]:
         """``(gradX, G)`` at the integration points, each ``(N, 3, 3)``."""
-        from growshell.fem.coefficients import matrix_to_cf
+        from growshell.fem.model.coefficients import matrix_to_cf
 
         ngs, n = model.ngs, model.ip.shape[0]
         g = ngs.GridFunction(model.ir9)
@@ -68,7 +68,7 @@ class BoxRegion:
 
     def thick_fields(self, model, c: float) -> tuple[np.ndarray, np.ndarray]:
         """``(gradX, G)`` at the integration points of the shell ``c`` times thicker (``Z = c z``)."""
-        from growshell.fem.coefficients import lambdify_matrix
+        from growshell.fem.model.coefficients import lambdify_matrix
 
         if not hasattr(self, "_gradX_numeric"):
             self._gradX_numeric = lambdify_matrix(self.refmap.gradX)
@@ -95,7 +95,7 @@ class BoxRegion:
 
     def state_at_ips(self, model) -> tuple[np.ndarray, np.ndarray]:
         """``(X, u)`` at the integration points (real thickness): reference position, displacement."""
-        from growshell.fem.postprocess import evaluate
+        from growshell.fem.measurement.sampling import evaluate
 
         t1, t2, z = model.ip[:, 0], model.ip[:, 1], model.ip[:, 2]
         return self.position()(t1, t2, z), evaluate(model, model.u, t1, t2, z)
@@ -104,7 +104,7 @@ class BoxRegion:
         """The displacement at the integration points after the thickness factor became
         ``c_new``, the base surface kept and the fibres stretched:
         ``phi_new = phi_0 + (c_new / c) (phi - phi_0)``, ``phi_0`` the base position."""
-        from growshell.fem.postprocess import evaluate
+        from growshell.fem.measurement.sampling import evaluate
 
         c_old, X = model.thickness_factor, self.position()
         t1, t2, z = model.ip[:, 0], model.ip[:, 1], model.ip[:, 2]
@@ -115,20 +115,20 @@ class BoxRegion:
         return phi_new - X(t1, t2, c_new * z)
 
     def held_dofs(self, model):
-        """The :class:`growshell.fem.loading.HeldDofs` of the clamped box faces."""
-        from growshell.fem.loading import held_face_dofs
+        """The :class:`growshell.fem.model.boundary.HeldDofs` of the clamped box faces."""
+        from growshell.fem.model.boundary import held_face_dofs
 
         return held_face_dofs(model, model.held_part)
 
     def pressure_potential(self, model, u):
-        """``(density, ds)`` of the pressure on the base or top face (:func:`growshell.fem.loading.pressure_potential`)."""
-        from growshell.fem.loading import pressure_potential
+        """``(density, ds)`` of the pressure on the base or top face (:func:`growshell.fem.model.boundary.pressure_potential`)."""
+        from growshell.fem.model.boundary import pressure_potential
 
         return pressure_potential(model, u)
 
 
 class PrismRegion:
-    """Prisms extruded from a reference triangle mesh (:class:`growshell.fem.prism_model.PrismMesh`).
+    """Prisms extruded from a reference triangle mesh (:class:`growshell.fem.discretisations.prisms.PrismMesh`).
 
     Parameters
     ----------
@@ -301,7 +301,7 @@ class PrismRegion:
         """The dofs of every node (vertex, edge, face) whose vertices all lie over a held
         reference vertex, through all layers; held at ``s`` times the P1 displacement to the
         target prisms ``x_v + c Z n_t,v`` (vertex dofs; the higher-order ones 0)."""
-        from growshell.fem.loading import HeldDofs
+        from growshell.fem.model.boundary import HeldDofs
 
         ngs, prisms, mesh = model.ngs, self.prisms, self.mesh
         nv = prisms.n_vertices

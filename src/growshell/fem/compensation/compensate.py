@@ -1,12 +1,12 @@
 """``compensate``: the loaded simulation of a design, its growth corrected until the held,
-loaded shell takes the target shape (:mod:`growshell.fem.compensation`), and the outputs.
+loaded shell takes the target shape (:mod:`growshell.fem.compensation.fit`), and the outputs.
 
 :func:`compensate_growth` runs the simulation's phases (the uncorrected equilibrium), fits the
 correction on the final model, and re-measures; :class:`Compensation` holds both simulations,
 the corrected design and the history, and writes them (:meth:`Compensation.save`): the
 corrected design's files as ``design`` writes them, the simulation's as ``simulate`` does,
 and ``compensation.json`` / ``compensation.png``.  Formula and mesh cases take the same route:
-the shell (:mod:`growshell.fem.shells`) gives the correction basis, the compensator and the
+the shell (:mod:`growshell.fem.discretisations.shells`) gives the correction basis, the compensator and the
 corrected design of its kind.
 """
 
@@ -60,7 +60,7 @@ class Compensation:
         from growshell.io import atomic_output_dir, write_json
         from growshell.plot.compensation import plot_compensation
 
-        from growshell.fem.shells import SHELLS
+        from growshell.fem.discretisations.shells import SHELLS
 
         directory = Path(directory)
         protect = [*protect, *self.corrected.inputs()]
@@ -72,7 +72,7 @@ class Compensation:
         return directory
 
 
-#: The stress measures of ``compensation.json`` (:func:`growshell.fem.postprocess.final_measures`).
+#: The stress measures of ``compensation.json`` (:func:`growshell.fem.measurement.sampling.final_measures`).
 STRESS_KEYS = ("von_mises_over_mu_max", "von_mises_over_mu_rms", "strain_max", "elastic_energy")
 
 
@@ -117,7 +117,7 @@ def compensation_record(summary: dict, after) -> dict:
 def compensate_growth(problem, settings, design, *, degree: int = 3, tolerance: float | None = None,
                       max_iterations: int = 8, progress=None) -> Compensation:
     """Correct the growth of ``design`` so that the shell, held and loaded as ``settings``
-    say, takes the target shape at equilibrium (see :mod:`growshell.fem.compensation`);
+    say, takes the target shape at equilibrium (see :mod:`growshell.fem.compensation.fit`);
     ``tolerance`` (RMS shape error, of the bbox diagonal) defaults to the verdict's
     ``settings.shape_tolerance``.  ``problem``: the formula case's :class:`GrowthProblem` or
     the mesh design itself (the same plan, phases and report as :func:`simulate_growth`).
@@ -129,12 +129,12 @@ def compensate_growth(problem, settings, design, *, degree: int = 3, tolerance: 
     """
     import ngsolve as ngs
 
-    from growshell.fem.api import new_run
-    from growshell.fem.compensation import fit_correction
-    from growshell.fem.phases import run_phases
-    from growshell.fem.report import postprocess
-    from growshell.fem.shells import shell_of
-    from growshell.fem.simulation_plan import plan
+    from growshell.fem.pipeline.simulate import new_run
+    from growshell.fem.compensation.fit import fit_correction
+    from growshell.fem.pipeline.phases import run_phases
+    from growshell.fem.measurement.report import postprocess
+    from growshell.fem.discretisations.shells import shell_of
+    from growshell.fem.pipeline.plan import plan
 
     shell = shell_of(problem)
     timings = {}

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import sympy
 
-from growshell.fem.coefficients import TableInterpolant, lambdify_matrix, matrix_to_cf
+from growshell.fem.model.coefficients import TableInterpolant, lambdify_matrix, matrix_to_cf
 
 __all__ = ["GrowthField"]
 

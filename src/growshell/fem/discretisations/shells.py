@@ -1,8 +1,8 @@
 """The kind of a case as one axis of the one simulation pipeline: :class:`FormulaShell` and
 :class:`MeshShell`.
 
-:func:`growshell.fem.simulation_plan.plan`, the phases (:mod:`growshell.fem.phases`) and the
-report (:mod:`growshell.fem.report`) are the same for every case; they ask the shell what
+:func:`growshell.fem.pipeline.plan.plan`, the phases (:mod:`growshell.fem.pipeline.phases`) and the
+report (:mod:`growshell.fem.measurement.report`) are the same for every case; they ask the shell what
 differs between a formula case (a parameter box meshed by hexahedra, the exact reference map)
 and a mesh case (prisms extruded from a triangle mesh):
 
@@ -13,7 +13,7 @@ and a mesh case (prisms extruded from a triangle mesh):
   samples), :meth:`contact`, :meth:`target_start`, :meth:`target_distortion`,
   :meth:`stage_sample`, :meth:`mesh_record`, :meth:`sample` (the kind's data of a
   :class:`~growshell.fem.problem.Simulation`);
-- for a growth history (the phase ``"designed"``, :mod:`growshell.fem.designed_path`):
+- for a growth history (the phase ``"designed"``, :mod:`growshell.fem.pipeline.designed_path`):
   :meth:`history_for` (the checked history of a path, kept as ``history``), :meth:`step_growth`
   (``G_s`` at the model's points), :meth:`predictor` (each step's designed shell as the Newton
   predictor) and :meth:`members` (``x_s``, for the shape error of each step).
@@ -30,7 +30,7 @@ import numpy as np
 
 from growshell.errors import GrowshellError
 from growshell.fem.problem import FormulaSample, GrowthProblem, MeshSample
-from growshell.fem.shape_error import bounding_box_diagonal, mesh_self_contact, self_contact
+from growshell.fem.measurement.shape_error import bounding_box_diagonal, mesh_self_contact, self_contact
 
 __all__ = ["FormulaShell", "MeshShell", "SHELLS", "shell_of"]
 
@@ -53,7 +53,7 @@ class FormulaShell:
 
     # ------------------------------------------------------------------ the plan
     def final_elements(self, settings) -> tuple[int, ...]:
-        from growshell.fem.mesh import auto_elements
+        from growshell.fem.discretisations.box import auto_elements
 
         p = self.problem
         return tuple(settings.elements or auto_elements(p.target, p.domain, settings.order, self.periodic,
@@ -97,8 +97,8 @@ class FormulaShell:
 
     @cached_property
     def _fields(self):
-        from growshell.fem.growthfield import GrowthField
-        from growshell.fem.reference import reference_map
+        from growshell.fem.model.growth_field import GrowthField
+        from growshell.fem.model.reference_map import reference_map
 
         return reference_map(self.problem.reference), GrowthField.from_problem(self.problem)
 
@@ -107,23 +107,23 @@ class FormulaShell:
         return self._fields[1].kind
 
     def region(self, elements):
-        from growshell.fem.mesh import box_mesh
-        from growshell.fem.regions import BoxRegion
+        from growshell.fem.discretisations.box import box_mesh
+        from growshell.fem.discretisations.regions import BoxRegion
 
         p = self.problem
         refmap, growth = self._fields
         return BoxRegion(box_mesh(p.domain, p.thickness, elements, periodic=self.periodic), refmap, growth, p.target)
 
     def supports(self, region):
-        from growshell.fem.mesh import choose_supports
+        from growshell.fem.discretisations.box import choose_supports
 
         return choose_supports(region.box, self.reference_fn, self.target_fn)
 
     # ------------------------------------------------------------------ measurement
     def base(self, model, x, members=None) -> dict:
         """The grown base surface and the target (or the members ``x_s`` of a history) at the
-        base samples (:func:`growshell.fem.postprocess.base_sample`)."""
-        from growshell.fem.postprocess import base_sample
+        base samples (:func:`growshell.fem.measurement.sampling.base_sample`)."""
+        from growshell.fem.measurement.sampling import base_sample
 
         return base_sample(model, x, self.reference_fn, self.target_fn if members is None else members)
 
@@ -132,17 +132,17 @@ class FormulaShell:
 
     def target_start(self, model):
         """The target shell ``x + Z n_t`` as a displacement of the model's space (None: not evaluable)."""
-        from growshell.fem.postprocess import target_displacement
+        from growshell.fem.measurement.sampling import target_displacement
 
         return target_displacement(model, self.problem.target)
 
     def target_distortion(self, model) -> float:
-        from growshell.fem.postprocess import target_distortion
+        from growshell.fem.measurement.sampling import target_distortion
 
         return target_distortion(model, self.problem.target)
 
     def stage_sample(self, stage):
-        from growshell.fem.postprocess import sample_stage
+        from growshell.fem.measurement.sampling import sample_stage
 
         return sample_stage(stage.model, stage.vec, stage.s, stage.phase, self.reference_fn,
                             thickness_factor=stage.thickness_factor, lam=stage.lam)
@@ -161,7 +161,7 @@ class FormulaShell:
     # ------------------------------------------------------------------ growth history
     def history_for(self, path: str):
         """The problem's growth history (made for ``path`` with the problem:
-        :func:`growshell.fem.api.problem_of`), or None."""
+        :func:`growshell.fem.pipeline.simulate.problem_of`), or None."""
         return self.history
 
     def step_growth(self, model):
@@ -172,7 +172,7 @@ class FormulaShell:
 
     def predictor(self, model):
         """The designed shell ``x_s + Z n_s`` of each step as the Newton predictor."""
-        from growshell.fem.designed_predictor import DesignedPredictor, DesignedShapes
+        from growshell.fem.pipeline.designed_predictor import DesignedPredictor, DesignedShapes
 
         return DesignedPredictor(model, DesignedShapes(model, self.history))
 
@@ -188,7 +188,7 @@ class FormulaShell:
         return CorrectionBasis(self.problem.domain, self.periodic, int(degree), self.thickness)
 
     def compensator(self, run, basis):
-        from growshell.fem.compensation import formula_compensator
+        from growshell.fem.compensation.fit import formula_compensator
 
         return formula_compensator(run, basis)
 
@@ -268,8 +268,8 @@ class MeshShell:
     growth_kind = "mesh"
 
     def region(self, elements):
-        from growshell.fem.prism_model import prism_mesh
-        from growshell.fem.regions import PrismRegion
+        from growshell.fem.discretisations.prisms import prism_mesh
+        from growshell.fem.discretisations.regions import PrismRegion
         from growshell.growth.mesh_correction import correction_of
 
         d = self.design
@@ -278,7 +278,7 @@ class MeshShell:
                            correction=correction_of(d))
 
     def supports(self, region):
-        from growshell.fem.prism_model import choose_mesh_supports
+        from growshell.fem.discretisations.prisms import choose_mesh_supports
 
         return choose_mesh_supports(self.design.reference.vertices, self.design.target.vertices)
 
@@ -297,7 +297,7 @@ class MeshShell:
         return model.region.target_displacement(model)
 
     def target_distortion(self, model) -> float:
-        from growshell.fem.postprocess import distortion
+        from growshell.fem.measurement.sampling import distortion
 
         return distortion(model, model.region.target_displacement(model))
 
@@ -330,7 +330,7 @@ class MeshShell:
 
     def step_growth(self, model):
         """``G_s`` at the model's integration points: the design of ``x_s`` from the Jacobians of
-        both meshes (:meth:`growshell.fem.regions.PrismRegion.growth_of_member`)."""
+        both meshes (:meth:`growshell.fem.discretisations.regions.PrismRegion.growth_of_member`)."""
         from functools import partial
 
         from growshell.growth.mesh_history import MeshStepGrowth
@@ -339,7 +339,7 @@ class MeshShell:
 
     def predictor(self, model):
         """The designed prisms ``x_s,v + Z n_s,v`` of each step as the Newton predictor."""
-        from growshell.fem.designed_predictor import DesignedPredictor, MeshDesignedShapes
+        from growshell.fem.pipeline.designed_predictor import DesignedPredictor, MeshDesignedShapes
 
         return DesignedPredictor(model, MeshDesignedShapes(model, self.history))
 
@@ -360,7 +360,7 @@ class MeshShell:
         return self.correction_geometry.basis(int(degree), self.thickness)
 
     def compensator(self, run, basis):
-        from growshell.fem.compensation import mesh_compensator
+        from growshell.fem.compensation.fit import mesh_compensator
 
         return mesh_compensator(run, self.correction_geometry, basis)
 

@@ -31,7 +31,7 @@ class ReferenceMap:
 
     def numeric_position(self):
         """numpy ``X(t1, t2, Z) -> (..., 3)``."""
-        from growshell.fem.coefficients import lambdify_matrix
+        from growshell.fem.model.coefficients import lambdify_matrix
 
         f = lambdify_matrix(self.X)
         return lambda t1, t2, z: f(t1, t2, z)[..., 0]

@@ -8,7 +8,7 @@ moves the state of step s to step s' by the change of that designed shell, turne
 state (the supports only remove rigid motions, so the grown shell sits turned against the
 design), plus the small rigid motion that keeps the support components where they were:
 Newton starts next to the solution and needs few iterations (the designed shells of each kind
-and the predictor: :mod:`growshell.fem.designed_predictor`).  :func:`grow_along_history` is the
+and the predictor: :mod:`growshell.fem.pipeline.designed_predictor`).  :func:`grow_along_history` is the
 phase unit, the same for both kinds; it records, for each converged step, the distortion (zero
 for a stress-free state) and the shape error to ``x_s``.
 """
@@ -20,7 +20,7 @@ import math
 import time
 
 from growshell.errors import GrowshellError
-from growshell.fem.designed_predictor import END_OFFSET, DesignedPredictor, DesignedShapes, MeshDesignedShapes
+from growshell.fem.pipeline.designed_predictor import END_OFFSET, DesignedPredictor, DesignedShapes, MeshDesignedShapes
 
 __all__ = ["DesignedShapes", "MeshDesignedShapes", "DesignedPredictor", "END_OFFSET", "grow_along_history"]
 
@@ -30,9 +30,9 @@ log = logging.getLogger(__name__)
 def grow_along_history(run) -> None:
     """The phase ``"designed"``: grow the reference shell along the shell's growth history
     (``run.shell.history_for(path)``; its ``step_growth``, ``predictor`` and ``members``)."""
-    from growshell.fem.run import build_model, shape_error_of
-    from growshell.fem.postprocess import distortion
-    from growshell.fem.report import FAR
+    from growshell.fem.pipeline.run import build_model, shape_error_of
+    from growshell.fem.measurement.sampling import distortion
+    from growshell.fem.measurement.report import FAR
     from growshell.fem.solver import grow
 
     shell = run.shell

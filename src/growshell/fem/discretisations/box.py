@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from growshell.fem.shape_error import bounding_box_diagonal
+from growshell.fem.measurement.shape_error import bounding_box_diagonal
 from growshell.geometry.surface import ParametricSurface
 
 __all__ = ["BoxMesh", "box_mesh", "auto_elements", "choose_supports", "BOUNDARIES"]

@@ -1,9 +1,9 @@
 """Forward simulation of a growth design: :func:`simulate_growth`.
 
-:func:`growshell.fem.simulation_plan.plan` decides the discretisations and the phases of the path
-(``settings.path``, :data:`growshell.settings.PATHS`); :func:`growshell.fem.phases.run_phases`
-runs them one unit each on a shared :class:`~growshell.fem.run.Run`;
-:func:`growshell.fem.report.postprocess` measures the final state and assembles the
+:func:`growshell.fem.pipeline.plan.plan` decides the discretisations and the phases of the path
+(``settings.path``, :data:`growshell.settings.PATHS`); :func:`growshell.fem.pipeline.phases.run_phases`
+runs them one unit each on a shared :class:`~growshell.fem.pipeline.run.Run`;
+:func:`growshell.fem.measurement.report.postprocess` measures the final state and assembles the
 :class:`~growshell.fem.problem.Simulation`.
 
 With ``path = "compressible-start"`` (default) the growth is followed at order 3 on a mesh
@@ -30,8 +30,8 @@ import sympy
 
 from growshell.errors import GrowshellError
 from growshell.expressions import Z
-from growshell.fem.simulation_plan import Discretisation, plan
-from growshell.fem.mesh import choose_supports  # noqa: F401  (re-exported)
+from growshell.fem.pipeline.plan import Discretisation, plan
+from growshell.fem.discretisations.box import choose_supports  # noqa: F401  (re-exported)
 from growshell.fem.problem import GrowthProblem, Simulation
 from growshell.settings import DEFAULT_THICKNESS_ORDER, DEFAULTS, SimulationSettings
 
@@ -71,7 +71,7 @@ def problem_from_design(case, design, prefer_symbolic: bool = True, history=None
 def problem_of(design, settings: SimulationSettings):
     """What a simulation of ``design`` grows: a formula design's :class:`GrowthProblem` (with
     the checked growth history of the paths ``"designed"`` and ``"blend"``), or a mesh
-    design itself (:mod:`growshell.fem.shells`: the kind is the design's)."""
+    design itself (:mod:`growshell.fem.discretisations.shells`: the kind is the design's)."""
     if getattr(design, "kind", "formula") == "mesh":
         return design
     from growshell.growth.history import history_of
@@ -101,9 +101,9 @@ def _exact_growth(case, design):
 
 def new_run(problem, settings: SimulationSettings, the_plan, progress, restart=None):
     """The shared state of the phases for ``problem`` (a :class:`GrowthProblem`, a mesh design
-    or their shell, :func:`growshell.fem.shells.shell_of`): the shell, the scales, the penalty."""
-    from growshell.fem.run import Run
-    from growshell.fem.shells import shell_of
+    or their shell, :func:`growshell.fem.discretisations.shells.shell_of`): the shell, the scales, the penalty."""
+    from growshell.fem.pipeline.run import Run
+    from growshell.fem.discretisations.shells import shell_of
     from growshell.fem.solver import Scales
 
     shell = shell_of(problem)
@@ -116,8 +116,8 @@ def new_run(problem, settings: SimulationSettings, the_plan, progress, restart=N
 def _execute(shell, settings, the_plan, progress, restart=None) -> Simulation:
     import ngsolve as ngs
 
-    from growshell.fem.phases import run_phases
-    from growshell.fem.report import postprocess
+    from growshell.fem.pipeline.phases import run_phases
+    from growshell.fem.measurement.report import postprocess
 
     t_start = time.perf_counter()
     ngs.SetNumThreads(int(settings.threads))
@@ -161,7 +161,7 @@ def simulate_growth(problem: GrowthProblem, settings: SimulationSettings | None 
     GrowshellError
         The problem is invalid for a simulation (singular reference map, det G <= 0, ...).
     """
-    from growshell.fem.shells import shell_of
+    from growshell.fem.discretisations.shells import shell_of
 
     settings = settings or DEFAULTS
     shell = shell_of(problem)
@@ -179,7 +179,7 @@ def resolve_on_mesh(problem: GrowthProblem, start: Simulation, settings: Simulat
     s = 1 is solved to ``settings.tolerance`` (no growth path, phases ``restart, final``).
     Used for mesh refinement studies; the summary has ``path_used = "resolve"``.
     """
-    from growshell.fem.shells import shell_of
+    from growshell.fem.discretisations.shells import shell_of
 
     settings = settings or DEFAULTS
     if start.state is None or start.plan is None:

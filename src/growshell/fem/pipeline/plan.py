@@ -4,7 +4,7 @@
 :class:`~growshell.settings.SimulationSettings` into a frozen :class:`SimulationPlan`: the
 final discretisation (elements, order, formulation, material), the discretisation of the
 growth path, the step control, and the sequence of phases (:data:`PHASE_SEQUENCES`) that
-:func:`growshell.fem.phases.run_phases` executes one unit each.  A new load path is one
+:func:`growshell.fem.pipeline.phases.run_phases` executes one unit each.  A new load path is one
 entry in that table and one phase function.
 """
 
@@ -152,12 +152,12 @@ def mounted_later(path: str, load_after_growth: bool) -> bool:
 
 def plan(problem, settings: SimulationSettings, restart: Discretisation | None = None) -> SimulationPlan:
     """The plan of a simulation of ``problem`` (a :class:`~growshell.fem.problem.GrowthProblem`,
-    a mesh design, or their :mod:`~growshell.fem.shells` shell) with ``settings``.
+    a mesh design, or their :mod:`~growshell.fem.discretisations.shells` shell) with ``settings``.
 
     ``restart``: the discretisation of an earlier grown state to re-solve on the final
     discretisation of ``settings`` (path ``"resolve"``).
     """
-    from growshell.fem.shells import shell_of
+    from growshell.fem.discretisations.shells import shell_of
 
     shell = shell_of(problem)
     periodic = shell.periodic

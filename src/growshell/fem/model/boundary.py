@@ -77,9 +77,9 @@ def held_face_dofs(model, faces) -> HeldDofs:
     import ngsolve as ngs
 
     from growshell.errors import GrowshellError
-    from growshell.fem.coefficients import matrix_to_cf
-    from growshell.fem.reference import reference_map
-    from growshell.fem.symbols import Z
+    from growshell.fem.model.coefficients import matrix_to_cf
+    from growshell.fem.model.reference_map import reference_map
+    from growshell.fem.model.symbols import Z
 
     region = model.mesh.Boundaries("|".join(faces))
     indices = np.flatnonzero(np.array(list(model.V.GetDofs(region)), dtype=bool))
@@ -114,7 +114,7 @@ def pressure_potential(model, u):
     along +n), -1 on the top face."""
     import ngsolve as ngs
 
-    from growshell.fem.coefficients import coordinate_cfs, matrix_to_cf
+    from growshell.fem.model.coefficients import coordinate_cfs, matrix_to_cf
 
     face = model.loads.pressure_face
     variables = {**coordinate_cfs(), "Z": model.p_thick * ngs.z}
@@ -160,7 +160,7 @@ def loads_record(loads, after: bool, logs: dict, after_note: str = "") -> dict:
 
 
 class HeldShellMixin:
-    """The clamps of a :class:`growshell.fem.model.ShellModel`: its held dofs, held from the
+    """The clamps of a :class:`growshell.fem.model.shell_model.ShellModel`: its held dofs, held from the
     start (:meth:`hold` before each solve) or mounted after a free growth (:meth:`mount`), and
     its pressure potential (subclasses: other face geometries)."""
 
@@ -169,7 +169,7 @@ class HeldShellMixin:
         return self.region.pressure_potential(self, u)
 
     def _held_dofs(self):
-        """The :class:`growshell.fem.loading.HeldDofs` of the held part (the region's)."""
+        """The :class:`growshell.fem.model.boundary.HeldDofs` of the held part (the region's)."""
         return self.region.held_dofs(self)
 
     #: The held dofs (None: the three supports remove the rigid motions only).

@@ -4,10 +4,10 @@
 shell ``x_s + Z n_s``, turned with the state (the supports only remove rigid motions, so the
 grown shell sits turned against the design), plus the small rigid motion that keeps the support
 components where they were: Newton starts next to the solution and needs few iterations.  The
-designed shells are the kind's (the shell's ``predictor``, :mod:`growshell.fem.shells`):
+designed shells are the kind's (the shell's ``predictor``, :mod:`growshell.fem.discretisations.shells`):
 :class:`DesignedShapes` (the formula ``x_s + Z n_s`` interpolated in the box's space) or
 :class:`MeshDesignedShapes` (the prisms ``x_s,v + Z n_s,v`` at the vertices, the P1 part).
-The phase that uses them is :func:`growshell.fem.designed_path.grow_along_history`.
+The phase that uses them is :func:`growshell.fem.pipeline.designed_path.grow_along_history`.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ class DesignedShapes:
     def __init__(self, model, history, samples: int = 13):
         import ngsolve as ngs
 
-        from growshell.fem.coefficients import coordinate_cfs, matrix_to_cf
+        from growshell.fem.model.coefficients import coordinate_cfs, matrix_to_cf
         from growshell.growth.history import shell_map
 
         self.model = model
@@ -72,7 +72,7 @@ class DesignedShapes:
         return None
 
     def _evaluate(self, vec, t1, t2, z) -> np.ndarray:
-        from growshell.fem.postprocess import evaluate
+        from growshell.fem.measurement.sampling import evaluate
 
         self.work.vec.data = vec
         return evaluate(self.model, self.work, t1, t2, z)
@@ -90,7 +90,7 @@ class DesignedShapes:
         """The reference position ``X`` as a vector CoefficientFunction of the box coordinates."""
         import ngsolve as ngs
 
-        from growshell.fem.coefficients import matrix_to_cf
+        from growshell.fem.model.coefficients import matrix_to_cf
 
         cf = matrix_to_cf(self.model.region.refmap.X)
         return ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3)))
@@ -99,7 +99,7 @@ class DesignedShapes:
 class MeshDesignedShapes:
     """The designed prisms ``x_s,v + Z_k n_s,v - X`` of a mesh history at the prism vertices (the
     P1 part of a displacement of ``model.V``, the higher-order dofs zero, as
-    :meth:`growshell.fem.regions.PrismRegion.target_displacement`); the same questions as
+    :meth:`growshell.fem.discretisations.regions.PrismRegion.target_displacement`); the same questions as
     :class:`DesignedShapes`, answered at the reference mesh's vertices."""
 
     def __init__(self, model, history):

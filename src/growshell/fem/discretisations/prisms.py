@@ -2,7 +2,7 @@
 
 The mesh coordinates are the reference shell's physical coordinates, so ``gradX = I``; the
 shell ``X = p(xi) + Z n(xi)`` of :mod:`growshell.geometry.triangle_mesh` is exactly the
-geometry of the (order-1) prisms.  Its region (:class:`growshell.fem.regions.PrismRegion`)
+geometry of the (order-1) prisms.  Its region (:class:`growshell.fem.discretisations.regions.PrismRegion`)
 gives the model the growth at each integration point.
 """
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from growshell.fem.coefficients import lambdify_matrix
+from growshell.fem.model.coefficients import lambdify_matrix
 
 __all__ = ["base_sample", "sample_stage", "final_measures", "evaluate", "distortion", "target_distortion"]
 
@@ -179,9 +179,9 @@ def target_displacement(model, target):
     import ngsolve as ngs
 
     from growshell.errors import GrowshellError
-    from growshell.fem.coefficients import matrix_to_cf
-    from growshell.fem.reference import reference_map
-    from growshell.fem.symbols import Z
+    from growshell.fem.model.coefficients import matrix_to_cf
+    from growshell.fem.model.reference_map import reference_map
+    from growshell.fem.model.symbols import Z
 
     c = model.thickness_factor
     try:  # the target shell x + Z n_t is the shell map of the target base surface

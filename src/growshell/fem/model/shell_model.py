@@ -20,11 +20,11 @@ import time
 import numpy as np
 
 from growshell.errors import GrowshellError
-from growshell.fem.coefficients import matrix_to_cf
-from growshell.fem.interrupts import watch_interrupts
-from growshell.fem.loading import Boundary, HeldShellMixin
-from growshell.fem.thickened import ThickenedShellMixin
-from growshell.fem.material import compressible_density, mixed_density
+from growshell.fem.model.coefficients import matrix_to_cf
+from growshell.fem.model.interrupts import watch_interrupts
+from growshell.fem.model.boundary import Boundary, HeldShellMixin
+from growshell.fem.model.thickened import ThickenedShellMixin
+from growshell.fem.model.material import compressible_density, mixed_density
 from growshell.settings import LOADS
 
 __all__ = ["ShellModel"]
@@ -54,7 +54,7 @@ def real_compile(cf):
     path) it is put there.  Without a working C++ compiler the coefficient function is
     compiled without code generation (slower assembly, same numbers) and a warning logged once.
     Ctrl-C while the compiler runs is a :class:`KeyboardInterrupt`, not a failed compilation
-    (:func:`growshell.fem.interrupts.watch_interrupts`).
+    (:func:`growshell.fem.model.interrupts.watch_interrupts`).
     """
     global _REAL_COMPILE_FAILED
     if not _REAL_COMPILE_FAILED:
@@ -77,7 +77,7 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
 
     Parameters
     ----------
-    region : growshell.fem.regions.BoxRegion or PrismRegion
+    region : growshell.fem.discretisations.regions.BoxRegion or PrismRegion
         The mesh and its geometry: the parameter box of a formula case or the prisms of a
         mesh case (reference fields, supports, held dofs, the pressure's face).
     order : int
@@ -90,7 +90,7 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
     supports : three support nodes of the region (box: (i, j) index pairs; prisms: vertex numbers)
         Used when nothing is held: they remove the rigid motions only.
     compile : "real" (C++ code), "plain" or "none"
-    boundary : growshell.fem.loading.Boundary, optional
+    boundary : growshell.fem.model.boundary.Boundary, optional
         What is clamped and loaded, and how the loads and clamps follow the growth.
     """
 
@@ -228,7 +228,7 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
             dens = detM * mixed_density(A, p, self.p_mu, self.p_invlam, self.gf_pk, self.p_invrho)
             mass = self.gf_w0 * ngs.InnerProduct(u, u)
         if self.loads is not None and any(self.loads.body_force):
-            from growshell.fem.loading import gravity_potential
+            from growshell.fem.model.boundary import gravity_potential
 
             dens = dens + gravity_potential(self, u)
 
@@ -320,7 +320,7 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
 
     def set_growth_tensor(self, G: np.ndarray) -> None:
         """Replace the growth at the integration points (the real thickness; e.g. a corrected
-        design, :mod:`growshell.fem.compensation`) and re-apply the current s."""
+        design, :mod:`growshell.fem.compensation.fit`) and re-apply the current s."""
         if self.thickness_factor != 1.0:
             raise ValueError("the growth tensor is replaced at the real thickness")
         G = np.asarray(G, float)

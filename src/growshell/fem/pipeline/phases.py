@@ -6,7 +6,7 @@ state vector, logs, timings, recorded stages) and moves it on:
 - ``"growth"``: the reference shell (s = 0) grown to s = 1 on the growth-path model
   (:func:`grow_from_reference`);
 - ``"designed"``: the same along a designed growth history, each step's designed shell the
-  predictor (:func:`growshell.fem.designed_path.grow_along_history`);
+  predictor (:func:`growshell.fem.pipeline.designed_path.grow_along_history`);
 - ``"target"``: the target shell ``x + Z n_t`` at s = 1 as the start (:func:`start_at_target`);
 - ``"restart"``: an earlier grown state as the start (:func:`start_from_state`);
 - ``"transfer"``: the grown state carried over to the final mesh (:func:`transfer_to_final_mesh`);
@@ -33,8 +33,8 @@ from dataclasses import replace
 from typing import Callable
 
 from growshell.errors import ConvergenceError, GrowshellError
-from growshell.fem.designed_path import grow_along_history
-from growshell.fem.run import Run, build_model, shape_error_of
+from growshell.fem.pipeline.designed_path import grow_along_history
+from growshell.fem.pipeline.run import Run, build_model, shape_error_of
 from growshell.fem.solver import grow, solve_state, thickness_continuation
 
 __all__ = ["Run", "PHASES", "run_phases", "admissible_thickness_factor"]
@@ -55,7 +55,7 @@ def admissible_thickness_factor(model, factor: float) -> float:
 
 def grow_from_reference(run: Run) -> None:
     """The growth path s = 0 -> 1 from the reference shell on the growth-path model."""
-    from growshell.fem.report import FAR
+    from growshell.fem.measurement.report import FAR
 
     t0 = time.perf_counter()
     disc = run.plan.growth
@@ -195,7 +195,7 @@ def _solve_held(run: Run, model, x, what: str):
 def mount_on_supports(run: Run) -> None:
     """The freely grown shell (s = 1, final law) moved by the best rigid motion of its base onto
     the target, held by its clamps there, and re-solved (the mismatch is the design's error)."""
-    from growshell.fem.shape_error import shape_error
+    from growshell.fem.measurement.shape_error import shape_error
 
     t0 = time.perf_counter()
     plan, model, x = run.plan, run.model, run.x
@@ -213,7 +213,7 @@ def ramp_loads(run: Run) -> None:
     """The loads ramped from 0 to 1 on the fully grown shell (the final model and law, steps to
     the step tolerance), then solved to the final tolerance; a limit point on the way is jumped
     and recorded."""
-    from growshell.fem.loading import ramp_load_factor
+    from growshell.fem.model.boundary import ramp_load_factor
 
     t0 = time.perf_counter()
     plan, model, x = run.plan, run.model, run.x
@@ -231,7 +231,7 @@ def ramp_loads(run: Run) -> None:
              glog.cutbacks, glog.snaps, glog.newton, run.timings["load"])
 
 
-#: Phase name -> unit (see :data:`growshell.fem.simulation_plan.PHASE_SEQUENCES`).
+#: Phase name -> unit (see :data:`growshell.fem.pipeline.plan.PHASE_SEQUENCES`).
 PHASES: dict[str, Callable[[Run], None]] = {
     "growth": grow_from_reference,
     "designed": grow_along_history,

@@ -1,0 +1,1 @@
+"""The files of a simulation: a formula case's (:mod:`.formula`) and a mesh case's (:mod:`.mesh`)."""
