@@ -172,7 +172,9 @@ class PrismRegion:
         self.Z_ip = _interpolated_at_points(model, ngs.H1(self.mesh, order=1), heights)
         self.face_ip = element % prisms.n_faces
         self.n_ip = self.vertex_field(model, prisms.normals)
-        self._jac_ip = self._point_jacobians(self.face_ip, self.n_ip, self.vertex_field(model, self.target_normals))
+        self._jac_ip = (*self._shell_jacobians(prisms.vertices, prisms.normals, self.n_ip),
+                        *self._shell_jacobians(self.target_vertices, self.target_normals,
+                                               self.vertex_field(model, self.target_normals)))
         G = self.growth_at(model, self.Z_ip)
         return np.broadcast_to(np.eye(3), G.shape).copy(), G
 
@@ -207,12 +209,7 @@ class PrismRegion:
         from growshell.growth.exact_thickness import shell_metric, symmetric_root
         from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
 
-        F, f = self.prisms.faces, self.face_ip
-        V, N = np.asarray(vertices, float), np.asarray(normals, float)
-        p1, p2 = (V[F[:, 1]] - V[F[:, 0]])[f], (V[F[:, 2]] - V[F[:, 0]])[f]
-        n1, n2 = (N[F[:, 1]] - N[F[:, 0]])[f], (N[F[:, 2]] - N[F[:, 0]])[f]
-        x0 = np.stack([p1, p2, self.vertex_field(model, N)], axis=-1)
-        x1 = np.stack([n1, n2, np.zeros_like(n1)], axis=-1)
+        x0, x1 = self._shell_jacobians(vertices, normals, self.vertex_field(model, np.asarray(normals, float)))
         X0, X1 = self._jac_ip[:2]
         if self.exact:
             return symmetric_root(shell_metric(X0, X1, x0, x1, self.Z_ip))
@@ -225,29 +222,24 @@ class PrismRegion:
         xi = np.stack([self.scalar_vertex_field(model, geometry.xi[:, k]) for k in range(2)], axis=1)
         return xi, geometry.frames(self.vertex_field(model, geometry.a1), self.n_ip)
 
-    def _point_jacobians(self, face, n_ref, n_tgt):
-        """``(X0, X1, x0, x1)``: both shells' Jacobians ``J0 + Z J1`` at the points (the mesh design's)."""
-        F = self.prisms.faces
-
-        def jacobians(V, N, n):
-            p1, p2 = (V[F[:, 1]] - V[F[:, 0]])[face], (V[F[:, 2]] - V[F[:, 0]])[face]
-            n1, n2 = (N[F[:, 1]] - N[F[:, 0]])[face], (N[F[:, 2]] - N[F[:, 0]])[face]
-            return np.stack([p1, p2, n], axis=-1), np.stack([n1, n2, np.zeros_like(n1)], axis=-1)
-
-        X0, X1 = jacobians(self.prisms.vertices, self.prisms.normals, n_ref)
-        x0, x1 = jacobians(self.target_vertices, self.target_normals, n_tgt)
-        return X0, X1, x0, x1
+    def _shell_jacobians(self, vertices, normals, n_points) -> tuple[np.ndarray, np.ndarray]:
+        """``(J0, J1)`` at the points of the shell ``p + Z n`` of a mesh with the reference's
+        faces: ``J0 = [p,1 | p,2 | n]``, ``J1 = [n,1 | n,2 | 0]`` (derivatives along the face's
+        edges; ``n_points``: the vertex normals interpolated at the points)."""
+        F, f = self.prisms.faces, self.face_ip
+        V, N = np.asarray(vertices, float), np.asarray(normals, float)
+        p1, p2 = (V[F[:, 1]] - V[F[:, 0]])[f], (V[F[:, 2]] - V[F[:, 0]])[f]
+        n1, n2 = (N[F[:, 1]] - N[F[:, 0]])[f], (N[F[:, 2]] - N[F[:, 0]])[f]
+        return np.stack([p1, p2, n_points], axis=-1), np.stack([n1, n2, np.zeros_like(n1)], axis=-1)
 
     def thick_fields(self, model, c: float) -> tuple[np.ndarray, np.ndarray]:
         """The shell ``c`` times thicker, ``X_c = p + c Z n``, seen from the mesh ``y = p + Z n``:
         ``gradX = dX_c/dy = J_c J^-1`` with ``J = [p,1 + Z n,1 | p,2 + Z n,2 | n]`` per point."""
-        prisms, f, Z, n = self.prisms, self.face_ip, self.Z_ip, self.n_ip
-        V, N, F = prisms.vertices, prisms.normals, prisms.faces
-        p1, p2 = (V[F[:, 1]] - V[F[:, 0]])[f], (V[F[:, 2]] - V[F[:, 0]])[f]
-        n1, n2 = (N[F[:, 1]] - N[F[:, 0]])[f], (N[F[:, 2]] - N[F[:, 0]])[f]
-        J = np.stack([p1 + Z[:, None] * n1, p2 + Z[:, None] * n2, n], axis=-1)
-        Jc = np.stack([p1 + c * Z[:, None] * n1, p2 + c * Z[:, None] * n2, c * n], axis=-1)
-        return Jc @ np.linalg.inv(J), self.growth_at(model, c * Z, exact=self.exact and c == 1.0)
+        J0, J1 = self._jac_ip[:2]
+        Z = self.Z_ip[:, None, None]
+        J, Jc = J0 + Z * J1, J0 + c * Z * J1
+        Jc[:, :, 2] *= c
+        return Jc @ np.linalg.inv(J), self.growth_at(model, c * self.Z_ip, exact=self.exact and c == 1.0)
 
     # ------------------------------------------------------------------ states
     def at_points(self, model, points: np.ndarray) -> np.ndarray:
