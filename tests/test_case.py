@@ -102,7 +102,8 @@ def test_case_is_frozen_and_hashable():
     assert {case: 1}[case] == 1
     assert [f.name for f in dataclasses.fields(Case)] == [
         "name", "source", "domain", "reference", "target", "thickness",
-        "change_of_variables", "simulation", "growth_path", "thickness_order", "z_samples", "text"]
+        "change_of_variables", "simulation", "growth_path", "thickness_order", "z_samples", "stretch_range",
+        "text"]
 
 
 def test_constant_formulas_and_numbers():

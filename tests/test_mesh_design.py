@@ -167,7 +167,12 @@ def _at(fn, theta):
     return out
 
 
+@functools.lru_cache(maxsize=None)
 def _melon_errors(points):
+    """The mesh design of the sweet melon (target mesh sampled at ``points``, the formula
+    reference at the vertices' theta) against Eq:GT1 at the face centroids: the largest entry
+    error of G0 and of G1 per face, the faces away from the boundary (``inner``), and the angle
+    between the target's vertex normals and the analytic ones."""
     files = sweet_melon_mesh(points)
     theta, faces = parameter_mesh(((0.0, np.pi), (0.0, 4.0)), points)
     target = TriangleMesh(sample(MELON_TARGET, theta), faces)
@@ -181,22 +186,45 @@ def _melon_errors(points):
     G0f, G1f = _analytic("sweet-melon")
     G0a, G1a = _at(G0f, centre), _at(G1f, centre)
     assert "sweet-melon-mesh.toml" in files
-    # the faces away from the boundary (there the vertex normals are one-sided)
+    melon = gs.ParametricSurface(tuple(parse_formula(c, "s", THETA) for c in MELON_TARGET))
+    exact = melon.evaluate(theta[:, 0], theta[:, 1]).n
+    # the faces away from the boundary
     inner = ~np.any(np.isin(faces, target.boundary_vertices), axis=1)
-    e0 = np.abs(parts["G0_faces"] - G0a).max(axis=(1, 2))
-    e1 = np.abs(parts["G1_faces"] - G1a).max(axis=(1, 2))
-    return float(e0.max()), float(e1[inner].max()), float(np.pi / (points[0] - 1)), float(np.median(e1))
+    return {"e0": np.abs(parts["G0_faces"] - G0a).max(axis=(1, 2)),
+            "e1": np.abs(parts["G1_faces"] - G1a).max(axis=(1, 2)), "inner": inner,
+            "h": float(np.pi / (points[0] - 1)), "boundary": target.boundary_vertices,
+            "normal_angle": np.arccos(np.clip(np.einsum("ij,ij->i", target.normals, exact), -1.0, 1.0))}
 
 
 def test_mesh_design_converges_to_eq_gt1_on_the_sweet_melon():
     """Meshes sampled from the paper's sweet melon: the mesh design tends to Eq:GT1 at first
     order, G0 (exact for the piecewise-linear map; against the analytic value at the centroid)
-    and G1 (away from the boundary, where the vertex normals are one-sided)."""
-    e0a, e1a, ha, _ = _melon_errors((17, 17))
-    e0b, e1b, hb, _ = _melon_errors((33, 33))
+    and G1 (away from the boundary; the boundary faces in the next test)."""
+    a, b = _melon_errors((17, 17)), _melon_errors((33, 33))
+    e0a, e1a, ha = a["e0"].max(), a["e1"][a["inner"]].max(), a["h"]
+    e0b, e1b, hb = b["e0"].max(), b["e1"][b["inner"]].max(), b["h"]
     order0, order1 = np.log(e0a / e0b) / np.log(ha / hb), np.log(e1a / e1b) / np.log(ha / hb)
     assert e0b < 0.1 and e1b < 0.01
     assert order0 > 0.9 and order1 > 0.9, (order0, order1)
+
+
+def test_mesh_design_converges_on_the_boundary_faces_too():
+    """Over all faces, the boundary's included, G1 (the bending part, the differences of the
+    vertex normals across a face) tends to Eq:GT1 at first order: the boundary vertex normals
+    are fitted to their neighbourhood (geometry.normals) and converge at second order or
+    better, where the one-sided angle-weighted mean is first order and its differences across
+    a boundary face O(1) wrong (G1 off by 0.3 at every resolution)."""
+    runs = [_melon_errors((n, n)) for n in (17, 33, 65)]
+    h = np.array([r["h"] for r in runs])
+    e1 = np.array([r["e1"].max() for r in runs])
+    rms = np.array([np.sqrt(np.mean(r["e1"] ** 2)) for r in runs])
+    normal = np.array([r["normal_angle"][r["boundary"]].max() for r in runs])
+    assert np.all(e1[:-1] / e1[1:] >= 1.7) and np.all(rms[:-1] / rms[1:] >= 1.7), (e1, rms)
+    assert e1[-1] < 0.02, e1
+    # the boundary faces no worse than a few times the interior ones
+    assert e1[-1] < 5 * runs[-1]["e1"][runs[-1]["inner"]].max()
+    assert np.polyfit(np.log(h), np.log(normal), 1)[0] > 1.8, normal
+    assert normal[-1] < 1e-3
 
 
 def test_metric_identity_to_round_off_and_thin_shell(tmp_path):

@@ -55,11 +55,17 @@ def test_the_exact_default_keeps_the_papers_growth_functions_and_G0_G1(vase_desi
     assert "first_order_remainder" not in exact.checks
 
 
-def test_a_first_order_design_warns_of_its_remainder_naming_the_fix(vase_designs):
+def test_a_first_order_design_fails_on_its_remainder_naming_the_fix(vase_designs):
     design = vase_designs[1]
     record = design.checks["first_order_remainder"]
     assert 5e-4 < record["shape_error_estimate"] < 2e-3  # the FE: 6.1e-4
-    assert any('thickness_order = "exact"' in w and "shape_tolerance = 0.0005" in w for w in design.warnings)
+    assert not design.passed and not record["passed"] and record["limit"] == 5e-4
+    assert record["reason"] == (
+        f'design.thickness_order = "first": the design\'s O(Z^2) remainder may leave a shape error of up to about '
+        f'{record["shape_error_estimate"]:.1e}, above simulation.shape_tolerance = 0.0005: [design] thickness_order '
+        '= "exact" (the default) removes it')
+    assert design.verdict == "FAILED: self-check 'first_order_remainder' failed: " + record["reason"]
+    assert not any("thickness_order" in w for w in design.warnings)  # a failure now, no longer a warning
     # 10 times thinner (G0, G1 do not depend on 2h): the estimate is O(h), and no warning
     thin_case = dataclasses.replace(design.case, thickness=0.002)
     bare = dataclasses.replace(design, case=thin_case, checks={k: v for k, v in design.checks.items()
@@ -67,7 +73,7 @@ def test_a_first_order_design_warns_of_its_remainder_naming_the_fix(vase_designs
     thin = attach_first_order_estimate(bare)
     assert thin.checks["first_order_remainder"]["shape_error_estimate"] == pytest.approx(
         record["shape_error_estimate"] / 10, rel=0.05)
-    assert not any("thickness_order" in w for w in thin.warnings)
+    assert thin.checks["first_order_remainder"]["passed"] and thin.passed
 
 
 def test_misfit_moments_of_a_quadratic_misfit():
@@ -90,5 +96,6 @@ def test_a_first_order_mesh_design_estimates_its_remainder(tmp_path):
     record = gs.design(case).checks["first_order_remainder"]
     thin = gs.design(dataclasses.replace(case, thickness=case.thickness / 10)).checks["first_order_remainder"]
     assert 0 < record["shape_error_estimate"] < 1e-2 and record["shape_tolerance"] == 5e-4
+    assert record["passed"] == (record["shape_error_estimate"] <= 5e-4) and thin["passed"]
     assert thin["shape_error_estimate"] == pytest.approx(record["shape_error_estimate"] / 10, rel=0.05)
     assert "first_order_remainder" not in gs.design(dataclasses.replace(case, thickness_order="exact")).checks

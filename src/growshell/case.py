@@ -52,7 +52,7 @@ from typing import Any, NoReturn
 import sympy
 
 from growshell.errors import CaseFileError, GrowshellError
-from growshell.mesh_case import is_mesh_case, parse_mesh_case
+from growshell.mesh_case import DEFAULT_STRETCH_RANGE, is_mesh_case, parse_mesh_case
 from growshell.expressions import S, THETA, THETA1, THETA2, parse_constant, parse_formula
 from growshell.loads import check_formula_supports
 from growshell.settings import CASE_KEYS, DEFAULT_THICKNESS_ORDER, THICKNESS_ORDERS, SettingError, SimulationSettings
@@ -117,6 +117,10 @@ class Case:
         paper's, first order in Z).
     z_samples : int
         ``[design] z_samples``: values of Z in ``growth_z.csv`` (``0 .. 2h``, at least 3).
+    stretch_range : tuple of 2 float
+        ``[design] stretch_range``: the plausible principal growth stretches of ``G0``
+        (default :data:`growshell.mesh_case.DEFAULT_STRETCH_RANGE`, ``[0.1, 10]``); outside it
+        the design fails its check ``stretch_range``.
     text : str
         The TOML source the case was parsed from (set by :func:`parse_case`; saved as
         ``case.toml`` beside a design, so that ``Design.read`` gets the case back).  Not
@@ -137,13 +141,14 @@ class Case:
     growth_path: tuple[sympy.Expr, sympy.Expr, sympy.Expr] | None = None
     thickness_order: str = DEFAULT_THICKNESS_ORDER
     z_samples: int = 3
+    stretch_range: tuple[float, float] = DEFAULT_STRETCH_RANGE
     text: str = field(default="", compare=False, repr=False)
 
 
 _TABLES = {"domain": ("theta1", "theta2"), "reference": ("position",),
            "target": ("position",), "shell": ("thickness",),
            "change_of_variables": ("eta1", "eta2"), "growth_path": ("position",),
-           "design": ("thickness_order", "z_samples"), "simulation": CASE_KEYS}
+           "design": ("thickness_order", "z_samples", "stretch_range"), "simulation": CASE_KEYS}
 _OPTIONAL = ("change_of_variables", "growth_path", "design", "simulation")
 _PARTIAL = ("simulation", "design")   # tables whose keys are all optional
 
@@ -273,7 +278,7 @@ class _Reader:
         order, z_samples = self.design_options(self.table(doc, "design"))
         return Case(name, self.source, Domain(t1, t2, t1x, t2x), reference, target, thickness,
                     change_of_variables=cov, simulation=sim, growth_path=history, thickness_order=order,
-                    z_samples=z_samples)
+                    z_samples=z_samples, stretch_range=self.stretch_range(self.table(doc, "design")))
 
     def held_and_loaded(self, sim: SimulationSettings, reference, domain) -> None:
         """``[simulation.supports]`` and ``[simulation.loads]`` against the domain and the
@@ -298,6 +303,17 @@ class _Reader:
         if isinstance(z, bool) or not isinstance(z, int) or not 3 <= z <= 1001:
             self.fail(f"design.z_samples: expected an integer in 3..1001, found {_show(z)}")
         return order, z
+
+    def stretch_range(self, table: dict | None) -> tuple[float, float]:
+        """``[design] stretch_range = [lo, hi]``: two positive numbers, ``lo < hi`` (both kinds)."""
+        value = (table or {}).get("stretch_range", list(DEFAULT_STRETCH_RANGE))
+        numbers = (value if isinstance(value, list) and len(value) == 2
+                   and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value) else None)
+        if numbers is None or not (0 < numbers[0] < numbers[1] < float("inf")):
+            self.fail(f"design.stretch_range: expected two positive numbers [lo, hi] with lo < hi (the plausible "
+                      f"principal growth stretches, default [{DEFAULT_STRETCH_RANGE[0]:g}, "
+                      f"{DEFAULT_STRETCH_RANGE[1]:g}]), found {_show(value)}")
+        return float(numbers[0]), float(numbers[1])
 
 
 def parse_case(text: str, source: str = "<string>", base: str | None = None):

@@ -19,13 +19,17 @@ a contract with users):
     thickness = 0.02
     [simulation]                   # as for formula cases; layers = 1 (prisms through the
     layers = 1                     # thickness) instead of elements
+    [design]                       # optional: the real-input checks' limits (and thickness_order)
+    max_fold_angle = 120           # degrees between neighbouring faces' normals (0, 180)
+    stretch_range = [0.1, 10]      # plausible principal growth stretches of G0
     [growth_path]                  # optional: intermediate targets of a growth history
     meshes = ["stage-1.obj", "stage-2.obj"]   # the target's vertices and faces
     s = [0.4, 0.7]                 # strictly increasing in (0, 1); selects path = "designed"
 
 :meth:`MeshCase.meshes` reads and checks both meshes
 (:class:`growshell.geometry.triangle_mesh.TriangleMesh`), every failure one line naming the
-file and the first offending face or vertex; :meth:`MeshCase.stage_meshes` reads the
+file and the first offending face or vertex (also a seam: boundary vertices at one position in
+both shells, :data:`SEAM_TOLERANCE`); :meth:`MeshCase.stage_meshes` reads the
 stages of a ``[growth_path]`` (:mod:`growshell.growth.mesh_history` makes the history).
 """
 
@@ -41,7 +45,22 @@ from growshell.errors import CaseFileError, GrowshellError
 from growshell.geometry.triangle_mesh import MeshError, TriangleMesh, numbered, same_connectivity
 from growshell.settings import DEFAULT_THICKNESS_ORDER, SimulationSettings
 
-__all__ = ["MeshCase", "MeshGrowthPath", "is_mesh_case", "REFERENCE_KINDS"]
+__all__ = ["MeshCase", "MeshGrowthPath", "is_mesh_case", "coincident_vertices", "REFERENCE_KINDS", "DEFAULT_STRETCH_RANGE",
+           "DEFAULT_MAX_FOLD_ANGLE", "SEAM_TOLERANCE", "MESH_DESIGN_KEYS"]
+
+#: ``[design] stretch_range``: the plausible principal growth stretches of ``G0`` (both kinds of
+#: case).  A growth that multiplies lengths by more than 10 or less than 0.1 is no growth a
+#: shell can do: mostly the two shells are in different units (1000: mm against m).
+DEFAULT_STRETCH_RANGE = (0.1, 10.0)
+#: ``[design] max_fold_angle``: the largest angle (degrees) between the normals of two faces
+#: across their edge.  A scan's noise and a CAD crease (90 degrees) stay below 120; beyond it the
+#: faces turn back onto each other (less than 60 degrees between them), the vertex normal there
+#: is more than 60 degrees off both faces and the prisms of the shell overlap: a fold in the data.
+DEFAULT_MAX_FOLD_ANGLE = 120.0
+#: vertices closer than this times the bounding-box diagonal are at one position (a seam)
+SEAM_TOLERANCE = 1e-9
+#: the keys of a mesh case's ``[design]``
+MESH_DESIGN_KEYS = ("thickness_order", "z_samples", "max_fold_angle", "stretch_range")
 
 #: The ways of giving the reference of a mesh case.
 REFERENCE_KINDS = ("mesh", "flatten", "position")
@@ -98,6 +117,10 @@ class MeshCase:
     growth_path : MeshGrowthPath or None
         ``[growth_path]``: the stages of a growth history (with no ``path`` key in
         ``[simulation]`` it selects ``path = "designed"``).
+    max_fold_angle : float
+        ``[design] max_fold_angle`` (degrees, :data:`DEFAULT_MAX_FOLD_ANGLE`): the check ``folds``.
+    stretch_range : tuple of 2 float
+        ``[design] stretch_range`` (:data:`DEFAULT_STRETCH_RANGE`): the check ``stretch_range``.
     base : str
         The directory paths are relative to (the case file's).
     text : str
@@ -121,6 +144,8 @@ class MeshCase:
     thickness_order: str = DEFAULT_THICKNESS_ORDER
     z_samples: int = 3
     growth_path: MeshGrowthPath | None = None
+    max_fold_angle: float = DEFAULT_MAX_FOLD_ANGLE
+    stretch_range: tuple[float, float] = DEFAULT_STRETCH_RANGE
     base: str = "."
     text: str = field(default="", compare=False, repr=False)
 
@@ -138,7 +163,8 @@ class MeshCase:
         return os.fspath(self.path(name)) if self.base not in ("", ".") else name
 
     def meshes(self) -> tuple[TriangleMesh, TriangleMesh]:
-        """The checked ``(reference, target)`` meshes, with the same vertices and faces."""
+        """The checked ``(reference, target)`` meshes, with the same vertices and faces (and no
+        seam, :func:`_check_duplicate_vertices`)."""
         from growshell.geometry.mesh_files import read_mesh_file
 
         data = read_mesh_file(self.path(self.target_mesh), self.shown(self.target_mesh))
@@ -154,6 +180,7 @@ class MeshCase:
             reference = self._formula_reference(target, data)
         same_connectivity(reference, target)
         _check_orientation(reference, target)
+        _check_duplicate_vertices(self, reference, target)
         return reference, target
 
     def stage_meshes(self, target: TriangleMesh) -> list[TriangleMesh]:
@@ -245,6 +272,42 @@ def _check_seams(case: MeshCase, P: np.ndarray, data, source: str) -> None:
             f"vertex {int(data.faces.ravel()[worst])}: its texture coordinates at face {worst // 3} give a "
             f"reference point {gap[worst]:.3g} away from the vertex's other corners (a seam the reference "
             "formula does not close)"))
+
+
+def coincident_vertices(mesh: TriangleMesh) -> np.ndarray:
+    """``(k, 2)`` pairs ``i < j`` of boundary vertices closer than :data:`SEAM_TOLERANCE` times the
+    bounding-box diagonal (a k-d tree: fast for large meshes), sorted."""
+    from scipy.spatial import cKDTree
+
+    boundary = mesh.boundary_vertices
+    if boundary.size < 2:
+        return np.zeros((0, 2), np.int64)
+    pairs = cKDTree(mesh.vertices[boundary]).query_pairs(SEAM_TOLERANCE * mesh.diagonal, output_type="ndarray")
+    pairs = np.sort(boundary[pairs], axis=1) if len(pairs) else np.zeros((0, 2), np.int64)
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+def _check_duplicate_vertices(case: MeshCase, reference: TriangleMesh, target: TriangleMesh) -> None:
+    """Refuse a seam: boundary vertices at one position in the target and the reference (a cut
+    the growth neither opens nor closes, so the shell would tear along it).  Vertices apart in the
+    reference that meet in the target (a plate rolled into a tube, the sweet melon's mesh) are no
+    seam.  A reference flattened from the target opens its seams: the target's alone count."""
+    pairs = coincident_vertices(target)
+    field_name = "target.mesh"
+    if case.reference_kind != "flatten" and len(pairs):
+        n = target.n_vertices
+        keys = np.intersect1d(pairs[:, 0] * n + pairs[:, 1], (lambda p: p[:, 0] * n + p[:, 1])(
+            coincident_vertices(reference)))
+        pairs = np.column_stack([keys // n, keys % n])
+        field_name = f"reference.{case.reference_kind}"
+    if not len(pairs):
+        return
+    count = len(pairs)
+    more = ", ..." if count > 1 else ""
+    share = f"{count} pairs of vertices share a position" if count > 1 else "2 vertices share a position"
+    raise MeshError(f"{field_name}: " + numbered(
+        f"{share} (vertices {pairs[0, 0]} and {pairs[0, 1]}{more}): a seam the shell would tear along; merge "
+        "them (the meshes' vertices are not welded, meshes with a seam are refused)"))
 
 
 def _check_orientation(reference: TriangleMesh, target: TriangleMesh) -> None:
@@ -345,12 +408,21 @@ class _MeshReader:
             self.reader.fail("design: expected a table [design]")
         if design is not None:
             for key in design:
-                if key not in ("thickness_order", "z_samples"):
-                    self.reader.fail(f"unknown key {key!r} in [design] (allowed: thickness_order, z_samples)")
+                if key not in MESH_DESIGN_KEYS:
+                    self.reader.fail(f"unknown key {key!r} in [design] (allowed: {', '.join(MESH_DESIGN_KEYS)})")
         order, z_samples = self.reader.design_options(design)
         return MeshCase(name=name, source=self.reader.source, target_mesh=self.file(target["mesh"], "target.mesh"),
                         thickness=thickness, theta=theta, simulation=sim, base=self.base, thickness_order=order,
-                        z_samples=z_samples, growth_path=growth_path, **ref)
+                        z_samples=z_samples, growth_path=growth_path, max_fold_angle=self.fold_angle(design),
+                        stretch_range=self.reader.stretch_range(design), **ref)
+
+    def fold_angle(self, design: dict | None) -> float:
+        """``[design] max_fold_angle``: degrees in (0, 180)."""
+        value = (design or {}).get("max_fold_angle", DEFAULT_MAX_FOLD_ANGLE)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < value < 180.0:
+            shown = "true" if value is True else "false" if value is False else repr(value)
+            self.reader.fail(f"design.max_fold_angle: expected a number of degrees in (0, 180), found {shown}")
+        return float(value)
 
     def growth_path(self, table, sim: SimulationSettings | None):
         """``[growth_path]`` (stage meshes and their s) and the settings with the path it selects,

@@ -9,10 +9,12 @@ coordinates ``xi = (xi1, xi2)``,
                                   the unit vertex normals,
 
 which is exactly the geometry of the prism extruded from the face along its vertex normals
-(the FE mesh of a mesh case).  :func:`face_jacobians` gives ``dX/d(xi1, xi2, Z) = J0 + Z J1``
-at any barycentric point; ``J1``'s columns (the differences of the vertex normals across
-the face's edges) are the discrete shape operator of the mesh, the second fundamental form
-``b_ab = -p,a . n,b`` being its projection.
+(the FE mesh of a mesh case).  The vertex normals are angle weighted inside and fitted to the
+neighbourhood at the boundary (:mod:`growshell.geometry.normals`), so that their differences
+across a boundary face converge like an interior face's.  :func:`face_jacobians` gives
+``dX/d(xi1, xi2, Z) = J0 + Z J1`` at any barycentric point; ``J1``'s columns (the differences
+of the vertex normals across the face's edges) are the discrete shape operator of the mesh,
+the second fundamental form ``b_ab = -p,a . n,b`` being its projection.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from functools import cached_property
 import numpy as np
 
 from growshell.errors import DegenerateSurfaceError, GrowshellError
+from growshell.geometry import normals as mesh_normals
 
 __all__ = ["TriangleMesh", "MeshError", "check_triangle_mesh", "face_jacobians", "angle_weighted_normals",
            "tip_angles", "same_connectivity", "bounding_box_diagonal", "NUMBERING", "numbered"]
@@ -69,11 +72,9 @@ def tip_angles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def angle_weighted_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Unit vertex normals, the face normals weighted by the tip angles (libigl)."""
-    import igl
-
-    return igl.per_vertex_normals(np.ascontiguousarray(vertices, float), np.ascontiguousarray(faces, np.int64),
-                                  igl.PerVertexNormalsWeightingType.PER_VERTEX_NORMALS_WEIGHTING_TYPE_ANGLE)
+    """Unit vertex normals, the face normals weighted by the tip angles (libigl), at every vertex
+    (the boundary's included: :attr:`TriangleMesh.normals` fits those)."""
+    return mesh_normals.angle_weighted(vertices, faces)
 
 
 def _fail(source: str, message: str):
@@ -169,8 +170,11 @@ class TriangleMesh:
     faces : (nf, 3) int array
         Counter-clockwise seen from the side the normals point to.
     normals : (nv, 3) array
-        Unit vertex normals (angle weighted, libigl), or given (the exact normals of a
-        formula surface).
+        Unit vertex normals, or given (the exact normals of a formula surface).  By default
+        angle weighted (libigl) at interior vertices and, at boundary vertices, the normal of a
+        quadratic height field fitted to the two rings of neighbours (second order, where the
+        angle-weighted normal of the one-sided fan is first order;
+        :func:`growshell.geometry.normals.vertex_normals`).
     source : str
         The file it came from, for messages.
     uv : (nv, 2) array or None
@@ -188,7 +192,7 @@ class TriangleMesh:
         object.__setattr__(self, "vertices", V)
         object.__setattr__(self, "faces", F)
         if self.normals is None:
-            n = angle_weighted_normals(V, F)
+            n = mesh_normals.vertex_normals(V, F)
         else:
             n = np.asarray(self.normals, float)
             n = n / np.linalg.norm(n, axis=1, keepdims=True)
@@ -233,10 +237,7 @@ class TriangleMesh:
     @cached_property
     def boundary_vertices(self) -> np.ndarray:
         """Vertices on the boundary (empty for a closed mesh)."""
-        F = self.faces
-        edges = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-        uniq, counts = np.unique(edges, axis=0, return_counts=True)
-        return np.unique(uniq[counts == 1])
+        return mesh_normals.boundary_vertices(self.faces)
 
     def corner_weights(self) -> np.ndarray:
         """``(nf, 3)``: tip angles over the angle sum at each vertex (for vertex averages)."""

@@ -81,6 +81,7 @@ def _design(case: Case, grid: tuple[int, int]) -> Design:
     else:
         with numeric_failures_as("target.position"):
             result = _design_special(case, base, timings, net_info)
+    result = _with_stretch_range(result, base)
     if case.thickness_order == "exact":
         from growshell.growth.exact_thickness import attach_exact
 
@@ -94,6 +95,41 @@ def _design(case: Case, grid: tuple[int, int]) -> Design:
         with numeric_failures_as("design.thickness_order"):
             result = attach_first_order_estimate(result)
     return result
+
+
+def _pole_neighbourhoods(outside: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """The points of ``outside`` (n1, n2) connected through ``outside`` to a pole of the target:
+    the growth vanishes towards a pole by design (a pole warning says so)."""
+    from scipy import ndimage
+
+    if not poles.any():
+        return np.zeros_like(outside)
+    labels, _ = ndimage.label(outside | poles)
+    touching = np.unique(labels[poles])
+    return outside & np.isin(labels, touching[touching > 0])
+
+
+def _with_stretch_range(result: Design, base: BaseSurfaces) -> Design:
+    """``result`` with the check ``stretch_range``: the principal growth stretches of ``G0`` on the
+    grid within ``[design] stretch_range`` (:func:`growshell.growth.validity.stretch_range_check`,
+    the rule of mesh cases); the poles and the points beside them, where the growth vanishes by
+    design, are not judged."""
+    from dataclasses import replace
+
+    case = result.case
+    high, low = validity.principal_growth_stretches(result.G0, base.ref.n)
+    high, low = np.where(base.regular, high, np.nan), np.where(base.regular, low, np.nan)
+    lo, hi = case.stretch_range
+    with np.errstate(invalid="ignore"):
+        excused = _pole_neighbourhoods((high > hi) | (low < lo), base.poles)
+
+    def locate(i: int) -> str:
+        i1, i2 = np.unravel_index(i, high.shape)
+        return f"theta = ({base.theta1[i1]:.6g}, {base.theta2[i2]:.6g})"
+
+    record = validity.stretch_range_check(high, low, case.stretch_range, locate, excused=excused)
+    validity.report_failed_checks(case.name, {"stretch_range": record})
+    return replace(result, checks={**result.checks, "stretch_range": record})
 
 
 def growth_history_offer(case: Case) -> dict:

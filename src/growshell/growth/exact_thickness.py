@@ -256,13 +256,16 @@ def first_order_shape_error(e_membrane: np.ndarray, e_bending: np.ndarray, diago
 
 
 def first_order_remainder(C: Callable, G_first: Callable, thickness: float, diagonal: float,
-                          weights: np.ndarray | None, tolerance: float) -> tuple[dict, list[str]]:
-    """The check ``first_order_remainder`` of a ``thickness_order = "first"`` design and its warning.
+                          weights: np.ndarray | None, tolerance: float) -> dict:
+    """The check ``first_order_remainder`` of a ``thickness_order = "first"`` design.
 
-    Returns the record (the RMS membrane and bending misfit, the estimated shape error, the
-    ``shape_tolerance`` it is compared with) and a warning, naming the fix, when the estimate
-    exceeds the tolerance.
+    The record (the RMS membrane and bending misfit, the estimated shape error, the
+    ``shape_tolerance`` it is compared with) is a check against that limit
+    (:func:`growshell.growth.validity.limit_check`): failed, with the reason and the fix, when
+    the estimate exceeds the tolerance (the command line then exits with status 3).
     """
+    from growshell.growth.validity import limit_check
+
     e_m, e_b = first_order_misfit(C, G_first, thickness)
     estimate = first_order_shape_error(e_m, e_b, diagonal, weights)
     record = {"membrane_misfit_max": float(np.nanmax(e_m)), "bending_misfit_max": float(np.nanmax(e_b)),
@@ -270,11 +273,12 @@ def first_order_remainder(C: Callable, G_first: Callable, thickness: float, diag
               "note": "upper estimate of the RMS shape error (of the bounding-box diagonal) that the O(Z^2) "
                       "remainder of the first-order design leaves: the FE errors measured 1 to 30 times "
                       "below it (closest for open shells)"}
-    if not estimate > tolerance:
-        return record, []
-    return record, [f"design.thickness_order = \"first\": the design's O(Z^2) remainder may leave a shape error "
-                    f"of up to about {estimate:.1e}, above simulation.shape_tolerance = {tolerance:g}: "
-                    f"[design] thickness_order = \"exact\" (the default) removes it"]
+    reason = None
+    if estimate > tolerance:
+        reason = (f"design.thickness_order = \"first\": the design's O(Z^2) remainder may leave a shape error "
+                  f"of up to about {estimate:.1e}, above simulation.shape_tolerance = {tolerance:g}: "
+                  f"[design] thickness_order = \"exact\" (the default) removes it")
+    return limit_check(record, tolerance, reason)
 
 
 def shape_tolerance_of(case) -> float:
@@ -284,8 +288,11 @@ def shape_tolerance_of(case) -> float:
 
 def attach_first_order_estimate(design):
     """A ``thickness_order = "first"`` formula design with the check ``first_order_remainder``
-    (:func:`first_order_remainder` on its grid, poles skipped) and its warning."""
+    (:func:`first_order_remainder` on its grid, poles skipped), failed when the estimate exceeds
+    the shape tolerance."""
     from dataclasses import replace
+
+    from growshell.growth.validity import report_failed_checks
 
     T1, T2 = design.grid
     ref, tgt = design.reference.evaluate(T1, T2), design.target.evaluate(T1, T2)
@@ -295,12 +302,7 @@ def attach_first_order_estimate(design):
     weights = np.where(np.all(np.isfinite(design.G0), axis=(-2, -1)) & (area > 1e-6 * np.nanmax(area)), area, 0.0)
     diagonal = float(np.linalg.norm(np.ptp(tgt.r.reshape(-1, 3), axis=0)))
     with np.errstate(all="ignore"):
-        record, warnings = first_order_remainder(lambda Zv: shell_metric(X0, X1, x0, x1, Zv), design.G_at,
-                                                 design.case.thickness, diagonal, weights,
-                                                 shape_tolerance_of(design.case))
-    checks = {**design.checks, "first_order_remainder": record}
-    if warnings:
-        checks["warnings"] = [*design.warnings, *warnings]
-        for line in warnings:
-            log.warning("%s: %s", design.case.name, line)
-    return replace(design, checks=checks)
+        record = first_order_remainder(lambda Zv: shell_metric(X0, X1, x0, x1, Zv), design.G_at,
+                                       design.case.thickness, diagonal, weights, shape_tolerance_of(design.case))
+    report_failed_checks(design.case.name, {"first_order_remainder": record})
+    return replace(design, checks={**design.checks, "first_order_remainder": record})

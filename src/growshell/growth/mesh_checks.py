@@ -11,6 +11,9 @@
 - ``thin_shell``: ``det(J0 + Z J1) / det J0 > 0`` (the discrete ``1 - kappa Z > 0``) at every
   face corner for Z = 2h, in the reference and the target.  Failing it is an error.
 - ``positivity``: ``G0 + Z G1`` positive definite at Z = 0 and 2h.  Failing it is an error.
+- ``folds``: the angle between the normals of two faces across their shared edge, in both
+  meshes, at most ``[design] max_fold_angle`` (:data:`growshell.mesh_case.DEFAULT_MAX_FOLD_ANGLE`,
+  120 degrees); beyond it the check fails naming the first edge (:func:`fold_angles`).
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians, numbe
 from growshell.growth.exact_thickness import symmetric_root, shell_metric
 
 __all__ = ["metric_identity", "exact_metric_identity", "curvature_consistency", "thin_shell_margin", "growth_positivity",
-           "CORNERS", "METRIC_TOLERANCE"]
+           "fold_angles", "fold_check", "CORNERS", "METRIC_TOLERANCE"]
 
 #: barycentric coordinates of the three corners of a face
 CORNERS = ((0.0, 0.0), (1.0, 0.0), (0.0, 1.0))
@@ -153,3 +156,45 @@ def growth_positivity(G0, G1, thickness: float, where: str = "face", source: str
             f"{where} {f}: the growth tensor is not positive definite through the thickness "
             f"(smallest stretch {low[f]:.3g}): the target is singular there or the shell too thick"))
     return {"min_stretch": float(np.min(low)), where: f}
+
+
+def fold_angles(mesh: TriangleMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(faces (k, 2), edges (k, 2), angles (k,))`` of the k interior edges: the two faces
+    (``f < g``) sharing each edge ``(a < b)`` and the angle between their normals in degrees
+    (0: flat; 180: folded back onto each other), ordered by the faces."""
+    F = mesh.faces
+    edges = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    owner = np.tile(np.arange(len(F)), 3)
+    order = np.lexsort((owner, edges[:, 1], edges[:, 0]))
+    edges, owner = edges[order], owner[order]
+    shared = np.flatnonzero(np.all(edges[1:] == edges[:-1], axis=1))  # an edge is in at most two faces
+    faces = np.column_stack([owner[shared], owner[shared + 1]])
+    n = mesh.face_normals
+    cosine = np.clip(np.einsum("ij,ij->i", n[faces[:, 0]], n[faces[:, 1]]), -1.0, 1.0)
+    angles = np.degrees(np.arccos(cosine))
+    by_face = np.lexsort((faces[:, 1], faces[:, 0]))
+    return faces[by_face], edges[shared][by_face], angles[by_face]
+
+
+def fold_check(meshes: dict[str, TriangleMesh], limit: float) -> dict:
+    """The check ``folds`` of the meshes ``{field name: mesh}`` (``"reference.mesh"``,
+    ``"target.mesh"``): the largest angle between neighbouring faces' normals in each, failed
+    (:func:`growshell.growth.validity.limit_check`) where one exceeds ``limit`` degrees, naming
+    the first edge beyond it (by face number) in the first mesh that has one."""
+    from growshell.growth.validity import limit_check
+
+    record, reason = {}, None
+    for name, mesh in meshes.items():
+        faces, edges, angles = fold_angles(mesh)
+        worst = int(np.argmax(angles)) if len(angles) else None
+        beyond = np.flatnonzero(angles > limit)
+        record[name] = {"max_angle": float(angles[worst]) if worst is not None else 0.0,
+                        "faces": faces[worst].tolist() if worst is not None else [],
+                        "edges_beyond_limit": int(beyond.size)}
+        if beyond.size and reason is None:
+            k = beyond[0]
+            more = f"; {beyond.size} edges beyond the limit" if beyond.size > 1 else ""
+            reason = f"{name}: " + numbered(
+                f"faces {faces[k, 0]} and {faces[k, 1]} fold {angles[k]:.1f} degrees against each other at edge "
+                f"({edges[k, 0]}, {edges[k, 1]}) (limit {limit:g} degrees{more}; [design] max_fold_angle raises it)")
+    return limit_check(record, float(limit), reason)

@@ -27,12 +27,12 @@ from pathlib import Path
 import numpy as np
 
 from growshell.errors import GrowshellError
-from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians
-from growshell.growth.mesh_checks import (CORNERS, curvature_consistency, growth_positivity, metric_identity,
-                                          thin_shell_margin)
+from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians, numbered
+from growshell.growth.mesh_checks import (CORNERS, curvature_consistency, fold_check, growth_positivity,
+                                          metric_identity, thin_shell_margin)
 from growshell.growth.mesh_design_files import MESH_GROWTH_FILE
 from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
-from growshell.growth.validity import SelfCheckedDesign, report_failed_checks
+from growshell.growth.validity import SelfCheckedDesign, report_failed_checks, stretch_range_check
 
 __all__ = ["MeshDesign", "design_mesh", "mesh_growth", "principal_stretches", "MESH_GROWTH_FILE"]
 
@@ -86,7 +86,8 @@ class MeshDesign(SelfCheckedDesign):
         The same at the vertices.
     checks : dict
         ``metric``, ``curvature`` (target and reference), ``thin_shell``, ``positivity``,
-        ``growth_range``, ``warnings`` (JSON-ready).
+        ``growth_range``, ``stretch_range`` and ``folds`` (against the case's ``[design]``
+        limits), ``first_order_remainder`` (``thickness_order = "first"``), ``warnings`` (JSON-ready).
     timings : dict
     """
 
@@ -180,7 +181,20 @@ def _warnings(checks: dict, exact: bool = False) -> list[str]:
     return out
 
 
-def _first_order_remainder(case, reference: TriangleMesh, target: TriangleMesh, parts: dict) -> tuple[dict, list[str]]:
+def _stretch_range(design_parts: dict, reference: TriangleMesh, case) -> dict:
+    """The check ``stretch_range``: the principal stretches of ``G0`` per face within the case's
+    ``[design] stretch_range`` (:func:`growshell.growth.validity.stretch_range_check`)."""
+    p = principal_stretches(design_parts["G0_faces"], reference.face_normals)
+    return stretch_range_check(p["lambda1"], p["lambda2"], case.stretch_range, lambda f: f"face {f}", noun="face",
+                               numbered=numbered)
+
+
+def _fold_meshes(case, reference: TriangleMesh, target: TriangleMesh) -> dict:
+    """The meshes whose folds are checked, by the field that gives them."""
+    return {f"reference.{case.reference_kind}": reference, "target.mesh": target}
+
+
+def _first_order_remainder(case, reference: TriangleMesh, target: TriangleMesh, parts: dict) -> dict:
     """The estimated shape error of the first-order design's O(Z^2) remainder, per face
     (:func:`growshell.growth.exact_thickness.first_order_remainder`)."""
     from growshell.growth.exact_thickness import first_order_remainder, shape_tolerance_of, shell_metric
@@ -213,6 +227,8 @@ def design_mesh(case, grid=None) -> MeshDesign:
         "thin_shell": thin,
         "positivity": growth_positivity(parts["G0_faces"], parts["G1_faces"], case.thickness, "face", target.source),
         "growth_range": _growth_range(parts, reference, case),
+        "stretch_range": _stretch_range(parts, reference, case),
+        "folds": fold_check(_fold_meshes(case, reference, target), case.max_fold_angle),
     }
     growth_positivity(parts["G0_vertices"], parts["G1_vertices"], case.thickness, "vertex", target.source)
     if case.thickness_order == "exact":
@@ -223,8 +239,7 @@ def design_mesh(case, grid=None) -> MeshDesign:
         checks["metric_exact"] = exact_metric_identity(reference, target, Zs)
     checks["warnings"] = _warnings(checks, exact=case.thickness_order == "exact")
     if case.thickness_order == "first":
-        checks["first_order_remainder"], more = _first_order_remainder(case, reference, target, parts)
-        checks["warnings"] += more
+        checks["first_order_remainder"] = _first_order_remainder(case, reference, target, parts)
     for message in checks["warnings"]:
         log.warning("%s: %s", case.name, message)
     report_failed_checks(case.name, checks)

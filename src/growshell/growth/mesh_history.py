@@ -37,8 +37,8 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from growshell.errors import DegenerateSurfaceError, GrowshellError, ShellTooThickError, with_source
-from growshell.geometry.triangle_mesh import (AREA_FLOOR, TriangleMesh, angle_weighted_normals,
-                                              bounding_box_diagonal, face_jacobians, numbered)
+from growshell.geometry.normals import vertex_normals
+from growshell.geometry.triangle_mesh import AREA_FLOOR, TriangleMesh, bounding_box_diagonal, face_jacobians, numbered
 from growshell.growth.history_checks import STRETCH_EVERY, member_samples
 from growshell.growth.mesh_checks import CORNERS
 
@@ -108,14 +108,14 @@ class MeshHistory:
         if s >= 1.0:
             return self.end_normals[1].copy()
         x = self.positions(s) if positions is None else positions
-        n = angle_weighted_normals(x, self.faces) + (1.0 - s) * self._offsets[0] + s * self._offsets[1]
+        n = vertex_normals(x, self.faces) + (1.0 - s) * self._offsets[0] + s * self._offsets[1]
         return n / np.linalg.norm(n, axis=1, keepdims=True)
 
     @cached_property
     def _offsets(self) -> tuple[np.ndarray, np.ndarray]:
         """The end normals less the angle-weighted normals of the end meshes (zero for a file's mesh)."""
         ends = (self.stages[0], self.stages[-1])
-        return tuple(n - angle_weighted_normals(x, self.faces) for n, x in zip(self.end_normals, ends))
+        return tuple(n - vertex_normals(x, self.faces) for n, x in zip(self.end_normals, ends))
 
     def as_dict(self) -> dict:
         """The record of ``simulation.json`` (``growth_history``): the keys of a formula history

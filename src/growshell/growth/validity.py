@@ -8,13 +8,17 @@
   ``2h max|kappa|``, the share turned inside out, the principal stretches;
 - :func:`design_warnings`: the conditions worth a user's attention that do not invalidate
   the design (poles, thick shells, folds of the target shell, inside-out shells);
-- :func:`verdict` and :func:`require_passed` for the self-checks.
+- :func:`stretch_range_check`: the principal stretches of ``G0`` within a plausible range
+  (``[design] stretch_range``, default :data:`DEFAULT_STRETCH_RANGE`), for both kinds;
+- :func:`verdict` and :func:`require_passed` for the self-checks.  A check with a ``limit``
+  (a bound a user can move in the case file, not a residual) is judged by its ``passed`` and
+  says why it failed in its ``reason``.
 """
 
 from __future__ import annotations
 
 import logging
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -25,7 +29,8 @@ from growshell.growth.tensor_algebra import masked_max, outer
 from growshell.tolerances import TOL
 
 __all__ = ["DesignProtocol", "SelfCheckError", "principal_growth_stretches", "validity_margins", "design_warnings", "verdict",
-           "require_passed", "report_failed_checks", "SelfCheckedDesign", "failed_checks", "design_verdict", "check_failure", "record_warnings", "require_finite", "INSIDE_OUT_WARNING", "INSIDE_OUT_WHOLE", "STRETCH_DEFINITION"]
+           "require_passed", "report_failed_checks", "SelfCheckedDesign", "failed_checks", "design_verdict", "check_failure", "record_warnings", "require_finite", "INSIDE_OUT_WARNING", "INSIDE_OUT_WHOLE", "STRETCH_DEFINITION",
+           "stretch_range_check", "limit_check", "UNIT_RATIOS"]
 
 # share of a closed shell turned inside out above which the design warns (checks.inside_out_fraction),
 # and above which it advises reversing the target's orientation (the shell turned over as a whole)
@@ -63,6 +68,67 @@ def _stretch_range(G0, G1, n, thickness: float, regular: np.ndarray) -> dict[str
         high, low = principal_growth_stretches(G0 + Zvalue * G1, n)
         lows[label], highs[label] = -masked_max(-low, regular), masked_max(high, regular)
     return {"principal_growth_stretch_min": lows, "principal_growth_stretch_max": highs}
+
+
+#: Ratios of length units a uniform growth factor is compared with (10 % either way): a target
+#: that is the reference scaled by one of them is most likely in another unit.
+UNIT_RATIOS = ((1000.0, "mm vs m"), (100.0, "cm vs m"), (10.0, "mm vs cm"), (25.4, "mm vs inches"),
+               (2.54, "cm vs inches"), (39.37, "inches vs m"), (12.0, "inches vs feet"), (304.8, "mm vs feet"))
+#: largest over smallest stretch of a growth taken as one uniform factor
+_UNIFORM_SPREAD = 1.5
+
+
+def _units_of(factor: float) -> str | None:
+    size = max(factor, 1.0 / factor)
+    return next((units for ratio, units in UNIT_RATIOS if abs(np.log(size / ratio)) < np.log(1.1)), None)
+
+
+def stretch_range_check(high: np.ndarray, low: np.ndarray, allowed: tuple[float, float], locate: Callable[[int], str],
+                        noun: str = "point", excused: np.ndarray | None = None,
+                        numbered: Callable[[str], str] = str) -> dict:
+    """The check ``stretch_range``: the principal growth stretches of ``G0`` within ``allowed``.
+
+    ``high, low`` (n,): the largest and smallest in-plane stretch (:func:`principal_growth_stretches`)
+    at n points (NaN: not judged), ``locate(i)`` names point i in a message (``"face 12"``,
+    ``"theta = (0.1, 2)"``), ``noun`` counts them; ``excused`` (n,) bool: points not judged (the
+    neighbourhood of a pole, where the growth vanishes by design); ``numbered``: the mesh's
+    numbering note for messages naming faces.  Outside the range is a failure (:func:`limit_check`)
+    naming the likely cause: all stretches about one factor (1000, 0.001: the shells in different
+    units, :data:`UNIT_RATIOS`), else the first point outside and its stretch.
+    """
+    lo, hi = allowed
+    high, low = np.asarray(high, float).ravel(), np.asarray(low, float).ravel()
+    judged = np.isfinite(high) & np.isfinite(low)
+    if excused is not None:
+        judged &= ~np.asarray(excused, bool).ravel()
+    record = {"lambda_min": float(np.min(low[judged])) if judged.any() else float("nan"),
+              "lambda_max": float(np.max(high[judged])) if judged.any() else float("nan"),
+              "range": [float(lo), float(hi)], "judged": int(judged.sum()),
+              "excused_near_poles": int(0 if excused is None else np.sum(excused))}
+    outside = judged & ((high > hi) | (low < lo))
+    record["outside"] = int(outside.sum())
+    if not outside.any():
+        return limit_check(record, [float(lo), float(hi)], None)
+    allow = f"[design] stretch_range = [{lo:g}, {hi:g}] now; a wider one allows it"
+    values = np.concatenate([high[judged], low[judged]])
+    one_side = bool(np.all(values > hi) or np.all(values < lo))
+    if one_side and values.max() < _UNIFORM_SPREAD * values.min():
+        factor = float(np.exp(np.mean(np.log(values))))
+        units = _units_of(factor)
+        cause = (f"the reference and the target are probably in different units ({units}); scale one of them"
+                 if units else "the reference and the target are probably in different units or scales; "
+                 "scale one of them")
+        reason = (f"every principal growth stretch is about {factor:.4g} (from {values.min():.4g} to "
+                  f"{values.max():.4g}), a uniform factor outside the plausible range [{lo:g}, {hi:g}]: "
+                  f"{cause} ({allow})")
+        return limit_check({**record, "uniform_factor": factor}, [float(lo), float(hi)], reason)
+    i = int(np.flatnonzero(outside)[0])
+    value = high[i] if high[i] > hi else low[i]
+    count = int(outside.sum())
+    reason = numbered(f"{locate(i)}: a principal growth stretch of {value:.4g} is outside the plausible range "
+                      f"[{lo:g}, {hi:g}] ({count} {noun}{'s' * (count > 1)} outside): the target's size or shape "
+                      f"is far from the reference's there ({allow})")
+    return limit_check(record, [float(lo), float(hi)], reason)
 
 
 def _thinness(sample: SurfaceSample, thickness: float, mask=None) -> tuple[float, str]:
@@ -174,15 +240,27 @@ def verdict(residuals: dict, tol: float = TOL.self_check, keys=None) -> dict:
     return {**residuals, "tolerance": tol, "passed": bool(all(residuals[k] <= tol for k in keys))}
 
 
+def limit_check(record: dict, limit, reason: str | None) -> dict:
+    """``record`` as a check judged against a ``limit`` (a bound of the case file, not a residual):
+    ``passed`` without a ``reason``, else failed with the one-line ``reason``."""
+    return {**record, "limit": limit, "passed": reason is None, "reason": reason}
+
+
 def _residuals(check: dict) -> dict:
     """The residuals of one self-check: its numbers but the tolerance (and the mesh checks'
-    O(Z^2) remainder, a measure of the design and not judged against the tolerance)."""
+    O(Z^2) remainder, a measure of the design and not judged against the tolerance); none for a
+    check against a ``limit`` (:func:`limit_check`)."""
+    if "limit" in check:
+        return {}
     return {k: v for k, v in check.items() if isinstance(v, float) and k != "tolerance"
             and not k.startswith("remainder")}
 
 
 def check_failure(name: str, check: dict) -> str:
-    """``"self-check 'metric' failed: order1 = 3.1e-06 > tolerance 1e-08"``: the largest residual."""
+    """``"self-check 'metric' failed: order1 = 3.1e-06 > tolerance 1e-08"``: the largest residual
+    (the ``reason`` of a check against a limit)."""
+    if check.get("reason"):
+        return f"self-check '{name}' failed: {check['reason']}"
     residuals = _residuals(check)
     if not residuals:
         return f"self-check '{name}' failed"
