@@ -166,6 +166,7 @@ def test_simulate_log_says_in_words_whether_theta1_is_closed(monkeypatch, caplog
     shell = SimpleNamespace(describe_elements=lambda e: "x".join(map(str, e)),
                             describe_closure=lambda p: FormulaShell.describe_closure(None, p))
     monkeypatch.setattr(api, "new_run", lambda *a, **k: SimpleNamespace(timings={}, name="tube", shell=shell))
+    monkeypatch.setattr(api, "checked_cost", lambda *a, **k: {})
     monkeypatch.setattr(phases, "run_phases", lambda run: None)
     monkeypatch.setattr(report, "postprocess", lambda run: "result")
     with caplog.at_level(logging.INFO, logger="growshell.fem.pipeline.simulate"):

@@ -147,6 +147,14 @@ def _simulation(kind: str) -> dict:
         "self_contact": {"pairs": 0, "fraction": 0.0, "closest": None, "target_distance": None},
         "warnings": [],
         "wall_time": {"final": 1.9, "total": 25.6},
+        "cost": {"estimate": {"peak_MiB": 262.5, "time_s": {"low": 10.1, "high": 40.6},
+                              "models": [{"role": "path", "order": 3, "formulation": "displacement", "dofs": 1092,
+                                          "memory_MiB": 5.1},
+                                         {"role": "final", "order": 3, "formulation": "mixed", "dofs": 1156,
+                                          "memory_MiB": 7.4}]},
+                 "limit_MiB": 18200.0, "limit_source": "MemAvailable",
+                 "order": {"order": 3, "reason": "set by the user"}, "measured_peak_MiB": 391.2,
+                 "measured": "the peak resident memory of the process so far (ru_maxrss)"},
         "settings": {"order": 3, "path": "compressible-start", "tolerance": 1e-10, "shape_tolerance": 5e-4,
                      "youngs_modulus": 906512.0, "poisson_ratio": 0.4995, "incompressible": False,
                      "supports": {"clamped": []}, "loads": {"density": 0.0}},
@@ -195,6 +203,7 @@ def test_the_mesh_entry_needs_its_kinds_keys(kind, key):
     (("mesh", "dofs"), 1156.0 + 0.5), (("mesh", "periodic_theta1"), "no"), (("shape_error", "rms"), None),
     (("shape_error", "mirror_max"), "0.2"), (("energy", "elastic_energy"), "4e-6"), (("loads",), {}),
     (("growth_history",), {"kind": "designed"}), (("settings_given",), "order"), (("path_used",), "sideways"),
+    (("cost", "measured_peak_MiB"), "391"), (("cost", "limit_source"), "guess"), (("cost", "order", "order"), 0),
 ])
 def test_a_wrong_type_in_simulation_json_fails(path, value):
     document = _simulation("formula")

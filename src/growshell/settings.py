@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import re
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Callable, Mapping, NamedTuple
 
@@ -19,7 +20,7 @@ from growshell.errors import GrowshellError, SettingError
 from growshell.loads import Loads, Supports
 
 __all__ = ["SimulationSettings", "SettingError", "settings_from_case", "DEFAULTS", "PATHS", "HISTORY_PATHS", "LOADS",
-           "CASE_KEYS", "THICKNESS_ORDERS", "DEFAULT_THICKNESS_ORDER"]
+           "CASE_KEYS", "THICKNESS_ORDERS", "DEFAULT_THICKNESS_ORDER", "parse_size"]
 
 #: ``[design] thickness_order``: the paper's first order in Z (``Eq:GT1``, ``Eq:GT2``: a thick
 #: shell keeps an O(Z^2) remainder), or exact at every Z (:mod:`growshell.growth.exact_thickness`).
@@ -49,7 +50,7 @@ LOADS = ("linear", "stretch")
 #: The keys of the ``[simulation]`` table of a case file.
 CASE_KEYS = ("elements", "order", "youngs_modulus", "poisson_ratio", "incompressible", "path",
              "initial_poisson_ratio", "max_steps", "tolerance", "path_order", "path_thickness_factor", "load",
-             "shape_tolerance", "layers", "supports", "loads")
+             "shape_tolerance", "layers", "supports", "loads", "max_memory")
 
 
 def _integer(value) -> bool:
@@ -81,6 +82,38 @@ def _one_of(*choices) -> _Check:
     return _Check(f"one of {', '.join(map(repr, choices))}", lambda v: v in choices)
 
 
+_MIB = 2 ** 20
+#: Memory units: K, M, G, T (and KiB ...) binary, KB, MB, GB, TB decimal, B bytes; none: MiB.
+_UNITS = {"": 1.0, "B": 1.0 / _MIB, "K": 1.0 / 1024, "KIB": 1.0 / 1024, "KB": 1e3 / _MIB,
+          "M": 1.0, "MIB": 1.0, "MB": 1e6 / _MIB, "G": 1024.0, "GIB": 1024.0, "GB": 1e9 / _MIB,
+          "T": 1024.0 ** 2, "TIB": 1024.0 ** 2, "TB": 1e12 / _MIB}
+_SIZE = re.compile(r"([0-9]+(?:\.[0-9]*)?)([A-Za-z]*)")
+_SIZE_TEXT = "a positive size such as \"6G\", \"6000M\" or \"512MiB\" (a number: MiB)"
+
+
+def _size_mib(value) -> float | None:
+    """A memory size in MiB, or None where ``value`` is none: a positive number (MiB) or a
+    text ``NUMBER[UNIT]``."""
+    if _real(value):
+        return float(value) if value > 0 else None
+    if not isinstance(value, str):
+        return None
+    match = _SIZE.fullmatch(value.strip())
+    unit = match.group(2).upper() if match else None
+    if unit not in _UNITS or float(match.group(1)) <= 0:
+        return None
+    return float(match.group(1)) * _UNITS[unit]
+
+
+def parse_size(text, name: str = "--max-memory") -> float:
+    """A memory size in MiB from ``"6G"``, ``"6000M"``, ``"512MiB"``, ``"2GB"`` or a number (MiB);
+    raises :class:`GrowshellError` naming ``name`` (one line)."""
+    value = _size_mib(text)
+    if value is None:
+        raise GrowshellError(f"{name}: expected {_SIZE_TEXT}, found {text!r}")
+    return value
+
+
 _BOOL = _Check("true or false", lambda v: isinstance(v, bool))
 _POSITIVE = _number("a positive number", lambda x: x > 0)
 _RATIO = _number("a number in (-1, 0.5)", lambda x: -1 < x < 0.5)
@@ -98,6 +131,7 @@ _CHECKS: dict[str, _Check] = {
     "min_step": _FRACTION, "record_states": _BOOL, "compile": _one_of("real", "plain", "none"),
     "predictor_order": _int_in(0, 2), "final_formulation": _one_of("mixed", "displacement"),
     "final_augmented": _BOOL, "path_coarsening": _number("a number in (0, 1]", lambda x: 0 < x <= 1),
+    "max_memory": _Check(_SIZE_TEXT, lambda v: _size_mib(v) is not None, _size_mib),
 }
 _ELEMENTS = "a list of 3 positive integers (along theta1, theta2, thickness)"
 
@@ -122,7 +156,9 @@ class SimulationSettings:
         from the target (turning of its normal and variation of its metric), see
         :func:`growshell.fem.discretisations.box.auto_elements`.
     order : int
-        Polynomial order of the displacement (>= 3 advised: order 2 locks in bending).
+        Polynomial order of the displacement (>= 3 advised: order 2 locks in bending).  Not
+        set (``given``), a mesh case of more than 2000 faces runs at order 2
+        (:func:`growshell.fem.pipeline.cost.order_by_size`).
     youngs_modulus, poisson_ratio : float
         The compressible neo-Hookean law ``W = mu/2 (I1 - 3 - 2 ln J) + lam/2 (ln J)^2``.
     incompressible : bool
@@ -147,6 +183,10 @@ class SimulationSettings:
         base vertices remove the rigid motions).
     loads : growshell.loads.Loads
         ``[simulation.loads]``: gravity and density, a follower pressure, the load ramp.
+    max_memory : float or None
+        The most memory (MiB) the simulation may take; its estimate is refused above the
+        smaller of this and the machine's available memory (a text ``"6G"``, ``"6000M"`` is
+        read as such; None: the available memory only).
     given : frozenset of str
         The keys a case file (or :func:`settings_from_case`) set explicitly; not compared.
     """
@@ -167,6 +207,7 @@ class SimulationSettings:
     layers: int = 1                     # mesh cases: prism layers through the thickness
     supports: Supports = Supports()     # [simulation.supports]
     loads: Loads = Loads()              # [simulation.loads]
+    max_memory: float | None = None     # MiB ("6G" in a case file); None: the available memory
     # --- not in the case file ---
     step_tolerance: float = 3e-4        # convergence of intermediate load steps (relative)
     pressure_order: int | None = None   # mixed formulation: order of the pressure (None: order - 2)

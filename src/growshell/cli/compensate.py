@@ -1,5 +1,5 @@
 """``growshell compensate CASE.toml --out DIR [--design DIR] [--grid N1 N2] [--degree N]
-[--tolerance X] [--iterations N] [--no-progress] [--force]``.
+[--tolerance X] [--iterations N] [--max-memory SIZE] [--no-progress] [--force]``.
 
 Designs the stress-free growth of the case (or reuses an earlier ``growshell design``),
 simulates the shell held and loaded as its ``[simulation.supports]`` and
@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from growshell.cli.options import add_output_args, check_output
+from growshell.cli.options import add_memory_arg, add_output_args, check_output, max_memory
 from growshell.cli.progress import progress_renderer
 from growshell.cli.verdict import EXIT_FAILED, report_verdict
 
@@ -48,6 +48,7 @@ def _count(lo: int, hi: int):
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("case", metavar="CASE.toml", help="case file with [simulation.supports] and [simulation.loads]")
     add_output_args(parser)
+    add_memory_arg(parser)
     parser.add_argument("--design", type=Path, metavar="DIR", default=None,
                         help="start from the output of 'growshell design' for this case")
     parser.add_argument("--grid", nargs=2, type=int, default=(101, 101), metavar=("N1", "N2"),
@@ -66,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
     from growshell import api
 
     start = time.perf_counter()
+    memory = max_memory(args)  # a bad --max-memory is refused before any work
     protect = [args.case] + ([args.design] if args.design is not None else [])
     out = check_output(args, command="compensate", protect=protect)
     case = api.load_case(args.case)
@@ -77,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     progress = progress_renderer(case.name, enabled=not (args.no_progress or args.quiet), stream=sys.stderr)
     try:
         result = api.compensate(design, degree=args.degree, tolerance=args.tolerance,
-                                max_iterations=args.iterations, progress=progress)
+                                max_iterations=args.iterations, progress=progress, **memory)
     finally:
         if progress is not None:
             progress.close()

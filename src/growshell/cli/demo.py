@@ -1,4 +1,4 @@
-"""``growshell demo [EXAMPLE] --out DIR [--grid N1 N2] [--no-progress] [--force]``: the main job in one command.
+"""``growshell demo [EXAMPLE] --out DIR [--grid N1 N2] [--max-memory SIZE] [--no-progress] [--force]``: the main job in one command.
 
 Writes a bundled example's case file (default ``sweet-melon``; a mesh case's meshes beside it),
 designs its growth tensor and verifies the design by simulating the growth, all into one new
@@ -22,7 +22,7 @@ import logging
 import sys
 import time
 
-from growshell.cli.options import add_output_args, check_output
+from growshell.cli.options import add_memory_arg, add_output_args, check_output, max_memory
 from growshell.cli.progress import progress_renderer
 from growshell.cli.verdict import report_verdict
 
@@ -36,6 +36,7 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("example", nargs="?", default=DEFAULT_EXAMPLE, metavar="EXAMPLE",
                         help=f"a bundled example, as 'growshell examples' lists them (default {DEFAULT_EXAMPLE})")
     add_output_args(parser)
+    add_memory_arg(parser)
     parser.add_argument("--grid", nargs=2, type=int, default=(101, 101), metavar=("N1", "N2"),
                         help="design grid (default 101 101)")
     parser.add_argument("--no-progress", action="store_true",
@@ -49,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
     from growshell.io import atomic_output_dir
 
     start = time.perf_counter()
+    memory = max_memory(args)  # a bad --max-memory is refused before any work
     out = check_output(args, command="demo", protect=[])
     try:
         files = api.example_files(args.example)
@@ -71,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
             design = api.read_design(tmp / "design", case=case)
             progress = progress_renderer(case.name, enabled=not (args.no_progress or args.quiet), stream=sys.stderr)
             try:
-                sim = api.simulate(design, progress=progress)
+                sim = api.simulate(design, progress=progress, **memory)
             finally:
                 if progress is not None:
                     progress.close()

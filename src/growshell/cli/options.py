@@ -38,3 +38,19 @@ def check_output(args: argparse.Namespace, *, command: str, protect: list) -> Pa
     except OutputExistsError as error:
         raise OutputExistsError(f"--out {error.message}", forceable=error.forceable) from None
     return Path(args.out)
+
+
+def add_memory_arg(parser: argparse.ArgumentParser) -> None:
+    """``--max-memory SIZE``: the most memory the simulation may take (its estimate is refused above it)."""
+    parser.add_argument("--max-memory", default=None, metavar="SIZE",
+                        help="refuse the simulation when its estimated peak memory exceeds SIZE (6G, 6000M, "
+                             "512MiB; default: the available memory, MemAvailable) or the available memory")
+
+
+def max_memory(args: argparse.Namespace) -> dict:
+    """The simulation setting of ``--max-memory`` (``{"max_memory": MiB}``, or nothing when not
+    given); raises :class:`~growshell.errors.GrowshellError` naming ``--max-memory`` (one line)."""
+    from growshell.settings import parse_size
+
+    text = getattr(args, "max_memory", None)
+    return {} if text is None else {"max_memory": parse_size(text, "--max-memory")}

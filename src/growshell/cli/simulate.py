@@ -1,4 +1,4 @@
-"""``growshell simulate CASE.toml --out DIR [--design DIR] [--grid N1 N2] [--no-progress] [--force]``.
+"""``growshell simulate CASE.toml --out DIR [--design DIR] [--grid N1 N2] [--max-memory SIZE] [--no-progress] [--force]``.
 
 Designs the growth tensor of the case (or reuses the output of an earlier
 ``growshell design`` run), simulates the growth with NGSolve and writes
@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from growshell.cli.options import add_output_args, check_output
+from growshell.cli.options import add_memory_arg, add_output_args, check_output, max_memory
 from growshell.cli.progress import progress_renderer
 from growshell.cli.verdict import report_verdict
 
@@ -26,6 +26,7 @@ log = logging.getLogger("growshell.cli.simulate")
 def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("case", metavar="CASE.toml", help="case file (TOML); its [simulation] table applies")
     add_output_args(parser)
+    add_memory_arg(parser)
     parser.add_argument("--design", type=Path, metavar="DIR", default=None,
                         help="reuse the output of 'growshell design' for this case instead of designing again")
     parser.add_argument("--grid", nargs=2, type=int, default=(101, 101), metavar=("N1", "N2"),
@@ -38,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
     from growshell import api
 
     start = time.perf_counter()
+    memory = max_memory(args)  # a bad --max-memory is refused before any work
     protect = [args.case] + ([args.design] if args.design is not None else [])
     out = check_output(args, command="simulate", protect=protect)
     case = api.load_case(args.case)
@@ -51,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         return report_verdict(case.name, False, f"design {design.verdict}", "not simulated; nothing written")
     progress = progress_renderer(case.name, enabled=not (args.no_progress or args.quiet), stream=sys.stderr)
     try:
-        sim = api.simulate(design, progress=progress)
+        sim = api.simulate(design, progress=progress, **memory)
     finally:
         if progress is not None:
             progress.close()

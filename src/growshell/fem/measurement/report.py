@@ -223,9 +223,25 @@ def _supports(run) -> dict:
     return info
 
 
+def _cost(run) -> dict:
+    """``simulation.json``'s ``cost``: the estimate made before the run
+    (:func:`growshell.fem.pipeline.simulate.checked_cost`; made here when not given, without a
+    limit), and the measured peak resident memory of the process."""
+    from growshell.fem.pipeline.cost import estimate, measured_peak_mib
+
+    cost = run.cost
+    if cost is None:
+        made = estimate(run.shell, run.plan, run.settings)
+        cost = {"estimate": made.as_dict(), "limit_MiB": None, "limit_source": "none", "order": dict(made.order_choice)}
+    return {**cost, "measured_peak_MiB": round(measured_peak_mib(), 1),
+            "measured": "the peak resident memory of the process so far (ru_maxrss): earlier work in the same "
+                        "process included"}
+
+
 def postprocess(run) -> Simulation:
     """Sample and measure the final state of ``run`` and assemble the :class:`Simulation`
-    (formula and mesh cases alike; the shell says what its samples are)."""
+    (formula and mesh cases alike; the shell says what its samples are).  ``run.cost``: the
+    estimate recorded before the run (:func:`growshell.fem.pipeline.simulate.checked_cost`)."""
     import ngsolve as ngs
 
     from growshell import __version__
@@ -271,6 +287,7 @@ def postprocess(run) -> Simulation:
                                                       "target distance above 4 target spacings"},
         "warnings": m["warnings"],
         "wall_time": run.timings,
+        "cost": _cost(run),
         "settings": run.settings.as_dict(),
         "settings_given": sorted(run.settings.given),
         "ngsolve": ngs.__version__,

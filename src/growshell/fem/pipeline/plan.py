@@ -10,9 +10,10 @@ entry in that table and one phase function.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from growshell.errors import GrowshellError
+from growshell.fem.pipeline.cost import order_by_size
 from growshell.geometry.surface import is_closed_in_theta1  # noqa: F401  (its earlier home)
 from growshell.loads import Loads
 from growshell.settings import HISTORY_PATHS, SimulationSettings
@@ -123,6 +124,9 @@ class SimulationPlan:
     mount : bool
         The shell grows free and the phase ``"mount"`` puts it on its clamps at s = 1 (see
         :func:`mounted_later`); else the clamps hold it from the start.
+    order_choice : dict
+        ``{"order", "reason"}``: the displacement order and why (the user's, the default, or
+        order 2 for a large mesh: :func:`growshell.fem.pipeline.cost.order_by_size`).
     """
 
     path: str
@@ -140,6 +144,7 @@ class SimulationPlan:
     loads: Loads = Loads()
     loads_follow_growth: bool = True
     mount: bool = False
+    order_choice: dict = field(default_factory=dict)
 
 
 def mounted_later(path: str, load_after_growth: bool) -> bool:
@@ -161,7 +166,8 @@ def plan(problem, settings: SimulationSettings, restart: Discretisation | None =
 
     shell = shell_of(problem)
     periodic = shell.periodic
-    order = settings.order
+    order_choice = order_by_size(shell, settings)
+    order = order_choice["order"]
     elements = shell.final_elements(settings)
     nearly = settings.incompressible or settings.poisson_ratio >= NEARLY_INCOMPRESSIBLE
     nu = None if settings.incompressible else settings.poisson_ratio
@@ -214,5 +220,6 @@ def plan(problem, settings: SimulationSettings, restart: Discretisation | None =
         growth=growth, final=final, same_discretisation=same, thickness_factor=float(thickness),
         control=control, final_tolerance=settings.tolerance,
         final_augmented=final_form == "mixed" and (settings.incompressible or settings.final_augmented),
-        load=settings.load, clamped=clamped, loads=settings.loads, loads_follow_growth=not after, mount=mount)
+        load=settings.load, clamped=clamped, loads=settings.loads, loads_follow_growth=not after, mount=mount,
+        order_choice=order_choice)
 

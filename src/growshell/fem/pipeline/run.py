@@ -55,6 +55,7 @@ class Run:
     path_end: dict | None = None     # shape error at the end of the growth path
     final: Any = None                # NewtonResult of the final solve
     final_motion: tuple | None = None  # the best rigid motion (R, t) of the final state (report)
+    cost: dict | None = None         # the estimate made before the run (simulate.checked_cost)
     stages: list = field(default_factory=list)
     history_steps: list = field(default_factory=list)  # designed path: s, newton, distortion, shape error to x_s
     logs: dict = field(default_factory=lambda: {k: GrowthLog() for k in ("growth", "transfer", "thickness", "load")})

@@ -35,7 +35,8 @@ from growshell.fem.discretisations.box import choose_supports  # noqa: F401  (re
 from growshell.fem.problem import GrowthProblem, Simulation
 from growshell.settings import DEFAULT_THICKNESS_ORDER, DEFAULTS, SimulationSettings
 
-__all__ = ["simulate_growth", "resolve_on_mesh", "problem_from_design", "problem_of", "new_run", "choose_supports"]
+__all__ = ["simulate_growth", "resolve_on_mesh", "problem_from_design", "problem_of", "new_run", "choose_supports",
+           "checked_cost"]
 
 log = logging.getLogger(__name__)
 
@@ -113,7 +114,28 @@ def new_run(problem, settings: SimulationSettings, the_plan, progress, restart=N
                scales=Scales(shift_unit=mu / ref_length ** 2, length=length), progress=progress, restart=restart)
 
 
+def checked_cost(shell, settings: SimulationSettings, the_plan, what: str = "simulation") -> dict:
+    """The estimated cost of ``the_plan`` (:func:`growshell.fem.pipeline.cost.estimate`), logged in
+    one line, as recorded in ``simulation.json`` (``"cost"``: the estimate, the memory limit
+    used and its source, the order choice).
+
+    Raises
+    ------
+    GrowshellError
+        The estimated peak memory exceeds the smaller of ``settings.max_memory`` and the
+        available memory (one line; nothing is assembled).
+    """
+    from growshell.fem.pipeline.cost import check_memory, estimate
+
+    cost = estimate(shell, the_plan, settings)
+    log.info("%s %s: %s", what, shell.name, cost.describe())
+    limit, source = check_memory(cost, settings, what)
+    return {"estimate": cost.as_dict(), "limit_MiB": None if limit == float("inf") else round(float(limit), 1),
+            "limit_source": source, "order": dict(cost.order_choice)}
+
+
 def _execute(shell, settings, the_plan, progress, restart=None) -> Simulation:
+    cost = checked_cost(shell, settings, the_plan)   # refused before anything is assembled
     import ngsolve as ngs
 
     from growshell.fem.pipeline.phases import run_phases
@@ -123,6 +145,7 @@ def _execute(shell, settings, the_plan, progress, restart=None) -> Simulation:
     ngs.SetNumThreads(int(settings.threads))
     with ngs.TaskManager():
         run = new_run(shell, settings, the_plan, progress, restart)
+        run.cost = cost
         log.info("simulate %s: %s order %d (path %s order %d, %s), %s", run.name,
                  run.shell.describe_elements(the_plan.final.elements), the_plan.final.order,
                  run.shell.describe_elements(the_plan.growth.elements), the_plan.growth.order, the_plan.path,

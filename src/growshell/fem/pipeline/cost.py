@@ -1,0 +1,334 @@
+"""What a simulation will cost, known before any finite element exists (no NGSolve here).
+
+:func:`estimate` counts the degrees of freedom of every model a :class:`SimulationPlan` builds,
+exactly, from the entities of its mesh (:func:`box_entities`: the hexahedra of the parameter
+box; :func:`prism_entities`: the prisms extruded from a triangle mesh), and estimates the peak
+memory and a bracket of the wall time from them; :func:`check_memory` refuses a simulation whose
+estimate exceeds the memory it may use (:func:`memory_limit`: the smaller of ``max_memory`` and
+the machine's available memory).
+
+The dofs of ``VectorH1`` of order p: 3 x (vertices + (p - 1) edges + the interior dofs of the
+faces, (p - 1)^2 per quadrilateral and (p - 1)(p - 2)/2 per triangle, + the interior dofs of the
+cells, (p - 1)^3 per hexahedron and (p - 1)^2 (p - 2)/2 per prism); the mixed formulation adds
+the ``L2`` pressure of order k per cell, (k + 1)^3 per hexahedron and (k + 1)^2 (k + 2)/2 per
+prism (``tests/test_cost.py`` holds both against NGSolve's ``fes.ndof``).  A periodic box keeps
+NGSolve's ``ndof``: the identified dofs stay in the space, unused.
+
+The memory model (MiB), per model alive at the peak::
+
+    (C_MATRIX S fill(ndof) + C_DOF ndof + C_POINT points) / 2^20,   fill(n) = (n / N_REF)^FILL_EXPONENT
+
+with ``S`` the sum over the cells of (dofs per cell)^2 (the element matrices: the sparse Hessian,
+its copy, the static condensation and the Cholesky factor all scale with it), ``points`` the
+integration points (each holds about 60 doubles of fields: reference gradient, growth, its
+inverse, weights, ...), plus :data:`BASE_MIB` for the process.  The constants are fitted to the
+measured peaks of ``docs/benchmarks.md`` (order 2, one layer, both models alive): the 8k-face
+plate -> saddle (145 161 + 153 099 dofs, 2713 MiB) gives ``C_MATRIX``, the 32k-face one
+(617 483 final dofs, 12.2 GiB) the fill exponent (the sparse factor's superlinear growth); the
+5k-face bumpy plate (93 011 dofs, 1848 MiB) is then estimated 12 % low, and the 8k-face case at
+the old default (order 3 path, 434 100 dofs; order 4 mixed final, 1 105 719 dofs), killed at
+20.3 GB of 24, is estimated above what it reached.
+
+The time bracket: a Newton iteration costs about ``T_ITERATION`` per element-matrix entry (0.11 -
+0.13 us in the benchmarks: plate -> saddle, bumpy plate, the formula sweet melon at order 4), and a
+model's setup (compiling the energy) 5 - 20 s.  The low end assumes the fewest Newton iterations
+of the benchmarks (15 on the growth path, 1 per later model), the high end 150 on the path (the
+mesh examples took 19 - 100, the smooth formula cases 17 - 34) and 25 per later model, at 1.5
+times the cost per iteration: a bracket from earlier runs, not a promise (a difficult ramp, such
+as the Cereus' 365 or the tendril's 487 Newton iterations, a loaded machine or a compensation,
+which re-solves many times, takes longer).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import resource
+from dataclasses import dataclass
+
+import numpy as np
+
+from growshell.errors import GrowshellError
+from growshell.settings import parse_size
+
+__all__ = ["Entities", "ModelCost", "CostEstimate", "box_entities", "prism_entities", "triangle_edges",
+           "entities_of", "displacement_dofs", "pressure_dofs", "dofs_of", "cell_dofs", "integration_points",
+           "estimate", "available_memory", "memory_limit", "parse_size", "check_memory", "measured_peak_mib",
+           "order_by_size", "LARGE_MESH_FACES", "LARGE_MESH_ORDER", "BASE_MIB", "C_MATRIX", "C_DOF", "C_POINT",
+           "FILL_EXPONENT", "N_REF", "T_ITERATION"]
+
+MIB = 2 ** 20
+
+#: The resident memory of a process that has imported growshell and NGSolve and designed a case (MiB).
+BASE_MIB = 250.0
+#: Bytes per element-matrix entry (sum over the cells of (dofs per cell)^2), at ``N_REF`` dofs.
+C_MATRIX = 49.0
+#: Bytes per dof: the state, the Newton vectors, the recorded stages (about 40 vectors).
+C_DOF = 320.0
+#: Bytes per integration point: about 60 doubles of fields (gradients, growth, weights).
+C_POINT = 480.0
+#: The factor's superlinear growth: (ndof / N_REF)^FILL_EXPONENT (8k- and 32k-face saddles).
+FILL_EXPONENT = 0.14
+N_REF = 153099
+#: Seconds per element-matrix entry and Newton iteration (assembly and factorisation, 2 threads).
+T_ITERATION = 0.12e-6
+#: Seconds to set up (compile) one model: low, high.
+T_SETUP = (5.0, 20.0)
+#: Newton iterations of the start model (growth path and what follows on it) and of each later model.
+NEWTON_LOW = {"start": 15, "later": 1}
+NEWTON_HIGH = {"start": 150, "later": 25}
+#: The high end's cost per iteration, relative to ``T_ITERATION``.
+SLOW_FACTOR = 1.5
+
+#: Mesh cases with more faces than this run at :data:`LARGE_MESH_ORDER` unless ``order`` is set.
+#: At the defaults (order 3 path, order 4 mixed final) a mesh needs about 4 MB per face (the
+#: estimate: 7.8 GB for the 1922-face saddle; the 7938-face one was killed above 20 GB), ten times
+#: order 2 (0.8 GB, 2.8 GB): up to 2000 faces the default fits a 16 GB machine and a third of the
+#: 24 GB one (the refusal covers smaller ones); above it the default quickly does not.
+LARGE_MESH_FACES = 2000
+LARGE_MESH_ORDER = 2
+
+
+@dataclass(frozen=True)
+class Entities:
+    """The entities of a 3-D mesh: ``cell`` is ``"hex"`` or ``"prism"``."""
+
+    vertices: int
+    edges: int
+    triangles: int
+    quads: int
+    cells: int
+    cell: str
+
+
+def box_entities(elements, periodic: bool = False) -> Entities:
+    """The entities of the parameter box's ``n1 x n2 x n3`` hexahedra.  ``periodic``: the
+    theta1 ends identified; NGSolve keeps every entity (and dof) of the open box, so the counts
+    are the open box's."""
+    n1, n2, n3 = (int(n) for n in elements)
+    vertices = (n1 + 1) * (n2 + 1) * (n3 + 1)
+    edges = n1 * (n2 + 1) * (n3 + 1) + (n1 + 1) * n2 * (n3 + 1) + (n1 + 1) * (n2 + 1) * n3
+    quads = n1 * n2 * (n3 + 1) + n1 * (n2 + 1) * n3 + (n1 + 1) * n2 * n3
+    return Entities(vertices, edges, 0, quads, n1 * n2 * n3, "hex")
+
+
+def triangle_edges(faces) -> int:
+    """The number of edges of a triangle mesh ``faces (nf, 3)``."""
+    f = np.asarray(faces, dtype=np.int64)
+    pairs = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+    return int(np.unique(pairs, axis=0).shape[0])
+
+
+def prism_entities(n_vertices: int, n_edges: int, n_faces: int, layers: int) -> Entities:
+    """The entities of a triangle mesh (``n_vertices``, ``n_edges``, ``n_faces``) extruded into
+    ``layers`` layers of prisms."""
+    L = int(layers)
+    return Entities(vertices=n_vertices * (L + 1), edges=n_edges * (L + 1) + n_vertices * L,
+                    triangles=n_faces * (L + 1), quads=n_edges * L, cells=n_faces * L, cell="prism")
+
+
+def entities_of(shell, elements) -> Entities:
+    """The mesh entities of a discretisation's ``elements`` on ``shell`` (a formula or mesh shell)."""
+    if shell.kind == "mesh":
+        reference = shell.design.reference
+        return prism_entities(int(reference.n_vertices), triangle_edges(reference.faces), int(reference.n_faces),
+                              int(elements[1]))
+    return box_entities(elements, shell.periodic)
+
+
+def _cell_interior(cell: str, p: int) -> int:
+    return (p - 1) ** 3 if cell == "hex" else (p - 1) ** 2 * (p - 2) // 2
+
+
+def _pressure_per_cell(cell: str, k: int) -> int:
+    return (k + 1) ** 3 if cell == "hex" else (k + 1) ** 2 * (k + 2) // 2
+
+
+def displacement_dofs(ent: Entities, order: int) -> int:
+    """The dofs of ``VectorH1`` of ``order`` on the mesh."""
+    p = int(order)
+    scalar = (ent.vertices + (p - 1) * ent.edges + (p - 1) * (p - 2) // 2 * ent.triangles
+              + (p - 1) ** 2 * ent.quads + _cell_interior(ent.cell, p) * ent.cells)
+    return 3 * scalar
+
+
+def pressure_dofs(ent: Entities, pressure_order: int) -> int:
+    """The dofs of the ``L2`` pressure of ``pressure_order`` on the mesh."""
+    return _pressure_per_cell(ent.cell, int(pressure_order)) * ent.cells
+
+
+def _pressure_order(disc, pressure_order: int | None) -> int:
+    return max(0, disc.order - 2) if pressure_order is None else int(pressure_order)
+
+
+def dofs_of(ent: Entities, disc, pressure_order: int | None = None) -> int:
+    """The dofs (NGSolve's ``fes.ndof``) of a :class:`Discretisation` on the mesh ``ent``."""
+    n = displacement_dofs(ent, disc.order)
+    return n + (pressure_dofs(ent, _pressure_order(disc, pressure_order)) if disc.formulation == "mixed" else 0)
+
+
+def cell_dofs(cell: str, order: int, formulation: str, pressure_order: int) -> int:
+    """The dofs of one cell (displacement and, mixed, pressure)."""
+    p = int(order)
+    if cell == "hex":
+        scalar = 8 + 12 * (p - 1) + 6 * (p - 1) ** 2 + (p - 1) ** 3
+    else:
+        scalar = 6 + 9 * (p - 1) + 2 * ((p - 1) * (p - 2) // 2) + 3 * (p - 1) ** 2 + _cell_interior("prism", p)
+    return 3 * scalar + (_pressure_per_cell(cell, pressure_order) if formulation == "mixed" else 0)
+
+
+#: Points of NGSolve's triangle rules used by ``IntegrationRuleSpace(order=p)`` (then (p + 1)^2).
+_TRIANGLE_POINTS = {1: 3, 2: 6, 3: 12}
+
+
+def integration_points(ent: Entities, order: int) -> int:
+    """The integration points of ``IntegrationRuleSpace(mesh, order)`` (measured on NGSolve)."""
+    p = int(order)
+    if ent.cell == "hex":
+        return (p + 1) ** 3 * ent.cells
+    return _TRIANGLE_POINTS.get(p, (p + 1) ** 2) * (p + 1) * ent.cells
+
+
+@dataclass(frozen=True)
+class ModelCost:
+    """One model the plan builds: its role (``"path"``, ``"transfer"``, ``"final"``), discretisation and cost."""
+
+    role: str
+    discretisation: object
+    dofs: int
+    matrix_entries: int
+    memory_mib: float
+    time_low_s: float
+    time_high_s: float
+
+    def describe(self) -> str:
+        d = self.discretisation
+        return f"{self.role}: order {d.order} {d.formulation}, {_grouped(self.dofs)} dofs"
+
+
+@dataclass(frozen=True)
+class CostEstimate:
+    """The estimate of a plan: the models alive at the peak, the peak memory (MiB, the process),
+    the time bracket (s) and the order choice (``{"order", "reason"}``)."""
+
+    models: tuple
+    peak_mib: float
+    time_low_s: float
+    time_high_s: float
+    order_choice: dict
+
+    @property
+    def largest(self) -> ModelCost:
+        return max(self.models, key=lambda m: m.memory_mib)
+
+    def describe(self) -> str:
+        models = "; ".join(m.describe() for m in self.models)
+        return (f"estimated peak memory {_size(self.peak_mib)}, time {self.time_low_s:.0f} - {self.time_high_s:.0f} s "
+                f"(a bracket from the benchmarks) [{models}]")
+
+    def as_dict(self) -> dict:
+        return {"peak_MiB": round(float(self.peak_mib), 1),
+                "time_s": {"low": round(float(self.time_low_s), 1), "high": round(float(self.time_high_s), 1)},
+                "models": [{"role": m.role, "order": int(m.discretisation.order),
+                            "formulation": m.discretisation.formulation, "dofs": int(m.dofs),
+                            "memory_MiB": round(float(m.memory_mib), 1)} for m in self.models]}
+
+
+def _grouped(n: int) -> str:
+    return f"{int(n):,}".replace(",", " ")
+
+
+def _size(mib: float) -> str:
+    return f"{mib * MIB / 1e9:.1f} GB" if mib * MIB >= 1e9 else f"{mib * MIB / 1e6:.0f} MB"
+
+
+def _model_cost(role: str, ent: Entities, disc, pressure_order, start: bool) -> ModelCost:
+    k = _pressure_order(disc, pressure_order)
+    n = dofs_of(ent, disc, pressure_order)
+    entries = ent.cells * cell_dofs(ent.cell, disc.order, disc.formulation, k) ** 2
+    fill = (n / N_REF) ** FILL_EXPONENT
+    memory = (C_MATRIX * entries * fill + C_DOF * n + C_POINT * integration_points(ent, disc.order)) / MIB
+    key = "start" if start else "later"
+    per_iteration = T_ITERATION * entries * fill
+    return ModelCost(role, disc, n, int(entries), float(memory),
+                     T_SETUP[0] + NEWTON_LOW[key] * per_iteration,
+                     T_SETUP[1] + NEWTON_HIGH[key] * SLOW_FACTOR * per_iteration)
+
+
+def estimate(shell, the_plan, settings) -> CostEstimate:
+    """The cost of ``the_plan`` (:func:`growshell.fem.pipeline.plan.plan`) on ``shell``: the models
+    it builds, all alive at the end (the start model stays referenced by the run and its recorded
+    stages while the final one is built), their dofs, the peak memory and the time bracket."""
+    from dataclasses import replace
+
+    p = the_plan
+    models = [_model_cost("path", entities_of(shell, p.growth.elements), p.growth, settings.pressure_order, True)]
+    if "transfer" in p.phases:
+        transfer = replace(p.growth, elements=p.final.elements, formulation="displacement")
+        models.append(_model_cost("transfer", entities_of(shell, p.final.elements), transfer, None, False))
+    if not p.same_discretisation:
+        models.append(_model_cost("final", entities_of(shell, p.final.elements), p.final, settings.pressure_order,
+                                  False))
+    return CostEstimate(models=tuple(models), peak_mib=BASE_MIB + sum(m.memory_mib for m in models),
+                        time_low_s=sum(m.time_low_s for m in models), time_high_s=sum(m.time_high_s for m in models),
+                        order_choice=dict(p.order_choice))
+
+
+def order_by_size(shell, settings) -> dict:
+    """The displacement order and why: the user's ``order``, else :data:`LARGE_MESH_ORDER` for a
+    mesh case of more than :data:`LARGE_MESH_FACES` faces, else the default."""
+    if "order" in settings.given:
+        return {"order": int(settings.order), "reason": "set by the user"}
+    if shell.kind == "mesh":
+        faces = int(shell.design.reference.n_faces)
+        if faces > LARGE_MESH_FACES:
+            return {"order": LARGE_MESH_ORDER,
+                    "reason": f"mesh of {faces} faces > {LARGE_MESH_FACES}: order {LARGE_MESH_ORDER} "
+                              f"(the default order {settings.order} needs about ten times the memory)"}
+    return {"order": int(settings.order), "reason": "the default"}
+
+
+def available_memory() -> tuple[float, str]:
+    """The memory this process may still take (MiB) and where that came from: ``MemAvailable``
+    of ``/proc/meminfo``, else the machine's total (``os.sysconf``)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) / 1024, "MemAvailable"
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")) / MIB, "total memory"
+    except (ValueError, OSError, AttributeError):
+        return math.inf, "unknown"
+
+
+def memory_limit(settings) -> tuple[float, str]:
+    """The limit of the estimate (MiB) and its source: the smaller of ``settings.max_memory`` and
+    the available memory (:func:`available_memory`)."""
+    available, source = available_memory()
+    wanted = getattr(settings, "max_memory", None)
+    if wanted is not None and wanted <= available:
+        return float(wanted), "max_memory"
+    return available, source
+
+
+def check_memory(cost: CostEstimate, settings, what: str = "simulation") -> tuple[float, str]:
+    """The limit used (:func:`memory_limit`); raises :class:`GrowshellError` (one line) when the
+    estimated peak exceeds it."""
+    limit, source = memory_limit(settings)
+    if cost.peak_mib > limit:
+        big = cost.largest
+        d = big.discretisation
+        where = "--max-memory" if source == "max_memory" else source
+        raise GrowshellError(
+            f"{what}: the estimated peak memory {_size(cost.peak_mib)} ({big.role} solve: order {d.order} "
+            f"{d.formulation}, {_grouped(big.dofs)} dofs) exceeds the {_size(limit)} available ({where}): set "
+            f"[simulation] order = 2, fewer layers or elements, or raise --max-memory")
+    return limit, source
+
+
+def measured_peak_mib() -> float:
+    """The peak resident memory of this process so far (MiB; ``ru_maxrss``, KiB on Linux)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
