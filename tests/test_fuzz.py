@@ -31,7 +31,8 @@ from growshell.expressions import FUNCTIONS
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: seconds one design run may take (grid 9 x 9, no figures)
+#: CPU seconds one design run may take (grid 9 x 9, no figures; the process's CPU time, so that
+#: other jobs on the machine, pytest-xdist's other worker included, do not count)
 SECONDS = 20.0
 
 #: examples of the default suite and of CI's slow step (deterministic: derandomize=True)
@@ -139,11 +140,11 @@ def run_design(text: str) -> tuple[int, str, float, set[str]]:
         case = Path(root) / "fuzz.toml"
         case.write_text(text, encoding="utf-8")
         stderr = io.StringIO()
-        start = time.perf_counter()
+        start = time.process_time()   # CPU seconds of this process: a loaded machine does not count
         with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
             status = main(["-q", "design", str(case), "--out", str(Path(root) / "out"),
                            "--grid", "9", "9", "--no-figures"])
-        seconds = time.perf_counter() - start
+        seconds = time.process_time() - start
         files = {str(p.relative_to(root)) for p in Path(root).rglob("*")} - {"fuzz.toml"}
         return status, stderr.getvalue(), seconds, files
 
@@ -158,6 +159,13 @@ def outcome(text: str) -> tuple[str, float, str]:
         missing = {f"out/{name}" for name in design_outputs()} - files
         return ("FAILED: incomplete output " + ", ".join(sorted(missing)) if missing else "ok"), seconds, err
     lines = err.strip().splitlines()
+    if status == 3:   # written, and failed its own self-checks: the last line is the verdict
+        missing = {f"out/{name}" for name in design_outputs()} - files
+        if missing:
+            return "FAILED: incomplete output of a failed design " + ", ".join(sorted(missing)), seconds, err
+        if not lines or not re.match(r"growshell: \S+: FAILED: self-check '\w+' failed", lines[-1]):
+            return "FAILED: exit 3 without the verdict naming the failed self-check", seconds, err
+        return "failed verdict", seconds, err
     if status != 2:
         return f"FAILED: exit {status}", seconds, err
     errors = [line for line in lines if line.startswith("growshell: error: ")]
@@ -215,7 +223,7 @@ def check_random_case(text: str) -> None:
     """A complete output or one error line naming a field, within :data:`SECONDS`."""
     result, seconds, err = outcome(text)
     assert not result.startswith("FAILED"), f"{result}\n--- case file\n{text}--- stderr\n{err}"
-    assert result == "ok" or FIELD.search(err), f"the error names no field of the case file: {err}"
+    assert result in ("ok", "failed verdict") or FIELD.search(err), f"the error names no field of the case file: {err}"
     assert seconds < SECONDS, f"{seconds:.1f} s\n{text}"
     event(result)
 
