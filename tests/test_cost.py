@@ -138,7 +138,14 @@ def test_the_limit_is_the_smaller_of_max_memory_and_the_available_memory():
 def _refusal(peak: str) -> str:
     # the 7 x 7 plate (49 vertices, 120 edges, 72 faces), order 2 mixed final: 3 (98 + 289 + 120) + 72 dofs
     return (f"simulation: the estimated peak memory {peak} (final solve: order 2 mixed, 1 593 dofs) exceeds the 1 MB "
-            f"available (--max-memory): set [simulation] order = 2, fewer layers or elements, or raise --max-memory")
+            f"available (--max-memory): use fewer layers or elements (a coarser mesh), or raise --max-memory")
+
+
+def test_the_refusal_names_order_2_only_where_a_higher_order_runs(tmp_path):
+    """An order above 2 is the first thing to lower; at order 2 the mesh is."""
+    design = gs.design(gs.load_case(_mesh_case(tmp_path)))
+    with pytest.raises(GrowshellError, match=r": set \[simulation\] order = 2, use fewer layers or elements"):
+        gs.simulate(design, max_memory="1M", order=3)
 
 
 def test_the_api_refuses_a_simulation_above_max_memory(tmp_path):

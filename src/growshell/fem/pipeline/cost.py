@@ -322,10 +322,11 @@ def check_memory(cost: CostEstimate, settings, what: str = "simulation") -> tupl
         big = cost.largest
         d = big.discretisation
         where = "--max-memory" if source == "max_memory" else source
+        lower = "set [simulation] order = 2, " if max(m.discretisation.order for m in cost.models) > 2 else ""
         raise GrowshellError(
             f"{what}: the estimated peak memory {_size(cost.peak_mib)} ({big.role} solve: order {d.order} "
-            f"{d.formulation}, {_grouped(big.dofs)} dofs) exceeds the {_size(limit)} available ({where}): set "
-            f"[simulation] order = 2, fewer layers or elements, or raise --max-memory")
+            f"{d.formulation}, {_grouped(big.dofs)} dofs) exceeds the {_size(limit)} available ({where}): "
+            f"{lower}use fewer layers or elements (a coarser mesh), or raise --max-memory")
     return limit, source
 
 
