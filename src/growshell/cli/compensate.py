@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import argparse
 import logging
-import sys
 import time
 from pathlib import Path
 
 from growshell.cli.options import add_memory_arg, add_output_args, check_output, max_memory
-from growshell.cli.progress import progress_renderer
+from growshell.cli.progress import shown_progress
 from growshell.cli.verdict import EXIT_FAILED, report_verdict
 
 log = logging.getLogger("growshell.cli.compensate")
@@ -76,13 +75,9 @@ def run(args: argparse.Namespace) -> int:
               else api.design(case, grid=tuple(args.grid)))
     if not design.passed:  # nothing to correct: the design itself is wrong
         return report_verdict(case.name, False, f"design {design.verdict}", "not simulated; nothing written")
-    progress = progress_renderer(case.name, enabled=not (args.no_progress or args.quiet), stream=sys.stderr)
-    try:
+    with shown_progress(case.name, args) as progress:
         result = api.compensate(design, degree=args.degree, tolerance=args.tolerance,
                                 max_iterations=args.iterations, progress=progress, **memory)
-    finally:
-        if progress is not None:
-            progress.close()
     result.save(out, force=args.force, protect=protect)
     err, tol = result.summary["shape_error"], result.summary["tolerance"]
     rms = err["corrected"]["rms"]

@@ -19,11 +19,10 @@ from __future__ import annotations
 
 import argparse
 import logging
-import sys
 import time
 
 from growshell.cli.options import add_memory_arg, add_output_args, check_output, max_memory
-from growshell.cli.progress import progress_renderer
+from growshell.cli.progress import shown_progress
 from growshell.cli.verdict import report_verdict
 
 log = logging.getLogger("growshell.cli.demo")
@@ -71,12 +70,8 @@ def run(args: argparse.Namespace) -> int:
         else:
             # the design as written, read back: fem/ is what 'simulate --design DIR/design' makes of it
             design = api.read_design(tmp / "design", case=case)
-            progress = progress_renderer(case.name, enabled=not (args.no_progress or args.quiet), stream=sys.stderr)
-            try:
+            with shown_progress(case.name, args) as progress:
                 sim = api.simulate(design, progress=progress, **memory)
-            finally:
-                if progress is not None:
-                    progress.close()
             sim.save(tmp / "fem")
             passed, verdict, written = sim.passed, sim.verdict, "case file, design/, fem/"
     return report_verdict(case.name, passed, verdict,

@@ -17,6 +17,7 @@ The solver calls ``progress(s, info)``: after each accepted load step (``info["p
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import sys
 import time
@@ -157,3 +158,15 @@ def progress_renderer(name: str, *, enabled: bool = True, stream: TextIO | None 
         except ImportError:  # tqdm comes with the fem extra
             pass
     return LogProgress(name)
+
+
+@contextlib.contextmanager
+def shown_progress(name: str, args):
+    """The progress renderer of a command's long run (none with ``--no-progress`` or ``-q``),
+    closed when the run ends, also by an error or Ctrl-C."""
+    progress = progress_renderer(name, enabled=not (args.no_progress or args.quiet), stream=sys.stderr)
+    try:
+        yield progress
+    finally:
+        if progress is not None:
+            progress.close()

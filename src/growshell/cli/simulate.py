@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import argparse
 import logging
-import sys
 import time
 from pathlib import Path
 
 from growshell.cli.options import add_memory_arg, add_output_args, check_output, max_memory
-from growshell.cli.progress import progress_renderer
+from growshell.cli.progress import shown_progress
 from growshell.cli.verdict import report_verdict
 
 log = logging.getLogger("growshell.cli.simulate")
@@ -51,11 +50,7 @@ def run(args: argparse.Namespace) -> int:
         design = api.design(case, grid=tuple(args.grid))
     if not design.passed:  # nothing to verify: the design itself is wrong
         return report_verdict(case.name, False, f"design {design.verdict}", "not simulated; nothing written")
-    progress = progress_renderer(case.name, enabled=not (args.no_progress or args.quiet), stream=sys.stderr)
-    try:
+    with shown_progress(case.name, args) as progress:
         sim = api.simulate(design, progress=progress, **memory)
-    finally:
-        if progress is not None:
-            progress.close()
     sim.save(out, force=args.force, protect=protect)
     return report_verdict(case.name, sim.passed, sim.verdict, f"wrote {out} in {time.perf_counter() - start:.1f} s")
