@@ -103,7 +103,7 @@ def test_case_is_frozen_and_hashable():
     assert [f.name for f in dataclasses.fields(Case)] == [
         "name", "source", "domain", "reference", "target", "thickness",
         "change_of_variables", "simulation", "growth_path", "thickness_order", "z_samples", "stretch_range",
-        "text"]
+        "text", "placement"]
 
 
 def test_constant_formulas_and_numbers():
@@ -198,7 +198,7 @@ BAD = {
                       "[simulation])"),
     "material-reserved": (GOOD + "[material]\nmodel = 1\n", "[material] is reserved"),
     "unknown-key": (sub("thickness = 0.02", "thickness = 0.02\nfoo = 1"),
-                    "case.toml: unknown key 'foo' in [shell] (allowed: thickness)"),
+                    "case.toml: unknown key 'foo' in [shell] (allowed: thickness, placement)"),
     "unknown-sim-key": (GOOD + "[simulation]\nsteps = 3\n", "unknown key 'steps' in [simulation]",
                         "max_steps"),
     "missing-table": (GOOD.split("[shell]")[0], "missing table [shell]"),

@@ -66,6 +66,24 @@ def test_a_fold_of_165_degrees_fails_naming_the_first_edge_and_the_option_lets_i
     assert allowed.passed and allowed.checks["folds"]["limit"] == 170.0
 
 
+def test_one_face_turned_165_degrees_over_its_edge_is_a_fold_not_a_flipped_face(tmp_path):
+    """A corner face rotated rigidly about its inner edge (a scan's spike: its metric unchanged,
+    its vertices' normals against its own): the check ``folds`` names it and the option lets it
+    go on (a face wound against its neighbours stays an error of the mesh: test_mesh_design)."""
+    plate, faces = _plate()
+    corner = int(np.flatnonzero(np.bincount(faces.ravel()) == 1)[0])
+    f = int(np.flatnonzero(np.any(faces == corner, axis=1))[0])
+    a, b = (int(w) for w in faces[f] if w != corner)
+    axis = (plate[b] - plate[a]) / np.linalg.norm(plate[b] - plate[a])
+    r, t = plate[corner] - plate[a], np.radians(165.0)
+    spiked = plate.copy()
+    spiked[corner] = plate[a] + r * np.cos(t) + np.cross(axis, r) * np.sin(t) + axis * (axis @ r) * (1 - np.cos(t))
+    design = gs.design(_case(tmp_path, plate, spiked, faces))
+    assert not design.passed and design.checks["folds"]["target.mesh"]["max_angle"] == pytest.approx(165.0)
+    assert "fold 165.0 degrees against each other" in design.checks["folds"]["reason"]
+    assert gs.design(_case(tmp_path, plate, spiked, faces, "max_fold_angle = 170")).passed
+
+
 def test_fold_angles_of_neighbouring_faces():
     plate, faces = _plate()
     mesh = TriangleMesh(_folded(plate, 90.0), faces)

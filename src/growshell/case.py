@@ -16,6 +16,8 @@ only; the geometry and growth modules check regularity, curvature lines, thinnes
     position = ["...", "...", "..."]
     [shell]
     thickness = 0.02                       # 2h, a positive number or constant
+    placement = "base"                     # optional: the surfaces are the shell's base
+                                           # (0 <= Z <= 2h) or "middle" (-h <= Z <= h)
     [growth_path]                          # optional: the targets x_s of a growth history,
     position = ["...", "...", "..."]       # in theta1, theta2 and s; x_0 = reference (up to a
                                            # rigid motion), x_1 = target; selects path = "designed"
@@ -52,8 +54,9 @@ from typing import Any, NoReturn
 import sympy
 
 from growshell.errors import CaseFileError, GrowshellError
-from growshell.mesh_case import DEFAULT_STRETCH_RANGE, is_mesh_case, parse_mesh_case
 from growshell.expressions import S, THETA, THETA1, THETA2, parse_constant, parse_formula
+from growshell.geometry.placement import DEFAULT_PLACEMENT, PLACEMENTS, z_bottom
+from growshell.mesh_case import DEFAULT_STRETCH_RANGE, is_mesh_case, parse_mesh_case
 from growshell.loads import check_formula_supports
 from growshell.settings import CASE_KEYS, DEFAULT_THICKNESS_ORDER, THICKNESS_ORDERS, SettingError, SimulationSettings
 from growshell.tolerances import TOL
@@ -105,6 +108,10 @@ class Case:
         Base surfaces ``s(theta1, theta2)`` and ``x(theta1, theta2)`` in THETA1, THETA2.
     thickness : float
         The thickness ``2h`` (positive).
+    placement : str
+        ``[shell] placement``: the surfaces are the shell's ``"base"`` (``0 <= Z <= 2h``, the
+        default, the paper's) or its ``"middle"`` (``-h <= Z <= h``;
+        :mod:`growshell.geometry.placement`).
     change_of_variables : ChangeOfVariables or None
     simulation : SimulationSettings or None
         With a ``[growth_path]`` and no ``path`` key, ``path = "designed"``.
@@ -143,14 +150,20 @@ class Case:
     z_samples: int = 3
     stretch_range: tuple[float, float] = DEFAULT_STRETCH_RANGE
     text: str = field(default="", compare=False, repr=False)
+    placement: str = DEFAULT_PLACEMENT
+
+    @property
+    def z_bottom(self) -> float:
+        """The Z of the shell's bottom face: 0 (``placement = "base"``) or ``-h`` (``"middle"``)."""
+        return z_bottom(self.thickness, self.placement)
 
 
 _TABLES = {"domain": ("theta1", "theta2"), "reference": ("position",),
-           "target": ("position",), "shell": ("thickness",),
+           "target": ("position",), "shell": ("thickness", "placement"),
            "change_of_variables": ("eta1", "eta2"), "growth_path": ("position",),
            "design": ("thickness_order", "z_samples", "stretch_range"), "simulation": CASE_KEYS}
 _OPTIONAL = ("change_of_variables", "growth_path", "design", "simulation")
-_PARTIAL = ("simulation", "design")   # tables whose keys are all optional
+_PARTIAL = ("simulation", "design", "shell")   # tables whose keys are all optional
 
 
 def _show(value: Any) -> str:
@@ -264,7 +277,10 @@ class _Reader:
                                 for k in ("theta1", "theta2"))
         reference = self.position(self.table(doc, "reference")["position"], "reference.position")
         target = self.position(self.table(doc, "target")["position"], "target.position")
-        thickness = self.positive(self.table(doc, "shell")["thickness"], "shell.thickness")
+        shell = self.table(doc, "shell")
+        if "thickness" not in shell:
+            self.fail("missing key 'thickness' in [shell]")
+        thickness, placement = self.positive(shell["thickness"], "shell.thickness"), self.placement(shell)
         cov, sim = self.table(doc, "change_of_variables"), self.table(doc, "simulation")
         if cov is not None:
             cov = ChangeOfVariables(*(parse_formula(
@@ -278,7 +294,16 @@ class _Reader:
         order, z_samples = self.design_options(self.table(doc, "design"))
         return Case(name, self.source, Domain(t1, t2, t1x, t2x), reference, target, thickness,
                     change_of_variables=cov, simulation=sim, growth_path=history, thickness_order=order,
-                    z_samples=z_samples, stretch_range=self.stretch_range(self.table(doc, "design")))
+                    z_samples=z_samples, stretch_range=self.stretch_range(self.table(doc, "design")),
+                    placement=placement)
+
+    def placement(self, shell: dict) -> str:
+        """``[shell] placement``: ``"base"`` (the default) or ``"middle"`` (both kinds)."""
+        value = shell.get("placement", DEFAULT_PLACEMENT)
+        if value not in PLACEMENTS:
+            self.fail(f"shell.placement: expected one of {', '.join(map(repr, PLACEMENTS))} (the surfaces are the "
+                      f"shell's base, 0 <= Z <= 2h, or its mid-surface, -h <= Z <= h), found {_show(value)}")
+        return value
 
     def held_and_loaded(self, sim: SimulationSettings, reference, domain) -> None:
         """``[simulation.supports]`` and ``[simulation.loads]`` against the domain and the

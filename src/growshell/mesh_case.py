@@ -17,6 +17,7 @@ a contract with users):
     #                              # the OBJ's texture coordinates vt)
     [shell]
     thickness = 0.02
+    placement = "middle"           # optional: "base" (0 <= Z <= 2h, the default) or "middle"
     [simulation]                   # as for formula cases; layers = 1 (prisms through the
     layers = 1                     # thickness) instead of elements
     [design]                       # optional: the real-input checks' limits (and thickness_order)
@@ -42,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from growshell.errors import CaseFileError, GrowshellError
+from growshell.geometry.placement import DEFAULT_PLACEMENT, z_bottom
 from growshell.geometry.triangle_mesh import MeshError, TriangleMesh, numbered, same_connectivity
 from growshell.settings import DEFAULT_THICKNESS_ORDER, SimulationSettings
 
@@ -109,6 +111,9 @@ class MeshCase:
     theta : str or None
         A CSV of (theta1, theta2) per target vertex for a formula reference (None: the OBJ's vt).
     thickness : float
+    placement : str
+        ``[shell] placement``: ``"base"`` (``0 <= Z <= 2h``, the default) or ``"middle"``
+        (``-h <= Z <= h``, as shell FE models of scanned and CAD meshes place it).
     simulation : SimulationSettings or None
     thickness_order : str
         ``[design] thickness_order``: ``"exact"`` (default) or ``"first"`` (the FE's exact growth
@@ -148,6 +153,12 @@ class MeshCase:
     stretch_range: tuple[float, float] = DEFAULT_STRETCH_RANGE
     base: str = "."
     text: str = field(default="", compare=False, repr=False)
+    placement: str = DEFAULT_PLACEMENT
+
+    @property
+    def z_bottom(self) -> float:
+        """The Z of the shell's bottom face: 0 (``placement = "base"``) or ``-h`` (``"middle"``)."""
+        return z_bottom(self.thickness, self.placement)
 
     def path(self, name: str) -> Path:
         return Path(self.base) / name
@@ -310,20 +321,39 @@ def _check_duplicate_vertices(case: MeshCase, reference: TriangleMesh, target: T
         "them (the meshes' vertices are not welded, meshes with a seam are refused)"))
 
 
+def _turned_over(mesh: TriangleMesh, face: int) -> bool:
+    """Whether ``face`` is folded onto a neighbour (its far vertex on the same side of their shared
+    edge as the neighbour's: a fold, which the check ``folds`` judges) rather than flipped (lying
+    in the surface with its winding reversed)."""
+    F, V = mesh.faces, mesh.vertices
+    for a, b in ((F[face, 0], F[face, 1]), (F[face, 1], F[face, 2]), (F[face, 2], F[face, 0])):
+        shared = np.flatnonzero(np.sum(np.isin(F, (a, b)), axis=1) == 2)
+        for g in shared[shared != face]:
+            v = next(int(w) for w in F[face] if w not in (a, b))
+            w = next(int(u) for u in F[g] if u not in (a, b))
+            e = (V[b] - V[a]) / np.linalg.norm(V[b] - V[a])
+            pv, pw = V[v] - V[a], V[w] - V[a]
+            pv, pw = pv - e * (e @ pv), pw - e * (e @ pw)
+            if pv @ pw > 0:
+                return True
+    return False
+
+
 def _check_orientation(reference: TriangleMesh, target: TriangleMesh) -> None:
-    """Face normals that turn against their neighbours' in the target (a folded or flipped face),
-    or a reference whose vertex normals oppose its faces' winding."""
+    """Face normals that turn against their neighbours' in the target (a flipped face), or a
+    reference whose vertex normals oppose its faces' winding.  A face folded onto its neighbour
+    is left to the design's check ``folds`` (which names the angle and its limit)."""
     ref_dot = np.einsum("ij,ij->i", reference.face_normals, reference.normals[reference.faces].mean(axis=1))
-    if np.any(ref_dot <= 0):
-        f = int(np.flatnonzero(ref_dot <= 0)[0])
-        raise MeshError(f"{reference.source}: " + numbered(f"face {f}: its winding disagrees with the normal of "
+    bad = [f for f in np.flatnonzero(ref_dot <= 0) if not _turned_over(reference, int(f))]
+    if bad:
+        raise MeshError(f"{reference.source}: " + numbered(f"face {bad[0]}: its winding disagrees with the normal of "
                                                             "the reference surface (the orientations disagree)"))
     for mesh in (reference, target):
         dot = np.einsum("ij,ij->i", mesh.face_normals, mesh.normals[mesh.faces].mean(axis=1))
-        if np.any(dot <= 0):
-            f = int(np.flatnonzero(dot <= 0)[0])
+        bad = [f for f in np.flatnonzero(dot <= 0) if not _turned_over(mesh, int(f))]
+        if bad:
             raise MeshError(f"{mesh.source}: "
-                            + numbered(f"face {f} is flipped (its normal opposes the normals of its vertices)"))
+                            + numbered(f"face {bad[0]} is flipped (its normal opposes the normals of its vertices)"))
 
 
 class _MeshReader:
@@ -389,10 +419,10 @@ class _MeshReader:
             if ref["reference_kind"] != "position":
                 self.reader.fail("target.theta: only with a formula reference (reference.position)")
             theta = self.file(target["theta"], "target.theta")
-        shell = self.keys(doc, "shell", ("thickness",))
+        shell = self.keys(doc, "shell", ("thickness", "placement"))
         if "thickness" not in shell:
             self.reader.fail("missing key 'thickness' in [shell]")
-        thickness = self.reader.positive(shell["thickness"], "shell.thickness")
+        thickness, placement = self.reader.positive(shell["thickness"], "shell.thickness"), self.reader.placement(shell)
         sim = doc.get("simulation")
         if sim is not None:
             if not isinstance(sim, dict):
@@ -414,7 +444,7 @@ class _MeshReader:
         return MeshCase(name=name, source=self.reader.source, target_mesh=self.file(target["mesh"], "target.mesh"),
                         thickness=thickness, theta=theta, simulation=sim, base=self.base, thickness_order=order,
                         z_samples=z_samples, growth_path=growth_path, max_fold_angle=self.fold_angle(design),
-                        stretch_range=self.reader.stretch_range(design), **ref)
+                        stretch_range=self.reader.stretch_range(design), placement=placement, **ref)
 
     def fold_angle(self, design: dict | None) -> float:
         """``[design] max_fold_angle``: degrees in (0, 180)."""

@@ -16,6 +16,7 @@ import sympy
 
 from growshell.errors import GrowshellError
 from growshell.fem.model.reference_map import rename_symbols
+from growshell.geometry.placement import DEFAULT_PLACEMENT, PLACEMENTS, z_bottom
 from growshell.fem.measurement.shape_error import simulation_verdict
 from growshell.settings import DEFAULT_THICKNESS_ORDER
 
@@ -35,7 +36,8 @@ class GrowthProblem:
     domain : ((a1, b1), (a2, b2))
         Omega_r.
     thickness : float
-        ``2h``; the shell is ``X = s + Z n``, ``0 <= Z <= 2h`` (``Eq:2``).
+        ``2h``; the shell is ``X = s + Z n``, ``0 <= Z <= 2h`` (``Eq:2``), or ``-h <= Z <= h``
+        with ``placement = "middle"``.
     growth_symbolic : sympy.Matrix or None
         3x3 Cartesian growth tensor in THETA1, THETA2 and :data:`growshell.fem.Z`
         (``G = sum G_ij e_i e_j``).  Used when given.
@@ -51,6 +53,9 @@ class GrowthProblem:
         thickness_order = "exact"``); used instead of the others when given.
     thickness_order : str
         ``"first"`` or ``"exact"`` (recorded in ``simulation.json``).
+    placement : str
+        ``"base"`` (the surfaces are the shell's base) or ``"middle"`` (its mid-surface;
+        :mod:`growshell.geometry.placement`).
     growth_thickened : callable or None
         ``(theta1, theta2, Z) -> (..., 3, 3)``, the growth of the shell thickened for the growth
         path (``path_thickness_factor``); default the growth itself.  An exact-in-thickness
@@ -69,6 +74,12 @@ class GrowthProblem:
     growth_exact: Any = None
     thickness_order: str = DEFAULT_THICKNESS_ORDER
     growth_thickened: Any = None
+    placement: str = DEFAULT_PLACEMENT
+
+    @property
+    def z_bottom(self) -> float:
+        """The Z of the bottom face (0 on the base, ``-h`` on the mid-surface)."""
+        return z_bottom(self.thickness, self.placement)
 
     def __post_init__(self):
         if len(self.reference) != 3 or len(self.target) != 3:
@@ -88,6 +99,8 @@ class GrowthProblem:
         if not (h > 0 and math.isfinite(h)):
             raise GrowshellError(f"thickness must be positive, got {self.thickness!r}")
         object.__setattr__(self, "thickness", h)
+        if self.placement not in PLACEMENTS:
+            raise GrowshellError(f"placement must be one of {', '.join(map(repr, PLACEMENTS))}, got {self.placement!r}")
         if self.growth_symbolic is None and self.growth_table is None and self.growth_exact is None:
             raise GrowshellError("a growth problem needs growth_symbolic, growth_table or growth_exact")
         if self.growth_symbolic is not None:

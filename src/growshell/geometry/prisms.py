@@ -8,9 +8,11 @@ import numpy as np
 __all__ = ["prism_points", "prism_cells"]
 
 
-def prism_points(vertices: np.ndarray, normals: np.ndarray, thickness: float, layers: int) -> np.ndarray:
-    """``(layers + 1) * nv`` points: layer k at ``X = p + Z_k n``, ``Z_k = k 2h / layers``."""
-    Z = np.linspace(0.0, thickness, layers + 1)
+def prism_points(vertices: np.ndarray, normals: np.ndarray, thickness: float, layers: int,
+                 bottom: float = 0.0) -> np.ndarray:
+    """``(layers + 1) * nv`` points: layer k at ``X = p + Z_k n``, ``Z_k = bottom + k 2h / layers``
+    (``bottom``: 0 on the base, ``-h`` on the mid-surface)."""
+    Z = np.linspace(bottom, bottom + thickness, layers + 1)
     return np.concatenate([vertices + z * normals for z in Z])
 
 

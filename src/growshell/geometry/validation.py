@@ -14,6 +14,8 @@ import numpy as np
 import sympy
 
 from growshell.errors import DegenerateSurfaceError, GrowshellError, NotCurvatureLineNetError, ShellTooThickError
+from growshell.geometry.placement import (DEFAULT_PLACEMENT, other_placement, placement_way_out, thickness_factors,
+                                          z_bottom, z_label)
 from growshell.geometry.surface import SurfaceSample
 from growshell.tolerances import TOL
 
@@ -196,18 +198,25 @@ def check_curvature_line_net(sample: SurfaceSample, field: str) -> None:
 
 
 def check_thickness(
-    kappa1: np.ndarray, kappa2: np.ndarray, thickness: float, field: str, sample: SurfaceSample
+    kappa1: np.ndarray, kappa2: np.ndarray, thickness: float, field: str, sample: SurfaceSample,
+    placement: str = DEFAULT_PLACEMENT,
 ) -> None:
-    """Raise :class:`ShellTooThickError` unless ``1 - kappa_alpha Z > 0`` for Z in [0, 2h].
+    """Raise :class:`ShellTooThickError` unless ``1 - kappa_alpha Z > 0`` for Z over the shell
+    (``[0, 2h]`` or ``[-h, h]`` by ``placement``, :mod:`growshell.geometry.placement`).
 
-    The factor is affine in Z and equal to 1 at Z = 0, so checking Z = 2h suffices.
+    The factor is affine in Z and equal to 1 at Z = 0, so checking the two faces suffices.  The
+    message names the other placement where the shell fits with it.
     """
-    margin = np.minimum(1.0 - kappa1 * thickness, 1.0 - kappa2 * thickness)
+    bottom = z_bottom(thickness, placement)
+    margin, Zs = thickness_factors(kappa1, kappa2, thickness, bottom)
     index = np.unravel_index(np.argmin(margin), margin.shape)
     if not margin[index] > TOL.thickness_margin:
-        kappa = kappa1[index] if kappa1[index] * thickness >= kappa2[index] * thickness else kappa2[index]
+        Zw = float(Zs[index])
+        kappa = kappa1[index] if 1.0 - kappa1[index] * Zw <= 1.0 - kappa2[index] * Zw else kappa2[index]
+        elsewhere = thickness_factors(kappa1, kappa2, thickness, z_bottom(thickness, other_placement(placement)))[0]
         raise ShellTooThickError(
             f"shell.thickness: 2h = {thickness:.6g} is too thick for the curvature of the {field} "
-            f"(1 - kappa Z = {margin[index]:.3g} <= 0 at Z = 2h, kappa = {kappa:.6g}, radius {1 / kappa:.6g}, "
-            f"at {where_in_theta(sample, index)})"
+            f"(1 - kappa Z = {margin[index]:.3g} <= 0 at {z_label(Zw, thickness)}, kappa = {kappa:.6g}, "
+            f"radius {1 / kappa:.6g}, at {where_in_theta(sample, index)})"
+            f"{placement_way_out(placement, bool(np.min(elsewhere) > TOL.thickness_margin))}"
         )

@@ -71,7 +71,7 @@ def sample_surfaces(case: Case, grid: tuple[int, int]) -> BaseSurfaces:
         check_curvature_line_net(ref, "reference.position")
         E_r, _, G_r = ref.first_fundamental_form
         L_r, _, N_r = ref.second_fundamental_form
-        check_thickness(L_r / E_r, N_r / G_r, case.thickness, "reference", ref)
+        check_thickness(L_r / E_r, N_r / G_r, case.thickness, "reference", ref, case.placement)
     with numeric_failures_as("target.position"):
         tgt = target.evaluate(T1, T2)
         poles = check_regular(tgt, "target.position", allow_poles=True)

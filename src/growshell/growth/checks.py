@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from growshell.geometry import SurfaceSample
+from growshell.geometry.placement import z_interval
 from growshell.geometry.surface import closed_directions
 from growshell.growth.tensor_algebra import frobenius, masked_max, transpose
 
@@ -128,16 +129,18 @@ def stress_free_check(
 
 
 def growth_positivity(
-    values: dict[str, np.ndarray], thickness: float, mask: np.ndarray | None = None
+    values: dict[str, np.ndarray], thickness: float, mask: np.ndarray | None = None, bottom: float = 0.0
 ) -> float:
-    """Smallest growth stretch ``lambda_alpha_0 + Z lambda_alpha_1`` over Z in {0, 2h}.
+    """Smallest growth stretch ``lambda_alpha_0 + Z lambda_alpha_1`` over the shell's Z
+    (``[bottom, bottom + 2h]``, :mod:`growshell.geometry.placement`; affine in Z: the ends bound it).
 
     Only points where ``mask`` is True count (at a pole lambda_alpha_0 = 0 by design).
     """
     smallest = np.inf
+    lo, hi = z_interval(thickness, bottom)
     for alpha in ("1", "2"):
         l0, l1 = values[f"lambda{alpha}_0"], values[f"lambda{alpha}_1"]
-        stretch = np.minimum(l0, l0 + thickness * l1)
+        stretch = np.minimum(l0 + lo * l1, l0 + hi * l1)
         stretch = np.where(np.isfinite(stretch), stretch, -np.inf)
         smallest = min(smallest, -masked_max(-stretch, mask))
     return smallest
@@ -154,7 +157,8 @@ def inside_out_fraction(ref: SurfaceSample, tgt: SurfaceSample, mask: np.ndarray
     """Share of the surface where the target's normal points to the other side of its
     theta1-loops than the reference's, for shells closed in theta1 (else None).
 
-    The shell lies on the side of ``n = r,1 x r,2 / |r,1 x r,2|`` (``0 <= Z <= 2h``).  A
+    The shell lies on the side of ``n = r,1 x r,2 / |r,1 x r,2|`` (its top face
+    is along ``n``, whatever the placement).  A
     reference tube with ``n`` pointing away from its axis and a target tube with ``n_t``
     pointing into it (or the other way round) ask for the shell to be turned inside out:
     the target shell has the target's metric, and so has the mirror image of the target

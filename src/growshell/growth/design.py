@@ -21,6 +21,7 @@ import numpy as np
 from growshell.case import Case
 from growshell.errors import GrowshellError, ShellTooThickError, with_source
 from growshell.geometry import SurfaceSample
+from growshell.geometry.placement import other_placement, placement_way_out, z_bottom
 from growshell.geometry.validation import curvature_line_defect, numeric_failures_as
 from growshell.growth import checks, validity
 from growshell.growth.base_surfaces import BaseSurfaces, sample_surfaces
@@ -165,17 +166,20 @@ def _design_special(case: Case, base: BaseSurfaces, timings: dict, net_info: dic
     timings["numeric"] = time.perf_counter() - start
 
     start = time.perf_counter()
-    smallest = checks.growth_positivity(values, case.thickness, regular)
+    smallest = checks.growth_positivity(values, case.thickness, regular, case.z_bottom)
     if not smallest > 0:
+        other = z_bottom(case.thickness, other_placement(case.placement))
+        fits_elsewhere = checks.growth_positivity(values, case.thickness, regular, other) > 0
         raise ShellTooThickError(
             f"shell.thickness: the growth function lambda_alpha_0 + Z lambda_alpha_1 reaches {smallest:.3g} <= 0 "
-            f"for Z in [0, {case.thickness:g}]: the shell is too thick for the target's curvature"
+            f"for Z in [{case.z_bottom:g}, {case.z_bottom + case.thickness:g}]: the shell is too thick for the "
+            f"target's curvature{placement_way_out(case.placement, fits_elsewhere)}"
         )
     metric = checks.metric_check(ref, tgt, G0, G1, regular)
     stress = checks.stress_free_check(ref, tgt, values, regular)
     timings["checks"] = time.perf_counter() - start
     margins = {"min_growth_function_lambda": smallest,
-               **validity.validity_margins(ref, tgt, G0, G1, case.thickness, regular)}
+               **validity.validity_margins(ref, tgt, G0, G1, case.thickness, regular, case.z_bottom)}
     result_checks = {
         "target_net": {**net_info, "curvature_lines": True},
         "metric": validity.verdict({"order0": metric["order0"], "order1": metric["order1"]}),

@@ -32,6 +32,7 @@ from growshell import __version__
 from growshell.growth.validity import principal_growth_stretches
 from growshell.io.tables import write_grid_tables, write_growth_table, write_json
 from growshell.io.vtk import write_surfaces_vtu
+from growshell.geometry.placement import DEFAULT_PLACEMENT
 from growshell.settings import DEFAULT_THICKNESS_ORDER
 
 __all__ = ["write_design", "design_summary", "reference_frame_components", "case_toml"]
@@ -89,6 +90,8 @@ def design_summary(design, files: list[str]) -> dict:
         "domain": {"theta1": [float(v) for v in case.domain.theta1],
                    "theta2": [float(v) for v in case.domain.theta2]},
         "thickness": float(case.thickness),
+        "placement": case.placement,
+        "z_interval": [case.z_bottom, case.z_bottom + float(case.thickness)],
         "thickness_order": case.thickness_order,
         "exact_growth": None if exact is None else exact.kind,
         "reference": [sympy.sstr(c) for c in case.reference],
@@ -195,6 +198,8 @@ def case_toml(case) -> str:
     lines += ["", "[reference]", f"position = {_toml_value(case.reference)}",
               "", "[target]", f"position = {_toml_value(case.target)}",
               "", "[shell]", f"thickness = {case.thickness!r}"]
+    if case.placement != DEFAULT_PLACEMENT:
+        lines.append(f"placement = {_toml_value(case.placement)}")
     if case.change_of_variables is not None:
         lines += ["", "[change_of_variables]"]
         lines += [f"{k} = {_toml_value(getattr(case.change_of_variables, k))}" for k in ("eta1", "eta2")]
@@ -225,6 +230,8 @@ def mesh_case_toml(case) -> str:
     if case.theta is not None:
         lines.append(f"theta = {_toml_value(case.theta)}")
     lines += ["", "[shell]", f"thickness = {case.thickness!r}"]
+    if case.placement != DEFAULT_PLACEMENT:
+        lines.append(f"placement = {_toml_value(case.placement)}")
     if case.thickness_order != DEFAULT_THICKNESS_ORDER or case.z_samples != 3:
         lines += ["", "[design]", f"thickness_order = {_toml_value(case.thickness_order)}",
                   f"z_samples = {case.z_samples}"]
@@ -246,11 +253,12 @@ GROWTH_Z_COLUMNS = ("theta1", "theta2", "Z") + tuple(f"G_{a}{b}" for a in "xyz" 
 
 def write_growth_z(design, path: Path) -> str:
     """``growth_z.csv``: the exact growth at each grid point (theta1 slowest) and each Z of
-    ``z_values`` (0, h and 2h among them), Z fastest; returns the file name."""
+    ``z_values`` (both faces and the middle among them: 0, h, 2h on the base), Z fastest; returns the file name."""
     from growshell.growth.exact_thickness import z_values
 
     case = design.case
-    Zs = np.unique(np.concatenate([z_values(case.thickness, case.z_samples), [case.thickness / 2]]))
+    Zs = np.unique(np.concatenate([z_values(case.thickness, case.z_samples, case.z_bottom),
+                                   [case.z_bottom + case.thickness / 2]]))
     T1, T2 = design.grid
     n = T1.size
     blocks = []

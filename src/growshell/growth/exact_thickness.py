@@ -172,15 +172,16 @@ def _lambdify_tensor(tensor: sympy.Matrix) -> Callable:
     return G
 
 
-def z_values(thickness: float, samples: int) -> np.ndarray:
-    """``samples`` values of Z evenly over ``[0, 2h]`` (0, h and 2h among them for odd counts)."""
-    return np.linspace(0.0, thickness, samples)
+def z_values(thickness: float, samples: int, bottom: float = 0.0) -> np.ndarray:
+    """``samples`` values of Z evenly over the shell, ``[bottom, bottom + 2h]`` (``[0, 2h]`` on the
+    base; both faces and the middle among them for odd counts)."""
+    return np.linspace(bottom, bottom + thickness, samples)
 
 
 def attach_exact(design):
     """A first-order :class:`~growshell.growth.result.Design` with its exact-in-thickness growth
-    (``exact``) and the check ``metric_exact`` (``G^T G = C(Z)`` at 0, h, 2h and the
-    ``z_samples``)."""
+    (``exact``) and the check ``metric_exact`` (``G^T G = C(Z)`` at Z = 0, both faces, the middle
+    and the ``z_samples``)."""
     from dataclasses import replace
 
     from growshell.growth.validity import report_failed_checks, verdict
@@ -193,8 +194,10 @@ def attach_exact(design):
                             first_order=_lambdify_tensor(first_order_tensor(tensor)))
     else:
         exact = exact_growth_of_surfaces(design.reference, design.target)
-    Zs = sorted(set(np.round(np.concatenate([z_values(case.thickness, case.z_samples),
-                                             [0.0, case.thickness / 2, case.thickness]]), 15)))
+    bottom = case.z_bottom
+    Zs = sorted(set(np.round(np.concatenate([z_values(case.thickness, case.z_samples, bottom),
+                                             [0.0, bottom, bottom + case.thickness / 2, bottom + case.thickness]]),
+                             15)))
     T1, T2 = design.grid
     area = design.target.evaluate(T1, T2).area_element
     finite = np.all(np.isfinite(design.G0), axis=(-2, -1)) & (area > 1e-6 * np.nanmax(area))  # poles skipped
@@ -210,22 +213,25 @@ _GAUSS_POINTS = 0.5 * (1.0 + np.polynomial.legendre.leggauss(4)[0])
 _GAUSS_WEIGHTS = 0.5 * np.polynomial.legendre.leggauss(4)[1]
 
 
-def first_order_misfit(C: Callable, G_first: Callable, thickness: float) -> tuple[np.ndarray, np.ndarray]:
+def first_order_misfit(C: Callable, G_first: Callable, thickness: float,
+                       bottom: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Membrane and bending misfit of a first-order design, per point: ``(|e_m|, |e_b|)``.
 
     ``C(Z)`` is the target shell metric and ``G_first(Z) = G0 + Z G1`` the design's growth,
     both ``(..., 3, 3)``.  The misfit strain ``e(Z) = (C - G^T G) / 2`` is O(Z^2); a thin shell
-    takes its thickness average ``e_m = <e>`` as a strain of its base surface and its first
-    moment ``e_b = 12 <(Z - h) e> / (2h)^2`` (a curvature, 1/length) as a change of its second
-    fundamental form.  Frobenius norms; 4-point Gauss-Legendre quadrature over ``[0, 2h]``.
+    takes its thickness average ``e_m = <e>`` as a strain of its surface and its first moment
+    ``e_b = 12 <(Z - Z_m) e> / (2h)^2`` about the middle ``Z_m`` (a curvature, 1/length) as a
+    change of its second fundamental form.  Frobenius norms; 4-point Gauss-Legendre quadrature
+    over the shell ``[bottom, bottom + 2h]`` (``[0, 2h]`` on the base, ``[-h, h]`` on the middle).
     """
     e_m, e_b = 0.0, 0.0
+    middle = bottom + 0.5 * thickness
     for t, w in zip(_GAUSS_POINTS, _GAUSS_WEIGHTS):
-        Zv = t * thickness
+        Zv = bottom + t * thickness
         Gz = G_first(Zv)
         e = 0.5 * (C(Zv) - np.swapaxes(Gz, -1, -2) @ Gz)
         e_m = e_m + w * e
-        e_b = e_b + w * 12.0 * (Zv - 0.5 * thickness) / thickness ** 2 * e
+        e_b = e_b + w * 12.0 * (Zv - middle) / thickness ** 2 * e
     return np.linalg.norm(e_m, axis=(-2, -1)), np.linalg.norm(e_b, axis=(-2, -1))
 
 
@@ -256,7 +262,7 @@ def first_order_shape_error(e_membrane: np.ndarray, e_bending: np.ndarray, diago
 
 
 def first_order_remainder(C: Callable, G_first: Callable, thickness: float, diagonal: float,
-                          weights: np.ndarray | None, tolerance: float) -> dict:
+                          weights: np.ndarray | None, tolerance: float, bottom: float = 0.0) -> dict:
     """The check ``first_order_remainder`` of a ``thickness_order = "first"`` design.
 
     The record (the RMS membrane and bending misfit, the estimated shape error, the
@@ -266,7 +272,7 @@ def first_order_remainder(C: Callable, G_first: Callable, thickness: float, diag
     """
     from growshell.growth.validity import limit_check
 
-    e_m, e_b = first_order_misfit(C, G_first, thickness)
+    e_m, e_b = first_order_misfit(C, G_first, thickness, bottom)
     estimate = first_order_shape_error(e_m, e_b, diagonal, weights)
     record = {"membrane_misfit_max": float(np.nanmax(e_m)), "bending_misfit_max": float(np.nanmax(e_b)),
               "shape_error_estimate": estimate, "shape_tolerance": tolerance,
@@ -303,6 +309,7 @@ def attach_first_order_estimate(design):
     diagonal = float(np.linalg.norm(np.ptp(tgt.r.reshape(-1, 3), axis=0)))
     with np.errstate(all="ignore"):
         record = first_order_remainder(lambda Zv: shell_metric(X0, X1, x0, x1, Zv), design.G_at,
-                                       design.case.thickness, diagonal, weights, shape_tolerance_of(design.case))
+                                       design.case.thickness, diagonal, weights, shape_tolerance_of(design.case),
+                                       design.case.z_bottom)
     report_failed_checks(design.case.name, {"first_order_remainder": record})
     return replace(design, checks={**design.checks, "first_order_remainder": record})

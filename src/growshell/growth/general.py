@@ -44,6 +44,7 @@ import numpy as np
 from growshell.errors import ChangeOfVariablesError, ShellTooThickError
 from growshell.geometry import SurfaceSample
 from growshell.geometry.surface import closed_directions
+from growshell.geometry.placement import DEFAULT_PLACEMENT, other_placement, placement_way_out, z_bottom, z_ends
 from growshell.geometry.validation import check_regular, check_thickness, curvature_scale, numeric_failures_as
 from growshell.growth import checks
 from growshell.growth.base_surfaces import BaseSurfaces, sample_surfaces
@@ -191,11 +192,11 @@ def rotation_Q(p: ShellParts) -> np.ndarray:
 
 
 
-def qg_residual(p: ShellParts, thickness: float, mask=None) -> dict[str, float]:
-    """Residual of ``Eq:QG`` (``G_1 F0 = Q G``) at Z in {0, h, 2h}, and of ``Q^T Q = I``."""
+def qg_residual(p: ShellParts, thickness: float, mask=None, bottom: float = 0.0) -> dict[str, float]:
+    """Residual of ``Eq:QG`` (``G_1 F0 = Q G``) at the faces, the middle and Z = 0, and of ``Q^T Q = I``."""
     Q = rotation_Q(p)
     worst = 0.0
-    for Z in (0.0, 0.5 * thickness, thickness):
+    for Z in sorted({*z_ends(thickness, bottom), bottom + 0.5 * thickness}):
         left = intermediate_growth(p, Z) @ deformation_F0(p, Z)
         worst = max(worst, masked_max(frobenius(left - Q @ growth_tensor(p, Z)) / frobenius(left), mask))
     orth = frobenius(np.swapaxes(Q, -1, -2) @ Q - np.eye(3))
@@ -303,32 +304,40 @@ def _coordinates(case, base: BaseSurfaces, periodic, resolution):
     return numeric_coordinates(base.target, base.tgt, bounds, periodic, resolution)
 
 
-def _smallest_det(G0, G1, thickness: float, regular) -> float:
-    """Smallest ``det G`` at Z = 0 and Z = 2h; raise :class:`ShellTooThickError` unless positive."""
-    dets = [np.linalg.det(G0 + Zvalue * G1)[regular] for Zvalue in (0.0, thickness)]
-    smallest = float(min(d.min() for d in dets)) if regular.any() else 1.0
+def _determinants(G0, G1, thickness: float, regular, bottom: float) -> float:
+    """Smallest ``det G`` at Z = 0 and the faces (1 where nothing is regular)."""
+    dets = [np.linalg.det(G0 + Zvalue * G1)[regular] for Zvalue in z_ends(thickness, bottom)]
+    return float(min(d.min() for d in dets)) if regular.any() else 1.0
+
+
+def _smallest_det(G0, G1, thickness: float, regular, placement: str = DEFAULT_PLACEMENT) -> float:
+    """Smallest ``det G`` at Z = 0 and the faces; raise :class:`ShellTooThickError` unless positive
+    (naming the other placement where it would be)."""
+    bottom = z_bottom(thickness, placement)
+    smallest = _determinants(G0, G1, thickness, regular, bottom)
     if not smallest > 0:
+        fits = _determinants(G0, G1, thickness, regular, z_bottom(thickness, other_placement(placement))) > 0
         raise ShellTooThickError(
-            f"shell.thickness: det G(Z) reaches {smallest:.3g} <= 0 for Z in [0, {thickness:g}]: "
-            "the shell is too thick for the target's curvature")
+            f"shell.thickness: det G(Z) reaches {smallest:.3g} <= 0 for Z in [{bottom:g}, {bottom + thickness:g}]: "
+            f"the shell is too thick for the target's curvature{placement_way_out(placement, fits)}")
     return smallest
 
 
 def _general_checks(case, base: BaseSurfaces, parts: ShellParts, G0, G1, net_check, net_info, periodic):
     """``(checks, metric residual field)`` of a general-case design."""
     ref, tgt, regular = base.ref, base.tgt, base.regular
-    smallest = _smallest_det(G0, G1, case.thickness, regular)
+    smallest = _smallest_det(G0, G1, case.thickness, regular, case.placement)
     metric = checks.metric_check(ref, tgt, G0, G1, regular)
     stress = stress_free_general(ref, tgt, G0, G1, regular)
     result_checks = {
         "target_net": {**net_info, "curvature_lines": False},
         "eta_net": verdict({k: net_check[k] for k in ("max_F_relative", "max_M_relative")}),
-        "QG": verdict(qg_residual(parts, case.thickness, regular)),
+        "QG": verdict(qg_residual(parts, case.thickness, regular, case.z_bottom)),
         "stress_free": {**verdict({"C0_minus_I": stress["C0_minus_I"], "C1": stress["C1"]}),
                         "min_det_A0": stress["min_det_A0"]},
         "metric": verdict({"order0": metric["order0"], "order1": metric["order1"]}),
         "validity": {"min_det_growth": smallest, "min_jacobian_relative": net_check["min_jacobian_relative"],
-                     **validity_margins(ref, tgt, G0, G1, case.thickness, regular)},
+                     **validity_margins(ref, tgt, G0, G1, case.thickness, regular, case.z_bottom)},
     }
     result_checks["stress_free"]["passed"] &= bool(stress["min_det_A0"] > 0)
     seam = _seam(G0, G1, periodic, curvature_scale(ref, tgt))
@@ -365,7 +374,8 @@ def _design_general(case, base: BaseSurfaces, timings: dict, net_info: dict, res
     start = time.perf_counter()
     check_regular(si, "intermediate surface s(eta) (the reference formula at eta)")
     _, kappa_s = _net(si)
-    check_thickness(kappa_s[..., 0], kappa_s[..., 1], case.thickness, "intermediate surface s(eta)", si)
+    check_thickness(kappa_s[..., 0], kappa_s[..., 1], case.thickness, "intermediate surface s(eta)", si,
+                    case.placement)
     G0, G1 = first_order(parts)
     require_finite(G0, G1, ref, base.regular)
     timings["numeric"] = time.perf_counter() - start

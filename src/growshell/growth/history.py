@@ -258,7 +258,8 @@ def _history_of(case, path: str | None) -> GrowthHistory | None:
     family = SurfaceFamily(position, start)
     from growshell.growth.history_checks import check_members
 
-    members = check_members(field_name, family, ParametricSurface(tuple(case.reference)), domain, case.thickness)
+    members = check_members(field_name, family, ParametricSurface(tuple(case.reference)), domain, case.thickness,
+                            case.z_bottom)
     checks = {"start": start_info, "end": end_info, **members}
     history = GrowthHistory(kind=path, position=position, start=start, motion=motion,
                             special=members["curvature_line_nets"], checks=checks)

@@ -3,7 +3,7 @@
 A member ``x_s`` must be regular (``|g1 x g2| > TOL.regular |g1| |g2|``, no vanishing
 tangent), keep its normal continuous in s (a flip between two samples means a singular
 member between them, located by bisection), admit the shell (``1 - kappa Z > 0`` for Z in
-[0, 2h]) and have positive growth stretches through the thickness.  The end s = 1 is the
+[0, 2h], or [-h, h] on a mid-surface) and have positive growth stretches through the thickness.  The end s = 1 is the
 target, checked by the design (which admits its poles); the members checked are the
 samples of [0, 1) and one just below 1.
 """
@@ -14,6 +14,7 @@ import numpy as np
 
 from growshell.errors import DegenerateSurfaceError, GrowshellError, ShellTooThickError
 from growshell.geometry import SurfaceSample
+from growshell.geometry.placement import thickness_factors, z_ends, z_label
 from growshell.geometry.validation import curvature_line_defect, numeric_failures_as, where_in_theta
 from growshell.growth.metric_design import stretch_growth
 from growshell.tolerances import TOL
@@ -75,17 +76,18 @@ def _regular_members(field, family, T1, T2, samples) -> dict:
     return {"min_regularity": worst[0], "min_regularity_at": f"s = {worst[1]:.6g}, {worst[2]}"}
 
 
-def _thin_members(field, family, T1, T2, samples, thickness) -> dict:
+def _thin_members(field, family, T1, T2, samples, thickness, bottom: float = 0.0) -> dict:
     worst = (-np.inf, 0.0, "")
     for s in samples:
         member = family.sample(float(s), T1, T2)
         k1, k2 = member.principal_curvatures
-        kmax = np.maximum(k1, k2)
-        i = np.unravel_index(np.argmax(kmax), kmax.shape)
-        if not 1.0 - thickness * kmax[i] > TOL.thickness_margin:
+        factor, Zs = thickness_factors(k1, k2, thickness, bottom)
+        i = np.unravel_index(np.argmin(factor), factor.shape)
+        if not factor[i] > TOL.thickness_margin:
             raise ShellTooThickError(
                 f"shell.thickness: 2h = {thickness:.6g} is too thick for the member x_s at s = {s:.6g} of "
-                f"{field} (1 - kappa Z = {1 - thickness * kmax[i]:.3g} <= 0 at Z = 2h, {where_in_theta(member, i)})")
+                f"{field} (1 - kappa Z = {factor[i]:.3g} <= 0 at {z_label(Zs[i], thickness)}, "
+                f"{where_in_theta(member, i)})")
         bend = thickness * np.maximum(np.abs(k1), np.abs(k2))
         j = np.unravel_index(np.argmax(bend), bend.shape)
         if bend[j] > worst[0]:
@@ -93,11 +95,11 @@ def _thin_members(field, family, T1, T2, samples, thickness) -> dict:
     return {"max_thickness_curvature": worst[0], "max_thickness_curvature_at": f"s = {worst[1]:.6g}, {worst[2]}"}
 
 
-def _stretch_members(field, family, reference: SurfaceSample, samples, thickness) -> dict:
+def _stretch_members(field, family, reference: SurfaceSample, samples, thickness, bottom: float = 0.0) -> dict:
     lowest, highest = (np.inf, 0.0, ""), -np.inf
     for s in samples:
         G0, G1 = stretch_growth(reference, family.sample(float(s), reference.theta1, reference.theta2))
-        for Zv in (0.0, thickness):
+        for Zv in z_ends(thickness, bottom):
             w = np.linalg.eigvalsh(G0 + Zv * G1)       # the two in-plane stretches and 1 (G n = n)
             if not np.all(np.isfinite(w)):
                 raise GrowshellError(f"{field}: the growth of the member x_s at s = {s:.6g} is not finite")
@@ -120,7 +122,7 @@ def _all_curvature_line_nets(family, reference: SurfaceSample, samples) -> bool:
     return all(f <= TOL.curvature_line and m <= TOL.curvature_line for f, m in defects)
 
 
-def check_members(field: str, family, reference, domain, thickness: float) -> dict:
+def check_members(field: str, family, reference, domain, thickness: float, bottom: float = 0.0) -> dict:
     """Check every sampled member of ``family`` (module docstring); the JSON-ready margins.
 
     ``reference``: the reference :class:`~growshell.geometry.ParametricSurface`.
@@ -134,8 +136,8 @@ def check_members(field: str, family, reference, domain, thickness: float) -> di
     with np.errstate(all="ignore"):
         out = {"s_samples": int(samples.size), "theta_samples": [THETA_SAMPLES, THETA_SAMPLES]}
         out.update(_regular_members(field, family, T1, T2, samples))
-        out.update(_thin_members(field, family, T1, T2, samples, thickness))
+        out.update(_thin_members(field, family, T1, T2, samples, thickness, bottom))
         ref = reference.evaluate(T1, T2)
-        out.update(_stretch_members(field, family, ref, samples[::STRETCH_EVERY], thickness))
+        out.update(_stretch_members(field, family, ref, samples[::STRETCH_EVERY], thickness, bottom))
         out["curvature_line_nets"] = _all_curvature_line_nets(family, ref, samples[::STRETCH_EVERY])
     return out

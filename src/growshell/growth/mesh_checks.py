@@ -3,7 +3,7 @@
 - ``metric``: ``G^T G`` against the metric ``C(Z)`` of the target shell pulled back into the
   reference frame (``Eq:CA0``, ``Eq:CA1``): Z^0 and Z^1 against the design's ``(C0, C1)``, and
   Z^1 independently against the derivative at Z = 0 of the exact discrete ``C(Z)`` by central
-  differences (``order1_finite_difference``, to 1e-5); ``remainder_2h`` is the O(Z^2) part the first-order design leaves at Z = 2h.
+  differences (``order1_finite_difference``, to 1e-5); ``remainder_2h`` is the O(Z^2) part the first-order design leaves at the faces (Z = 2h on the base).
 - ``curvature``: how consistent the target's discrete curvature is (the Gauss-Codazzi
   compatibility of its fundamental forms): the asymmetry of ``b_ab = -x,a . n,b`` per face
   (zero for a smooth normal field) and the Gaussian curvature of the shape operators against
@@ -21,6 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from growshell.errors import GrowshellError, ShellTooThickError
+from growshell.geometry.placement import (DEFAULT_PLACEMENT, other_placement, placement_way_out, z_bottom, z_ends,
+                                          z_interval, z_label)
 from growshell.geometry.triangle_mesh import TriangleMesh, face_jacobians, numbered
 from growshell.growth.exact_thickness import symmetric_root, shell_metric
 
@@ -37,8 +39,10 @@ def _rel(a, b) -> np.ndarray:
     return np.linalg.norm(a - b, axis=(-2, -1)) / np.maximum(1.0, np.linalg.norm(b, axis=(-2, -1)))
 
 
-def metric_identity(reference: TriangleMesh, target: TriangleMesh, G0, G1, C0, C1, thickness: float) -> dict:
-    """Residuals of ``G^T G = C + O(Z^2)`` per face (max over faces, relative); ``thickness`` is 2h."""
+def metric_identity(reference: TriangleMesh, target: TriangleMesh, G0, G1, C0, C1, thickness: float,
+                    bottom: float = 0.0) -> dict:
+    """Residuals of ``G^T G = C + O(Z^2)`` per face (max over faces, relative); ``thickness`` is 2h,
+    ``bottom`` the Z of the bottom face (``remainder_2h_*``: the O(Z^2) remainder at the faces)."""
     X0, X1 = face_jacobians(reference)
     x0, x1 = face_jacobians(target)
     GT0 = np.swapaxes(G0, -1, -2)
@@ -47,12 +51,15 @@ def metric_identity(reference: TriangleMesh, target: TriangleMesh, G0, G1, C0, C
     d = 1e-4 * thickness
     dC = (shell_metric(X0, X1, x0, x1, d) - shell_metric(X0, X1, x0, x1, -d)) / (2 * d)
     independent = _rel(GT0 @ G1 + np.swapaxes(G1, -1, -2) @ G0, dC)
-    G2h = G0 + thickness * G1
-    remainder = _rel(np.swapaxes(G2h, -1, -2) @ G2h, shell_metric(X0, X1, x0, x1, thickness))
+    remainder = np.zeros(len(G0))
+    for Zv in z_interval(thickness, bottom):
+        Gz = G0 + Zv * G1
+        remainder = np.maximum(remainder, _rel(np.swapaxes(Gz, -1, -2) @ Gz, shell_metric(X0, X1, x0, x1, Zv)))
     worst = int(np.argmax(np.maximum(order0, order1)))
     passed = bool(max(order0.max(), order1.max()) < METRIC_TOLERANCE and independent.max() < 1e3 * METRIC_TOLERANCE)
     return {"order0": float(order0.max()), "order1": float(order1.max()),
-            "order1_finite_difference": float(independent.max()), "remainder_2h_max": float(remainder.max()),
+            "order1_finite_difference": float(independent.max()),
+            "order1_finite_difference_tolerance": 1e3 * METRIC_TOLERANCE, "remainder_2h_max": float(remainder.max()),
             "remainder_2h_median": float(np.median(remainder)), "worst_face": worst,
             "tolerance": METRIC_TOLERANCE, "passed": passed}
 
@@ -122,34 +129,45 @@ def curvature_consistency(mesh: TriangleMesh) -> dict:
                     "two-ring of each interior vertex; asymmetry: |b12 - b21| / |b| per face"}
 
 
-def thin_shell_margin(mesh: TriangleMesh, thickness: float, role: str) -> dict:
-    """Smallest ``det(J0 + 2h J1) / det J0`` over the face corners; ShellTooThickError if <= 0."""
-    worst, where = np.inf, (0, 0)
+def _thickness_ratio(mesh: TriangleMesh, thickness: float, bottom: float) -> tuple[float, tuple[int, int], float]:
+    """Smallest ``det(J0 + Z J1) / det J0`` over the face corners and both faces: value, (face,
+    vertex), Z."""
+    worst, where, at = np.inf, (0, 0), bottom
     for k, corner in enumerate(CORNERS):
         J0, J1 = face_jacobians(mesh, corner)
-        ratio = np.linalg.det(J0 + thickness * J1) / np.linalg.det(J0)
-        f = int(np.argmin(ratio))
-        if ratio[f] < worst:
-            worst, where = float(ratio[f]), (f, int(mesh.faces[f, k]))
+        for Zv in z_interval(thickness, bottom):
+            ratio = np.linalg.det(J0 + Zv * J1) / np.linalg.det(J0)
+            f = int(np.argmin(ratio))
+            if ratio[f] < worst:
+                worst, where, at = float(ratio[f]), (f, int(mesh.faces[f, k])), Zv
+    return worst, where, at
+
+
+def thin_shell_margin(mesh: TriangleMesh, thickness: float, role: str, placement: str = DEFAULT_PLACEMENT) -> dict:
+    """Smallest ``det(J0 + Z J1) / det J0`` over the face corners at both faces of the shell
+    (:mod:`growshell.geometry.placement`); ShellTooThickError if <= 0, naming the other placement
+    where the shell fits with it."""
+    worst, where, at = _thickness_ratio(mesh, thickness, z_bottom(thickness, placement))
     if not worst > 0:
+        fits = _thickness_ratio(mesh, thickness, z_bottom(thickness, other_placement(placement)))[0] > 0
         raise ShellTooThickError(f"{mesh.source}: " + numbered(
             f"face {where[0]} (vertex {where[1]}): the {role} shell of thickness {thickness:g} "
-            f"folds over (1 - kappa Z = {worst:.3g} <= 0 at Z = 2h): the shell is too thick for its curvature "
-            "or the mesh's normals turn too fast"))
+            f"folds over (1 - kappa Z = {worst:.3g} <= 0 at {z_label(at, thickness)}): the shell is too thick for "
+            f"its curvature or the mesh's normals turn too fast{placement_way_out(placement, fits)}"))
     return {"min_ratio": worst, "face": where[0], "vertex": where[1]}
 
 
-def growth_positivity(G0, G1, thickness: float, where: str = "face", source: str = "") -> dict:
-    """Smallest eigenvalue of the symmetric growth at Z = 0 and 2h; GrowshellError if <= 0.
+def growth_positivity(G0, G1, thickness: float, where: str = "face", source: str = "", bottom: float = 0.0) -> dict:
+    """Smallest eigenvalue of the symmetric growth at Z = 0 and both faces; GrowshellError if <= 0.
 
     ``G0, G1 (n, 3, 3)`` per face or per vertex (``where``: ``"face"`` or ``"vertex"``, the word
     of the message); ``source``: the mesh's name in the message."""
     low = []
-    for Z in (0.0, thickness):
+    for Z in z_ends(thickness, bottom):
         G = G0 + Z * G1
         w = np.linalg.eigvalsh(0.5 * (G + np.swapaxes(G, -1, -2)))
         low.append(w[..., 0])
-    low = np.minimum(*low)
+    low = np.min(low, axis=0)
     f = int(np.nanargmin(np.where(np.isfinite(low), low, -np.inf)))
     if not low[f] > 0:
         raise GrowshellError((f"{source}: " if source else "") + numbered(

@@ -203,7 +203,8 @@ def _first_order_remainder(case, reference: TriangleMesh, target: TriangleMesh, 
     x0, x1 = face_jacobians(target)
     G0, G1 = parts["G0_faces"], parts["G1_faces"]
     return first_order_remainder(lambda Zv: shell_metric(X0, X1, x0, x1, Zv), lambda Zv: G0 + Zv * G1,
-                                 case.thickness, target.diagonal, reference.face_areas, shape_tolerance_of(case))
+                                 case.thickness, target.diagonal, reference.face_areas, shape_tolerance_of(case),
+                                 case.z_bottom)
 
 
 def design_mesh(case, grid=None) -> MeshDesign:
@@ -215,27 +216,30 @@ def design_mesh(case, grid=None) -> MeshDesign:
     log.info("%s: %d vertices, %d faces (reference: %s)", case.name, target.n_vertices, target.n_faces,
              case.reference_kind)
     t1 = time.perf_counter()
-    thin = {"reference": thin_shell_margin(reference, case.thickness, "reference"),
-            "target": thin_shell_margin(target, case.thickness, "target")}
+    thin = {"reference": thin_shell_margin(reference, case.thickness, "reference", case.placement),
+            "target": thin_shell_margin(target, case.thickness, "target", case.placement)}
     parts = mesh_growth(reference, target)
     t_design = time.perf_counter() - t1
     t2 = time.perf_counter()
     checks = {
         "metric": metric_identity(reference, target, parts["G0_faces"], parts["G1_faces"], parts["C0"],
-                                  parts["C1"], case.thickness),
+                                  parts["C1"], case.thickness, case.z_bottom),
         "curvature": {"target": curvature_consistency(target), "reference": curvature_consistency(reference)},
         "thin_shell": thin,
-        "positivity": growth_positivity(parts["G0_faces"], parts["G1_faces"], case.thickness, "face", target.source),
+        "positivity": growth_positivity(parts["G0_faces"], parts["G1_faces"], case.thickness, "face", target.source,
+                                        case.z_bottom),
         "growth_range": _growth_range(parts, reference, case),
         "stretch_range": _stretch_range(parts, reference, case),
         "folds": fold_check(_fold_meshes(case, reference, target), case.max_fold_angle),
     }
-    growth_positivity(parts["G0_vertices"], parts["G1_vertices"], case.thickness, "vertex", target.source)
+    growth_positivity(parts["G0_vertices"], parts["G1_vertices"], case.thickness, "vertex", target.source,
+                      case.z_bottom)
     if case.thickness_order == "exact":
         from growshell.growth.exact_thickness import z_values
         from growshell.growth.mesh_checks import exact_metric_identity
 
-        Zs = sorted(set(z_values(case.thickness, case.z_samples)) | {case.thickness / 2})
+        Zs = sorted(set(z_values(case.thickness, case.z_samples, case.z_bottom))
+                    | {0.0, case.z_bottom + case.thickness / 2})
         checks["metric_exact"] = exact_metric_identity(reference, target, Zs)
     checks["warnings"] = _warnings(checks, exact=case.thickness_order == "exact")
     if case.thickness_order == "first":

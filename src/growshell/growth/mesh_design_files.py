@@ -11,7 +11,7 @@
   in-plane principal growth stretches ``lambda1 >= lambda2`` and their directions
   ``direction1``, ``direction2`` (reference vectors), per face (cell data) and per vertex
   (point data);
-- ``abaqus/prisms.inp``: the prism mesh (C3D6: nodes 1-3 on the base Z = 0, counter-clockwise
+- ``abaqus/prisms.inp``: the prism mesh (C3D6: nodes 1-3 on the bottom face, Z = 0 or -h, counter-clockwise
   seen along the normal, nodes 4-6 above them, ``layers`` through the thickness) and
   ``abaqus/growth_points.csv``: ``element,face,layer,point,Z,G_xx,...,G_zz``, G at the two
   through-thickness integration points of each C3D6 element (the face centroid at
@@ -53,10 +53,10 @@ def _write_table(path: Path, index_name: str, G0: np.ndarray, G1: np.ndarray) ->
 def _abaqus(design, directory: Path, layers: int) -> list[str]:
     import meshio
 
-    ref, h2 = design.reference, design.case.thickness
+    ref, h2, bottom = design.reference, design.case.thickness, design.case.z_bottom
     folder = directory / "abaqus"
     folder.mkdir()
-    points = prism_points(ref.vertices, ref.normals, h2, layers)
+    points = prism_points(ref.vertices, ref.normals, h2, layers, bottom)
     cells = prism_cells(ref.faces, ref.n_vertices, layers)
     meshio.write(folder / "prisms.inp", meshio.Mesh(points, [("wedge", cells)]), file_format="abaqus")
     nf = ref.n_faces
@@ -64,7 +64,7 @@ def _abaqus(design, directory: Path, layers: int) -> list[str]:
     rows = []
     for k in range(layers):
         for point, sign in ((1, -1.0), (2, 1.0)):
-            Z = (k + 0.5) * dz + sign * dz / (2 * np.sqrt(3.0))
+            Z = bottom + (k + 0.5) * dz + sign * dz / (2 * np.sqrt(3.0))
             G = design.G0_faces + Z * design.G1_faces
             rows.append(np.hstack([(k * nf + np.arange(nf) + 1)[:, None], np.arange(nf)[:, None],
                                    np.full((nf, 1), k), np.full((nf, 1), point), np.full((nf, 1), Z),
@@ -77,7 +77,8 @@ def _abaqus(design, directory: Path, layers: int) -> list[str]:
     (folder / "README.txt").write_text(
         "growshell mesh design: Abaqus input\n"
         f"prisms.inp: {len(cells)} C3D6 elements ({layers} layer(s) of {nf} prisms, element = layer * {nf} + face + 1),\n"
-        "  nodes 1-3 on the base Z = 0 counter-clockwise seen along the shell normal, nodes 4-6 above them.\n"
+        f"  nodes 1-3 on the bottom face Z = {bottom:g} counter-clockwise seen along the shell normal, nodes 4-6\n"
+        "  above them (the meshes are the shell's " + ("base" if bottom == 0.0 else "mid-surface") + ").\n"
         "growth_points.csv: the growth tensor G (Cartesian, maps reference vectors to grown ones) at the two\n"
         "  through-thickness integration points of each element (its centroid, Z = layer middle -+ layer\n"
         "  thickness / (2 sqrt 3)); point 1 is the lower one. Units of Z: those of the mesh.\n", encoding="utf-8")
@@ -111,6 +112,8 @@ def mesh_design_summary(design, files: list[str]) -> dict:
         "reference_kind": case.reference_kind, "reference_mesh": case.reference_mesh, "flatten": case.flatten,
         "target_mesh": case.target_mesh, "vertices": int(ref.n_vertices), "faces": int(ref.n_faces),
         "thickness": float(case.thickness),
+        "placement": case.placement,
+        "z_interval": [case.z_bottom, case.z_bottom + float(case.thickness)],
         "bbox_diagonal": {"reference": ref.diagonal, "target": design.target.diagonal},
         "checks": {k: v for k, v in design.checks.items() if k != "warnings"},
         "warnings": design.warnings, "passed": design.passed,

@@ -16,10 +16,10 @@ s (the samples of :func:`growshell.growth.history_checks.member_samples` and the
   turning over between two samples (the s where its area vector vanishes, found by bisection),
   and no face folded over (a vertex normal behind one of its faces: a face turned onto its
   neighbour without passing through zero area);
-- thin: ``det(J0 + 2h J1) / det J0 > 0`` at every face corner (the discrete ``1 - kappa Z > 0``
+- thin: ``det(J0 + Z J1) / det J0 > 0`` at every face corner and both faces (the discrete ``1 - kappa Z > 0``
   of :func:`growshell.growth.mesh_checks.thin_shell_margin`);
 - positive growth: the design of ``x_s`` (first order ``U0 + Z U1`` or exact ``sqrt(C(Z))``, as
-  the case's ``thickness_order``) positive definite at Z = 0 and 2h on every face.
+  the case's ``thickness_order``) positive definite at Z = 0 and both faces of the shell on every face.
 
 Every failure is one line naming the field (``growth_path.meshes`` or ``simulation.path =
 "blend"``), the s and the face (numbered from 0 in file order).  :class:`MeshStepGrowth` is
@@ -38,6 +38,7 @@ import numpy as np
 
 from growshell.errors import DegenerateSurfaceError, GrowshellError, ShellTooThickError, with_source
 from growshell.geometry.normals import vertex_normals
+from growshell.geometry.placement import z_ends, z_interval, z_label
 from growshell.geometry.triangle_mesh import AREA_FLOOR, TriangleMesh, bounding_box_diagonal, face_jacobians, numbered
 from growshell.growth.history_checks import STRETCH_EVERY, member_samples
 from growshell.growth.mesh_checks import CORNERS
@@ -182,7 +183,7 @@ def _mesh_history_of(case, path, reference, target) -> MeshHistory | None:
     history = MeshHistory(kind=path, knots=np.asarray(knots, float), stages=vertices, faces=reference.faces,
                           names=names, end_normals=np.stack([reference.normals, target.normals]),
                           exact=getattr(case, "thickness_order", "exact") == "exact")
-    checks = check_mesh_members(FIELDS[path], history, reference, float(case.thickness))
+    checks = check_mesh_members(FIELDS[path], history, reference, float(case.thickness), case.z_bottom)
     object.__setattr__(history, "checks", checks)
     log.info("%s: mesh growth history (%s) through %d stage(s); every member regular on %d samples of s",
              case.name, path, len(stages), checks["s_samples"])
@@ -254,33 +255,35 @@ def _regular_members(name: str, history: MeshHistory, reference: TriangleMesh, s
             "min_normal_turn_cos": turn[0], "min_normal_turn_cos_at": f"s = {turn[1]:.6g}, face {turn[2]}"}
 
 
-def _corner_ratios(x: np.ndarray, normals: np.ndarray, faces: np.ndarray, thickness: float) -> np.ndarray:
-    """``det(J0 + 2h J1) / det J0`` at the three corners of every face, ``(nf, 3)``: the ratio of
+def _corner_ratios(x: np.ndarray, normals: np.ndarray, faces: np.ndarray, Zv: float) -> np.ndarray:
+    """``det(J0 + Z J1) / det J0`` at the three corners of every face, ``(nf, 3)``: the ratio of
     :func:`growshell.growth.mesh_checks.thin_shell_margin` (``J`` of
     :func:`growshell.geometry.triangle_mesh.face_jacobians` at :data:`CORNERS`), as triple products."""
     p1, p2 = x[faces[:, 1]] - x[faces[:, 0]], x[faces[:, 2]] - x[faces[:, 0]]
     n1, n2 = normals[faces[:, 1]] - normals[faces[:, 0]], normals[faces[:, 2]] - normals[faces[:, 0]]
-    top, bottom = np.cross(p1 + thickness * n1, p2 + thickness * n2), np.cross(p1, p2)
+    top, bottom = np.cross(p1 + Zv * n1, p2 + Zv * n2), np.cross(p1, p2)
     corners = normals[faces]                                 # n(xi) at the corners: the vertex normals
     return np.einsum("ik,ijk->ij", top, corners) / np.einsum("ik,ijk->ij", bottom, corners)
 
 
-def _thin_members(name: str, history: MeshHistory, samples, thickness: float) -> dict:
-    worst = (np.inf, 0.0, 0, 0)
+def _thin_members(name: str, history: MeshHistory, samples, thickness: float, bottom: float = 0.0) -> dict:
+    worst = (np.inf, 0.0, 0, 0, bottom)
     for s in samples:
         s = float(s)
         x = history.positions(s)
-        ratios = _corner_ratios(x, history.normals(s, x), history.faces, thickness)
-        for k in range(len(CORNERS)):
-            ratio = np.where(np.isfinite(ratios[:, k]), ratios[:, k], -np.inf)
-            f = int(np.argmin(ratio))
-            if ratio[f] < worst[0]:
-                worst = (float(ratio[f]), s, f, int(history.faces[f, k]))
+        normals = history.normals(s, x)
+        for Zv in z_interval(thickness, bottom):
+            ratios = _corner_ratios(x, normals, history.faces, Zv)
+            for k in range(len(CORNERS)):
+                ratio = np.where(np.isfinite(ratios[:, k]), ratios[:, k], -np.inf)
+                f = int(np.argmin(ratio))
+                if ratio[f] < worst[0]:
+                    worst = (float(ratio[f]), s, f, int(history.faces[f, k]), Zv)
         if not worst[0] > 0:
-            _, s_bad, f, v = worst
+            _, s_bad, f, v, Zw = worst
             raise ShellTooThickError("shell.thickness: " + numbered(
                 f"2h = {thickness:.6g} is too thick for the member x_s at s = {s_bad:.6g} of {name} (1 - kappa Z = "
-                f"{worst[0]:.3g} <= 0 at Z = 2h, face {f}, vertex {v})"))
+                f"{worst[0]:.3g} <= 0 at {z_label(Zw, thickness)}, face {f}, vertex {v})"))
     return {"thin_shell_min_ratio": worst[0], "thin_shell_min_ratio_at": f"s = {worst[1]:.6g}, face {worst[2]}"}
 
 
@@ -298,14 +301,15 @@ def _member_stretches(X: tuple, member: _Shell, Zvalues, exact: bool) -> list[np
     return [np.linalg.eigvalsh(U0 + Zv * U1) for Zv in Zvalues]
 
 
-def _stretch_members(name: str, history: MeshHistory, reference: TriangleMesh, samples, thickness: float) -> dict:
+def _stretch_members(name: str, history: MeshHistory, reference: TriangleMesh, samples, thickness: float,
+                     bottom: float = 0.0) -> dict:
     lowest, highest = (np.inf, 0.0, 0), -np.inf
     X = face_jacobians(reference)
     for s in samples:
         s = float(s)
         x = history.positions(s)
         member = _Shell(x, history.normals(s, x), history.faces)
-        for w in _member_stretches(X, member, (0.0, thickness), history.exact):
+        for w in _member_stretches(X, member, z_ends(thickness, bottom), history.exact):
             bad = ~np.all(np.isfinite(w), axis=1)
             if bad.any():
                 raise GrowshellError(f"{name}: " + numbered(
@@ -324,10 +328,11 @@ def _stretch_members(name: str, history: MeshHistory, reference: TriangleMesh, s
             "principal_growth_stretch_max": highest}
 
 
-def check_mesh_members(name: str, history: MeshHistory, reference: TriangleMesh, thickness: float) -> dict:
+def check_mesh_members(name: str, history: MeshHistory, reference: TriangleMesh, thickness: float,
+                       bottom: float = 0.0) -> dict:
     """Check every sampled member of ``history`` (module docstring); the JSON-ready margins.
 
-    ``name``: the field the messages name; ``thickness``: 2h.  The end s = 1 is the target,
+    ``name``: the field the messages name; ``thickness``: 2h; ``bottom``: the Z of the bottom face.  The end s = 1 is the target,
     checked by the design; the members checked are those of :func:`_samples`.
     """
     samples = _samples(history.knots)
@@ -335,7 +340,7 @@ def check_mesh_members(name: str, history: MeshHistory, reference: TriangleMesh,
         out = {"s_samples": int(samples.size), "knots": [float(s) for s in history.knots],
                "faces": int(len(history.faces))}
         out.update(_regular_members(name, history, reference, samples))
-        out.update(_thin_members(name, history, samples, thickness))
+        out.update(_thin_members(name, history, samples, thickness, bottom))
         every = np.unique(np.concatenate([samples[::STRETCH_EVERY], history.knots[1:-1]]))
-        out.update(_stretch_members(name, history, reference, every, thickness))
+        out.update(_stretch_members(name, history, reference, every, thickness, bottom))
     return out

@@ -24,6 +24,7 @@ import numpy as np
 
 from growshell.errors import DegenerateSurfaceError, GrowshellError
 from growshell.geometry import SurfaceSample
+from growshell.geometry.placement import thickness_factors, z_ends, z_label
 from growshell.growth import checks
 from growshell.growth.tensor_algebra import masked_max, outer
 from growshell.tolerances import TOL
@@ -62,9 +63,12 @@ def principal_growth_stretches(G: np.ndarray, n: np.ndarray) -> tuple[np.ndarray
     return values[..., 0], values[..., 1]
 
 
-def _stretch_range(G0, G1, n, thickness: float, regular: np.ndarray) -> dict[str, dict[str, float]]:
+def _stretch_range(G0, G1, n, thickness: float, regular: np.ndarray, bottom: float = 0.0) -> dict[str, dict[str, float]]:
+    """The principal growth stretches at the surface and the faces (keys ``"Z=0"``, ``"Z=2h"``;
+    a mid-surface's ``"Z=-h"``, ``"Z=0"``, ``"Z=h"``)."""
     lows, highs = {}, {}
-    for label, Zvalue in (("Z=0", 0.0), ("Z=2h", thickness)):
+    for Zvalue in z_ends(thickness, bottom):
+        label = z_label(Zvalue, thickness).replace(" ", "")
         high, low = principal_growth_stretches(G0 + Zvalue * G1, n)
         lows[label], highs[label] = -masked_max(-low, regular), masked_max(high, regular)
     return {"principal_growth_stretch_min": lows, "principal_growth_stretch_max": highs}
@@ -150,19 +154,19 @@ def _thinness_entries(ref: SurfaceSample, tgt: SurfaceSample, thickness: float, 
 
 
 def validity_margins(ref: SurfaceSample, tgt: SurfaceSample, G0: np.ndarray, G1: np.ndarray,
-                     thickness: float, regular: np.ndarray) -> dict:
-    """The JSON-ready validity margins of a design on the grid (poles excluded via ``regular``)."""
+                     thickness: float, regular: np.ndarray, bottom: float = 0.0) -> dict:
+    """The JSON-ready validity margins of a design on the grid (poles excluded via ``regular``;
+    the thickness factors ``1 - kappa Z`` and the stretches at both faces ``bottom``, ``bottom + 2h``)."""
     E_r, _, G_r = ref.first_fundamental_form
     L_r, _, N_r = ref.second_fundamental_form
     k1, k2 = tgt.principal_curvatures
-    target_factor = np.minimum(1 - thickness * k1, 1 - thickness * k2)[regular]
+    target_factor = thickness_factors(k1, k2, thickness, bottom)[0][regular]
     return {
-        **_stretch_range(G0, G1, ref.n, thickness, regular),
+        **_stretch_range(G0, G1, ref.n, thickness, regular, bottom),
         "principal_growth_stretch_definition": STRETCH_DEFINITION,
         "min_regularity_reference": float(ref.regularity.min()),
         "min_regularity_target": float(tgt.regularity[regular].min()),
-        "min_thickness_factor_reference": float(
-            np.min(np.minimum(1 - thickness * L_r / E_r, 1 - thickness * N_r / G_r))),
+        "min_thickness_factor_reference": float(np.min(thickness_factors(L_r / E_r, N_r / G_r, thickness, bottom)[0])),
         "min_thickness_factor_target": float(target_factor.min()),
         **_thinness_entries(ref, tgt, thickness, regular),
         "inside_out_fraction": checks.inside_out_fraction(ref, tgt, regular),
@@ -212,7 +216,7 @@ def design_warnings(validity: dict, theta1, theta2, poles: np.ndarray, thickness
     ``exact``: ``[design] thickness_order = "exact"``; a thick shell is then no warning."""
     out = _pole_warnings(theta1, theta2, poles) + _thick_shell_warning(validity, thickness, exact)
     if validity["min_thickness_factor_target"] <= 0:
-        out.append("the target shell x + Z n_t folds over itself within Z <= 2h "
+        out.append("the target shell x + Z n_t folds over itself within its thickness "
                    f"(min 1 - kappa_t Z = {validity['min_thickness_factor_target']:.3g}): "
                    "the target is more curved than the shell is thin somewhere")
     if history:
@@ -248,12 +252,19 @@ def limit_check(record: dict, limit, reason: str | None) -> dict:
 
 def _residuals(check: dict) -> dict:
     """The residuals of one self-check: its numbers but the tolerance (and the mesh checks'
-    O(Z^2) remainder, a measure of the design and not judged against the tolerance); none for a
-    check against a ``limit`` (:func:`limit_check`)."""
+    O(Z^2) remainder, a measure of the design and not judged against the tolerance, and a number
+    ``k`` with a tolerance of its own, ``k_tolerance``); none for a check against a ``limit``
+    (:func:`limit_check`)."""
     if "limit" in check:
         return {}
-    return {k: v for k, v in check.items() if isinstance(v, float) and k != "tolerance"
-            and not k.startswith("remainder")}
+    return {k: v for k, v in check.items() if isinstance(v, float) and not k.endswith("tolerance")
+            and not k.startswith("remainder") and f"{k}_tolerance" not in check}
+
+
+def _beyond_own_tolerance(check: dict) -> list[tuple[str, float, float]]:
+    """``(key, value, tolerance)`` of the numbers of ``check`` beyond a tolerance of their own."""
+    return [(k, v, check[f"{k}_tolerance"]) for k, v in check.items()
+            if f"{k}_tolerance" in check and isinstance(v, float) and not v <= check[f"{k}_tolerance"]]
 
 
 def check_failure(name: str, check: dict) -> str:
@@ -261,6 +272,8 @@ def check_failure(name: str, check: dict) -> str:
     (the ``reason`` of a check against a limit)."""
     if check.get("reason"):
         return f"self-check '{name}' failed: {check['reason']}"
+    for key, value, tolerance in _beyond_own_tolerance(check):
+        return f"self-check '{name}' failed: {key} = {value:.3g} > tolerance {tolerance:g}"
     residuals = _residuals(check)
     if not residuals:
         return f"self-check '{name}' failed"

@@ -188,8 +188,8 @@ def mesh_compensator(run, geometry, basis) -> Compensator:
     xi, frame = region.correction_fields(model, geometry)
     nv = design.reference.n_vertices
 
-    def base_displacement(vec):
-        return region.vertex_displacements(model, vec)[:nv]
+    def base_displacement(vec):       # the displacement of the surface Z = 0 (base or mid-surface)
+        return region.surface_points(model, vec) - design.reference.vertices
 
     return Compensator(model, model.gfu.vec, basis, coordinates=(xi[:, 0], xi[:, 1]), frame=frame, Z=region.Z_ip,
                        base_displacement=base_displacement, reference=design.reference.vertices,

@@ -46,8 +46,9 @@ class BoxMesh:
         return (self.t1.size - 1, self.t2.size - 1, self.z.size - 1)
 
 
-def box_mesh(domain, thickness: float, elements, periodic: bool = False) -> BoxMesh:
-    """A mesh of ``[a1, b1] x [a2, b2] x [0, thickness]`` with ``n1 x n2 x n3`` hexahedra.
+def box_mesh(domain, thickness: float, elements, periodic: bool = False, bottom: float = 0.0) -> BoxMesh:
+    """A mesh of ``[a1, b1] x [a2, b2] x [bottom, bottom + thickness]`` with ``n1 x n2 x n3``
+    hexahedra (``bottom``: 0 on the base, ``-h`` on the mid-surface, :mod:`growshell.geometry.placement`).
 
     The coordinates x, y, z of the mesh are theta1, theta2 and Z.  Boundaries are named
     as in :data:`BOUNDARIES`; the volume is ``"shell"``.
@@ -63,7 +64,7 @@ def box_mesh(domain, thickness: float, elements, periodic: bool = False) -> BoxM
         raise ValueError("a periodic mesh needs at least 3 elements along theta1")
     t1 = np.linspace(a1, b1, n1 + 1)
     t2 = np.linspace(a2, b2, n2 + 1)
-    zz = np.linspace(0.0, thickness, n3 + 1)
+    zz = np.linspace(bottom, bottom + thickness, n3 + 1)
     m = Mesh(dim=3)
     vertex = np.empty((n1 + 1, n2 + 1, n3 + 1), dtype=np.int64)
     pids = {}

@@ -20,8 +20,9 @@ __all__ = ["PrismMesh", "prism_mesh", "choose_mesh_supports"]
 
 @dataclass
 class PrismMesh:
-    """An NGSolve mesh of prisms; vertex ``k * nv + v`` lies at ``p_v + Z_k n_v``,
-    element ``k * nf + f`` is layer k over face f.  Boundaries ``base``, ``top``, ``side``."""
+    """An NGSolve mesh of prisms; vertex ``k * nv + v`` lies at ``p_v + Z_k n_v`` (``Z_k`` the
+    :attr:`heights`, from ``bottom``: 0 on the base, ``-h`` on the mid-surface), element ``k * nf + f``
+    is layer k over face f.  Boundaries ``base`` (the bottom face), ``top``, ``side``."""
 
     mesh: object
     points: np.ndarray
@@ -33,6 +34,12 @@ class PrismMesh:
     normals: np.ndarray = None
     faces: np.ndarray = None
     periodic: bool = False
+    bottom: float = 0.0
+
+    @property
+    def heights(self) -> np.ndarray:
+        """``Z_k`` of the ``layers + 1`` vertex layers, from the bottom face to the top."""
+        return np.linspace(self.bottom, self.bottom + self.thickness, self.layers + 1)
 
     def vertex(self, v, layer: int = 0):
         return layer * self.n_vertices + np.asarray(v)
@@ -46,14 +53,15 @@ def _boundary_edges(faces: np.ndarray) -> np.ndarray:
     return directed[counts[inverse.ravel()] == 1]
 
 
-def prism_mesh(reference, thickness: float, layers: int) -> PrismMesh:
-    """The prism mesh of a reference :class:`~growshell.geometry.triangle_mesh.TriangleMesh`."""
+def prism_mesh(reference, thickness: float, layers: int, bottom: float = 0.0) -> PrismMesh:
+    """The prism mesh of a reference :class:`~growshell.geometry.triangle_mesh.TriangleMesh`, its
+    bottom face at ``Z = bottom``."""
     import ngsolve as ngs
     from netgen.csg import Pnt
     from netgen.meshing import Element2D, Element3D, FaceDescriptor, Mesh, MeshPoint
 
     nv, F = reference.n_vertices, reference.faces
-    pts = prism_points(reference.vertices, reference.normals, thickness, layers)
+    pts = prism_points(reference.vertices, reference.normals, thickness, layers, bottom)
     m = Mesh(dim=3)
     ids = [m.Add(MeshPoint(Pnt(*map(float, p)))) for p in pts]
     m.SetMaterial(1, "shell")
@@ -71,7 +79,8 @@ def prism_mesh(reference, thickness: float, layers: int) -> PrismMesh:
             lo, hi = k * nv, (k + 1) * nv
             m.Add(Element2D(3, [ids[lo + a], ids[lo + b], ids[hi + b], ids[hi + a]]))
     return PrismMesh(mesh=ngs.Mesh(m), points=pts, n_vertices=nv, n_faces=len(F), layers=int(layers),
-                     thickness=float(thickness), vertices=reference.vertices, normals=reference.normals, faces=F)
+                     thickness=float(thickness), vertices=reference.vertices, normals=reference.normals, faces=F,
+                     bottom=float(bottom))
 
 
 def choose_mesh_supports(reference_vertices: np.ndarray, target_vertices: np.ndarray, candidates: int = 40):

@@ -86,7 +86,8 @@ class BoxRegion:
     def support_nodes(self, supports) -> list[tuple[int, np.ndarray]]:
         """``(mesh vertex number, reference position)`` of the three support vertices (i, j)."""
         X0, box = self.position(), self.box
-        return [(int(box.vertex[i, j, 0]), np.asarray(X0(box.t1[i], box.t2[j], 0.0), float)) for i, j in supports]
+        return [(int(box.vertex[i, j, 0]), np.asarray(X0(box.t1[i], box.t2[j], box.z[0]), float))
+                for i, j in supports]
 
     def support_info(self, supports) -> dict:
         box = self.box
@@ -168,7 +169,7 @@ class PrismRegion:
         ngs, prisms = model.ngs, self.prisms
         element = np.rint(_interpolated_at_points(model, ngs.L2(self.mesh, order=0),
                                                   np.arange(self.mesh.ne))).astype(int)
-        heights = np.repeat(np.linspace(0.0, prisms.thickness, prisms.layers + 1), prisms.n_vertices)
+        heights = np.repeat(prisms.heights, prisms.n_vertices)
         self.Z_ip = _interpolated_at_points(model, ngs.H1(self.mesh, order=1), heights)
         self.face_ip = element % prisms.n_faces
         self.n_ip = self.vertex_field(model, prisms.normals)
@@ -278,9 +279,25 @@ class PrismRegion:
         """The deformed prism vertices ``X_c + u`` (``X_c``: the reference at the thickness factor)."""
         prisms = self.prisms
         c = model.thickness_factor if thickness_factor is None else thickness_factor
-        Z = np.repeat(np.linspace(0.0, prisms.thickness, prisms.layers + 1), prisms.n_vertices)[:, None]
+        Z = np.repeat(prisms.heights, prisms.n_vertices)[:, None]
         normals = np.tile(prisms.normals, (prisms.layers + 1, 1))
         return prisms.points + (c - 1.0) * Z * normals + self.vertex_displacements(model, vec)
+
+    def surface_points(self, model, vec=None) -> np.ndarray:
+        """The grown surface ``Z = 0`` at the reference vertices, ``(nv, 3)``: a vertex layer
+        where one lies at Z = 0 (the bottom on the base), else the displacement evaluated at the
+        vertices (the middle of the prisms' vertical edges, for an odd number of layers)."""
+        prisms = self.prisms
+        nv = prisms.n_vertices
+        layer = np.flatnonzero(np.abs(prisms.heights) <= 1e-12 * prisms.thickness)
+        if layer.size:
+            k = int(layer[0])
+            return self.current_points(model, vec)[k * nv:(k + 1) * nv]
+        state = model.ngs.GridFunction(model.fes)
+        state.vec.data = model.gfu.vec if vec is None else vec
+        u = state.components[0] if model.urange is not None else state
+        p = prisms.vertices
+        return p + np.asarray(u(self.mesh(p[:, 0], p[:, 1], p[:, 2])), float).reshape(nv, 3)
 
     # ------------------------------------------------------------------ supports and loads
     def support_nodes(self, supports):
@@ -306,7 +323,7 @@ class PrismRegion:
                   for node in nodes if all(held[v.nr] for v in node.vertices)
                   for d in model.V.GetDofNrs(ngs.NodeId(kind, node.nr)) if d >= 0]
         indices = np.concatenate([vertex_dofs.ravel(), np.asarray(higher, dtype=np.int64)])
-        heights = np.repeat(np.linspace(0.0, prisms.thickness, prisms.layers + 1), len(ref))[:, None]
+        heights = np.repeat(prisms.heights, len(ref))[:, None]
         tiled = np.tile(ref, prisms.layers + 1)
 
         def values_at(c: float) -> np.ndarray:
@@ -336,7 +353,7 @@ class PrismRegion:
         from growshell.geometry.prisms import prism_points
 
         prisms = self.prisms
-        tgt = prism_points(self.target_vertices, self.target_normals, prisms.thickness, prisms.layers)
+        tgt = prism_points(self.target_vertices, self.target_normals, prisms.thickness, prisms.layers, prisms.bottom)
         gf = model.ngs.GridFunction(model.V)
         gf.vec[:] = 0.0
         gf.vec.FV().NumPy()[self.vertex_dofs(model)] = tgt - prisms.points

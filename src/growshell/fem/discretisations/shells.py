@@ -45,7 +45,7 @@ class FormulaShell:
 
         self.problem = problem
         self.name, self.thickness, self.history = problem.name, problem.thickness, problem.history
-        self.thickness_order = problem.thickness_order
+        self.thickness_order, self.placement, self.z_bottom = problem.thickness_order, problem.placement, problem.z_bottom
         self.reference_fn = position_function(problem.reference)
         self.target_fn = position_function(problem.target)
         self.periodic = is_closed_in_theta1(problem.reference, problem.domain)
@@ -112,7 +112,8 @@ class FormulaShell:
 
         p = self.problem
         refmap, growth = self._fields
-        return BoxRegion(box_mesh(p.domain, p.thickness, elements, periodic=self.periodic), refmap, growth, p.target)
+        return BoxRegion(box_mesh(p.domain, p.thickness, elements, periodic=self.periodic, bottom=p.z_bottom),
+                         refmap, growth, p.target)
 
     def supports(self, region):
         from growshell.fem.discretisations.box import choose_supports
@@ -217,7 +218,7 @@ class MeshShell:
         case = design.case
         self.design, self.problem = design, design
         self.name, self.thickness, self.history = case.name, float(case.thickness), None
-        self.thickness_order = case.thickness_order
+        self.thickness_order, self.placement, self.z_bottom = case.thickness_order, case.placement, case.z_bottom
         self.source = case.source
         self.inputs = tuple(p for p in (case.source, *case.input_files()) if p is not None)
         self.held_words: list = []
@@ -273,7 +274,7 @@ class MeshShell:
         from growshell.growth.mesh_correction import correction_of
 
         d = self.design
-        prisms = prism_mesh(d.reference, self.thickness, int(elements[1]))
+        prisms = prism_mesh(d.reference, self.thickness, int(elements[1]), bottom=self.z_bottom)
         return PrismRegion(prisms, d.target.vertices, d.target.normals, exact=self.thickness_order == "exact",
                            correction=correction_of(d))
 
@@ -284,9 +285,10 @@ class MeshShell:
 
     # ------------------------------------------------------------------ measurement
     def base(self, model, x, members=None) -> dict:
-        """The grown base vertices and the target's (or the members ``x_s`` at the vertices)."""
+        """The grown surface's vertices (``Z = 0``: the base or the mid-surface) and the target's
+        (or the members ``x_s`` at the vertices)."""
         nv = self.design.reference.n_vertices
-        simulated = model.region.current_points(model, x)[:nv]
+        simulated = model.region.surface_points(model, x)
         target = self.design.target.vertices if members is None else np.asarray(members, float)
         return {"simulated": simulated, "target": target, "node_mask": np.ones(nv, dtype=bool)}
 

@@ -274,6 +274,8 @@ def postprocess(run) -> Simulation:
         "growth": {"kind": run.shell.growth_kind, "load": run.plan.load, "thickness_order": run.shell.thickness_order,
                    "ramp": "the design of each x_s of the growth history" if history else ramp_text(run.plan.load)},
         "thickness": run.shell.thickness,
+        "placement": run.shell.placement,
+        "z_interval": [run.shell.z_bottom, run.shell.z_bottom + run.shell.thickness],
         "supports": _supports(run),
         "loads": _loads(run),
         **_steps(run),
@@ -288,7 +290,7 @@ def postprocess(run) -> Simulation:
         "warnings": m["warnings"],
         "wall_time": run.timings,
         "cost": _cost(run),
-        "settings": run.settings.as_dict(),
+        "settings": {**run.settings.as_dict(), "order": run.plan.final.order},   # the order that ran (cost.order: why)
         "settings_given": sorted(run.settings.given),
         "ngsolve": ngs.__version__,
     }

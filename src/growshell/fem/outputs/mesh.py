@@ -1,6 +1,7 @@
 """Files of a mesh simulation (names and columns are a contract):
 
-- ``deformed_base.csv``: ``vertex,x,y,z``, the grown base surface (Z = 0) in the mesh's vertex
+- ``deformed_base.csv``: ``vertex,x,y,z``, the grown surface Z = 0 (the base, or the mid-surface
+  with ``[shell] placement = "middle"``) in the mesh's vertex
   order, moved by the best rigid motion onto the target;
 - ``simulation.json``: verdict, shape error, mesh, dofs, Newton iterations, timings;
 - ``grown_base.vtu``: the grown base mesh with the target and the distance per vertex;

@@ -52,7 +52,8 @@ class DesignedShapes:
         X = model.region.refmap.numeric_position()
         self.X_points = X(*self.points)
         self.support_theta = np.array(model.support_info["theta"], float)
-        self.support_X = X(self.support_theta[:, 0], self.support_theta[:, 1], np.zeros(3))
+        self.support_Z = np.full(len(self.support_theta), box.z[0])     # the support vertices: on the bottom face
+        self.support_X = X(self.support_theta[:, 0], self.support_theta[:, 1], self.support_Z)
         self.work = ngs.GridFunction(model.V)
 
     def displacement(self, s: float):
@@ -84,7 +85,7 @@ class DesignedShapes:
     def support_points(self, vec) -> np.ndarray:
         """``X + u`` at the three support vertices, ``(3, 3)``."""
         theta = self.support_theta
-        return self.support_X + self._evaluate(vec, theta[:, 0], theta[:, 1], np.zeros(len(theta)))
+        return self.support_X + self._evaluate(vec, theta[:, 0], theta[:, 1], self.support_Z)
 
     def reference_cf(self):
         """The reference position ``X`` as a vector CoefficientFunction of the box coordinates."""
@@ -117,7 +118,7 @@ class MeshDesignedShapes:
 
         prisms, h = self.prisms, self.history
         x = h.positions(s)
-        shell = prism_points(x, h.normals(s, x), prisms.thickness, prisms.layers)
+        shell = prism_points(x, h.normals(s, x), prisms.thickness, prisms.layers, prisms.bottom)
         if not np.all(np.isfinite(shell)):
             return None
         self.gf.vec[:] = 0.0
@@ -125,13 +126,13 @@ class MeshDesignedShapes:
         return self.gf.vec.CreateVector(copy=True)
 
     def base_points(self, vec) -> np.ndarray:
-        """The base vertices ``X + u``, ``(nv, 3)``; ``vec`` of ``model.V``."""
-        return self.prisms.vertices + vec.FV().NumPy()[self.base_dofs]
+        """The bottom layer's vertices ``X + u``, ``(nv, 3)``; ``vec`` of ``model.V``."""
+        return self.prisms.points[:self.prisms.n_vertices] + vec.FV().NumPy()[self.base_dofs]
 
     def support_points(self, vec) -> np.ndarray:
         """``X + u`` at the three support vertices, ``(3, 3)``."""
         v = self.support_vertices
-        return self.prisms.vertices[v] + vec.FV().NumPy()[self.base_dofs[v]]
+        return self.prisms.points[v] + vec.FV().NumPy()[self.base_dofs[v]]
 
     def reference_cf(self):
         """The reference position: the prism mesh's own coordinates (``gradX = I``)."""

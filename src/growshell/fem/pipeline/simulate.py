@@ -33,6 +33,7 @@ from growshell.expressions import Z
 from growshell.fem.pipeline.plan import Discretisation, plan
 from growshell.fem.discretisations.box import choose_supports  # noqa: F401  (re-exported)
 from growshell.fem.problem import GrowthProblem, Simulation
+from growshell.geometry.placement import DEFAULT_PLACEMENT
 from growshell.settings import DEFAULT_THICKNESS_ORDER, DEFAULTS, SimulationSettings
 
 __all__ = ["simulate_growth", "resolve_on_mesh", "problem_from_design", "problem_of", "new_run", "choose_supports",
@@ -66,7 +67,8 @@ def problem_from_design(case, design, prefer_symbolic: bool = True, history=None
                          domain=(tuple(dom.theta1), tuple(dom.theta2)), thickness=case.thickness,
                          growth_symbolic=sym, growth_table=table, name=getattr(case, "name", "shell"),
                          history=history, growth_exact=exact, growth_thickened=thickened,
-                         thickness_order=getattr(case, "thickness_order", DEFAULT_THICKNESS_ORDER))
+                         thickness_order=getattr(case, "thickness_order", DEFAULT_THICKNESS_ORDER),
+                         placement=getattr(case, "placement", DEFAULT_PLACEMENT))
 
 
 def problem_of(design, settings: SimulationSettings):
