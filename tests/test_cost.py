@@ -212,3 +212,26 @@ def test_the_cost_record_of_a_formula_simulation(tmp_path):
     record = sim.summary["cost"]
     _check_record(record, [m["dofs"] for m in record["estimate"]["models"]], {"order": 2, "reason": "set by the user"})
     assert record["estimate"]["models"][-1]["dofs"] == sim.summary["mesh"]["dofs"]
+
+
+def test_the_iterative_estimate_keeps_no_factor_fill(tmp_path):
+    """The 8k-face plate at order 2: the iterative solver's estimate is the element-matrix term
+    at C_MATRIX_ITERATIVE bytes per entry, without the factor's fill; the direct one unchanged."""
+    design = gs.design(gs.load_case(_mesh_case(tmp_path, n=64, simulation="layers = 1")))
+    shell = shell_of(design)
+    settings = settings_from_case(design.case.simulation)
+    the_plan = plan(shell, settings)
+    direct = cost.estimate(shell, the_plan, settings)
+    assert cost.estimate(shell, the_plan, settings, "direct") == direct
+    iterative = cost.estimate(shell, the_plan, settings, "iterative")
+    assert [m.dofs for m in iterative.models] == [m.dofs for m in direct.models]
+    for d, i in zip(direct.models, iterative.models):
+        fill = (d.dofs / cost.N_REF) ** cost.FILL_EXPONENT
+        saved = (cost.C_MATRIX * fill - cost.C_MATRIX_ITERATIVE) * d.matrix_entries / 2 ** 20
+        assert d.memory_mib - i.memory_mib == pytest.approx(saved)
+    assert iterative.peak_mib < 0.65 * direct.peak_mib
+    # auto: the direct solver where it fits, the iterative one where only that fits
+    assert cost.choose_solver(shell, the_plan, settings_from_case(design.case.simulation, max_memory="100G"))["kind"] \
+        == "direct"
+    tight = settings_from_case(design.case.simulation, max_memory=0.5 * (direct.peak_mib + iterative.peak_mib))
+    assert cost.choose_solver(shell, the_plan, tight)["kind"] == "iterative"

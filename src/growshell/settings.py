@@ -20,6 +20,7 @@ from growshell.errors import GrowshellError, SettingError
 from growshell.loads import Loads, Supports
 
 __all__ = ["SimulationSettings", "SettingError", "settings_from_case", "DEFAULTS", "PATHS", "HISTORY_PATHS", "LOADS",
+           "SOLVERS",
            "CASE_KEYS", "THICKNESS_ORDERS", "DEFAULT_THICKNESS_ORDER", "parse_size"]
 
 #: ``[design] thickness_order``: the paper's first order in Z (``Eq:GT1``, ``Eq:GT2``: a thick
@@ -47,10 +48,16 @@ HISTORY_PATHS = ("designed", "blend")
 #: a large rotation (the general case, ``Eq:GT2``: ``G = Q^T G1 F0``).
 LOADS = ("linear", "stretch")
 
+#: Linear solvers of the Newton steps: ``"direct"`` (sparse Cholesky of the condensed
+#: Hessian), ``"iterative"`` (BDDC-preconditioned CG, an inexact Newton method: less memory),
+#: ``"auto"`` (direct unless its estimated peak memory exceeds the limit and the iterative
+#: one's does not: :func:`growshell.fem.pipeline.cost.choose_solver`).
+SOLVERS = ("direct", "iterative", "auto")
+
 #: The keys of the ``[simulation]`` table of a case file.
 CASE_KEYS = ("elements", "order", "youngs_modulus", "poisson_ratio", "incompressible", "path",
              "initial_poisson_ratio", "max_steps", "tolerance", "path_order", "path_thickness_factor", "load",
-             "shape_tolerance", "layers", "supports", "loads", "max_memory")
+             "shape_tolerance", "layers", "supports", "loads", "max_memory", "solver")
 
 
 def _integer(value) -> bool:
@@ -132,6 +139,7 @@ _CHECKS: dict[str, _Check] = {
     "predictor_order": _int_in(0, 2), "final_formulation": _one_of("mixed", "displacement"),
     "final_augmented": _BOOL, "path_coarsening": _number("a number in (0, 1]", lambda x: 0 < x <= 1),
     "max_memory": _Check(_SIZE_TEXT, lambda v: _size_mib(v) is not None, _size_mib),
+    "solver": _one_of(*SOLVERS),
 }
 _ELEMENTS = "a list of 3 positive integers (along theta1, theta2, thickness)"
 
@@ -187,6 +195,11 @@ class SimulationSettings:
         The most memory (MiB) the simulation may take; its estimate is refused above the
         smaller of this and the machine's available memory (a text ``"6G"``, ``"6000M"`` is
         read as such; None: the available memory only).
+    solver : str
+        One of :data:`SOLVERS`: the linear solver of the Newton steps; ``"auto"`` (the
+        default) takes the direct one unless its estimated peak memory exceeds the limit of
+        ``max_memory`` and the iterative one's does not (the choice and its reason are in
+        simulation.json's ``solver``).
     given : frozenset of str
         The keys a case file (or :func:`settings_from_case`) set explicitly; not compared.
     """
@@ -208,6 +221,7 @@ class SimulationSettings:
     supports: Supports = Supports()     # [simulation.supports]
     loads: Loads = Loads()              # [simulation.loads]
     max_memory: float | None = None     # MiB ("6G" in a case file); None: the available memory
+    solver: str = "auto"                # "direct", "iterative" or "auto" (by the memory estimate)
     # --- not in the case file ---
     step_tolerance: float = 3e-4        # convergence of intermediate load steps (relative)
     pressure_order: int | None = None   # mixed formulation: order of the pressure (None: order - 2)

@@ -18,10 +18,29 @@ from dataclasses import dataclass, field
 
 from growshell.errors import ConvergenceError
 
-__all__ = ["NewtonResult", "trust_region_newton", "solve_state", "grow", "thickness_continuation", "GrowthLog",
+__all__ = ["NewtonResult", "trust_region_newton", "forcing_term", "FORCING_MAX", "FORCING_FINAL", "solve_state", "grow", "thickness_continuation", "GrowthLog",
            "Scales"]
 
 log = logging.getLogger(__name__)
+
+#: The loosest relative residual of an inexact Newton step (the first steps of a solve).  Thin
+#: shells want it tight: their bending modes carry little of the (preconditioned) residual, and a
+#: loose solve leaves them out (the uniform growth of a cylinder, 4 x 2 x 1 hexahedra of order 3,
+#: nu = 0.3: 55 Newton steps at 0.1, 36 at 1e-2, 26 at 1e-3, 9 at 1e-4, 11 at 1e-6; direct 11).
+FORCING_MAX = 1e-4
+#: The relative residual of the steps whose correction decides convergence: the correction
+#: of a step solved to it is the pure Newton correction to about this fraction.
+FORCING_FINAL = 1e-6
+
+
+def forcing_term(gnorm: float, gnorm0: float) -> float:
+    """The relative residual an iterative solve of a Newton step is asked for (an inexact
+    Newton method, Eisenstat-Walker style): ``min(FORCING_MAX, sqrt(|g| / |g_0|))`` with
+    ``|g_0|`` the gradient norm where the solve started, floored at :data:`FORCING_FINAL`
+    (superlinear convergence: the tolerance falls with the residual)."""
+    if not (gnorm0 > 0 and math.isfinite(gnorm)):
+        return FORCING_MAX
+    return max(FORCING_FINAL, min(FORCING_MAX, math.sqrt(gnorm / gnorm0)))
 
 
 @dataclass
@@ -87,6 +106,11 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
     evaluations are cheap, factorisations are not); only if that fails is the shift
     raised and the system refactored.  Where the predicted decrease is at the level of the
     rounding errors of the energy, a step is accepted when it lowers the residual norm.
+
+    A model with ``inexact = True`` (the iterative linear solver) is asked for each step to
+    the relative residual :func:`forcing_term`; a pure Newton correction that would decide
+    convergence is solved again to :data:`FORCING_FINAL` first, so the convergence test reads
+    the same correction as with the direct solver.
     """
     ngs = model.ngs
     E = model.energy(x)
@@ -104,13 +128,19 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
     assembled = False
     eps_floor = model.energy_noise()
     newton_failed_here = False
+    inexact = bool(getattr(model, "inexact", False))
+    gnorm0, tight = gnorm, False
     while its < maxit and facts < 4 * maxit:
         if not assembled:
             model.assemble_hessian(x)
             its += 1
             assembled = True
             newton_failed_here = False
-        d, dDd = model.solve(g, shift)
+        if inexact:
+            eta = FORCING_FINAL if tight else forcing_term(gnorm, gnorm0)
+            d, dDd = model.solve(g, shift, rtol=eta)
+        else:
+            d, dDd = model.solve(g, shift)
         facts += 1
         if d is None:
             shift = max(10 * shift, 1e-4 * shift_unit)
@@ -126,6 +156,9 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
             continue
         step_rms = model.mass_norm(d) / length
         if shift == 0.0:
+            if inexact and not tight and step_rms < 10 * tol and eta > FORCING_FINAL:
+                tight = True   # this correction may decide convergence: solve it accurately
+                continue
             corr = step_rms
             if step_rms < tol:
                 x.data += d
@@ -149,7 +182,7 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
             gnorm = model.free_norm(g)
             if gnorm == 0.0:   # the step landed exactly on the equilibrium: the next step would be 0
                 return NewtonResult(True, its, facts, E, alpha * step_rms, 0.0, shift, "converged")
-            assembled = False
+            assembled = tight = False
             if alpha < 1.0:
                 shift = max(2 * shift, floor)
             elif ratio > 0.9:

@@ -238,6 +238,20 @@ def _cost(run) -> dict:
                         "process included"}
 
 
+def _solver(run) -> dict:
+    """``simulation.json``'s ``solver``: the linear solver's kind, why, and per model its Krylov
+    iterations (total and per Newton step) and linear-solve time."""
+    from growshell.fem.pipeline.cost import solver_of
+
+    choice = dict((run.cost or {}).get("solver") or {})
+    models = {}
+    for role, model in (("final", run.model), ("start", run.start_model)):   # a start model kept to the end: final
+        if model is not None and hasattr(model, "linear_solver") and all(model is not m for m in models.values()):
+            models[role] = model
+    return {"kind": solver_of(run.cost, run.settings), "reason": choice.get("reason", "not estimated: the requested one"),
+            "models": {role: model.linear_solver.record() for role, model in models.items()}}
+
+
 def postprocess(run) -> Simulation:
     """Sample and measure the final state of ``run`` and assemble the :class:`Simulation`
     (formula and mesh cases alike; the shell says what its samples are).  ``run.cost``: the
@@ -290,6 +304,7 @@ def postprocess(run) -> Simulation:
         "warnings": m["warnings"],
         "wall_time": run.timings,
         "cost": _cost(run),
+        "solver": _solver(run),
         "settings": {**run.settings.as_dict(), "order": run.plan.final.order},   # the order that ran (cost.order: why)
         "settings_given": sorted(run.settings.given),
         "ngsolve": ngs.__version__,

@@ -24,6 +24,7 @@ from growshell.fem.model.coefficients import matrix_to_cf
 from growshell.fem.model.interrupts import watch_interrupts
 from growshell.fem.model.boundary import Boundary, HeldShellMixin
 from growshell.fem.model.thickened import ThickenedShellMixin
+from growshell.fem.model.linear_solvers import BDDC_SPACE_FLAGS, LINEAR_SOLVERS, make_linear_solver
 from growshell.fem.model.material import compressible_density, mixed_density
 from growshell.settings import LOADS
 
@@ -92,12 +93,20 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
     compile : "real" (C++ code), "plain" or "none"
     boundary : growshell.fem.model.boundary.Boundary, optional
         What is clamped and loaded, and how the loads and clamps follow the growth.
+    linear_solver : "direct" or "iterative"
+        The solver of the Newton steps (:mod:`growshell.fem.model.linear_solvers`): sparse
+        Cholesky, or BDDC-preconditioned CG inside an inexact Newton method.
     """
 
     def __init__(self, region, order: int, mu: float, *, formulation: str = "displacement",
                  pressure_order: int | None = None, supports=None, compile: str = "real",
-                 length_scale: float = 1.0, load: str = "linear", boundary: Boundary | None = None):
+                 length_scale: float = 1.0, load: str = "linear", boundary: Boundary | None = None,
+                 linear_solver: str = "direct"):
         import ngsolve as ngs
+
+        if linear_solver not in LINEAR_SOLVERS:
+            raise ValueError(f"unknown linear solver {linear_solver!r}")
+        self.linear_solver_kind = linear_solver
 
         t0 = time.perf_counter()
         self.ngs, self.region, self.mesh = ngs, region, region.mesh
@@ -129,7 +138,10 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         self.support_info = self._constrain(supports)
         self.volume = float(np.sum(self._weights_ip() * self.det_gradX))
         self.timings = {"setup": time.perf_counter() - t0}
-        self.counters = {"hessian": 0, "factor": 0, "energy": 0, "gradient": 0}
+        self.counters = {"hessian": 0, "factor": 0, "energy": 0, "gradient": 0, "krylov": 0}
+        self.linear_solver = make_linear_solver(self, linear_solver)
+        #: True where the Newton steps are solved inexactly (the solver passes a forcing term).
+        self.inexact = self.linear_solver.inexact
         log.info("model: %d elements, order %d, %s, %d dofs (%d coupling)", self.mesh.ne, self.order,
                  formulation, self.fes.ndof, self.freedofs.NumSet())
 
@@ -143,7 +155,10 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         """The displacement space (periodic in theta1 where the region is) and, for the mixed
         formulation, the discontinuous pressure."""
         ngs, mesh = self.ngs, self.mesh
-        V = ngs.VectorH1(mesh, order=self.order)
+        # the iterative solver's BDDC: vertices only in the coarse space (the edges, one dof each
+        # at order 2, would make the coarse problem as large as a direct solve's)
+        extra = dict(BDDC_SPACE_FLAGS) if self.linear_solver_kind == "iterative" else {}
+        V = ngs.VectorH1(mesh, order=self.order, **extra)
         self.V = ngs.Periodic(V) if self.region.periodic else V
         if formulation == "mixed":
             self.pressure_order = max(0, self.order - 2) if pressure_order is None else int(pressure_order)
@@ -254,9 +269,9 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         self.mass_full += ngs.Variation(0.5 * mass * dx)
         zero = self.gfu.vec.CreateVector()
         zero[:] = 0.0
-        self.mass_c.AssembleLinearization(zero)
+        if self.linear_solver_kind == "direct":   # (the iterative solver's shift is inside its own form)
+            self.mass_c.AssembleLinearization(zero)   # never changed: the direct solver reads its values in place
         self.mass_full.AssembleLinearization(zero)
-        self._mass_c_values = self.mass_c.mat.AsVector().FV().NumPy().copy()
         if self.Q is not None:
             p_t = self.Q.TrialFunction()
             q_t = self.Q.TestFunction()
@@ -421,68 +436,67 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         self.a.Apply(x, g)
         return g
 
-    _hess_values = None     # the unshifted Hessian values, once a shift overwrote them
-    _matrix_shift = 0.0     # the shift the matrix's values hold now
+    @property
+    def _factor(self):
+        """The factorised tangent of the direct solver (None: none yet); set to None to make the
+        next solve start afresh (other free dofs, :meth:`mount`)."""
+        return getattr(self.linear_solver, "factor", None)
+
+    @_factor.setter
+    def _factor(self, value) -> None:
+        if value is not None:
+            raise ValueError("only None may be set: the solver makes its own factor")
+        self.linear_solver.reset()
 
     def assemble_hessian(self, x) -> None:
-        """Assemble (and condense) the Hessian of the energy at ``x``."""
-        self.a.AssembleLinearization(x)
+        """Assemble (and condense) the Hessian of the energy at ``x`` (the iterative solver
+        assembles it with the shift of the next :meth:`solve`)."""
+        self.linear_solver.assemble(x)
         self.counters["hessian"] += 1
-        # the matrix holds the unshifted Hessian; a copy is kept only once a shift is applied
-        self._hess_values, self._matrix_shift = None, 0.0
-        if self.a.mat.AsVector().FV().NumPy().shape != self._mass_c_values.shape:
-            raise RuntimeError("Hessian and mass matrix have different sparsity patterns")
 
-    def solve(self, g, shift: float):
+    def solve(self, g, shift: float, rtol: float | None = None):
         """Newton step ``d`` solving ``(H + shift D) d = -g`` with the last assembled Hessian.
 
-        D is the (condensed) mass matrix on the coupling dofs.  Returns ``(d, dDd)``, or
-        ``(None, nan)`` when the factorisation fails.
+        D is the mass matrix (condensed on the coupling dofs for the direct solver).  ``rtol``:
+        the relative residual of an iterative solve (the forcing term; unused by the direct
+        solver).  Returns ``(d, dDd)``, or ``(None, nan)`` when the factorisation fails (the
+        iterative solver: when the Krylov method does not converge).
         """
-        ngs = self.ngs
         shift = float(shift)
-        if shift != self._matrix_shift:
-            vals = self.a.mat.AsVector().FV().NumPy()
-            if self._hess_values is None:
-                self._hess_values = vals.copy()
-            vals[:] = self._hess_values
-            if shift:
-                vals += shift * self._mass_c_values
-            self._matrix_shift = shift
+        solver = self.linear_solver
         self.counters["factor"] += 1
-        try:
-            inv = getattr(self, "_factor", None)
-            if inv is None:
-                inv = self._factor = self.a.mat.Inverse(self.freedofs, inverse="sparsecholesky")
-            else:  # same sparsity pattern: numeric refactorisation only
-                inv.Update()
-        except Exception as exc:  # singular pivot
-            log.debug("factorisation failed: %s", exc)
-            self._factor = None
+        if not solver.prepare(shift):
             return None, math.nan
-        d = self._apply_inverse(inv, g)
+        d = self._apply_inverse(g, rtol)
+        if d is None:
+            return None, math.nan
         dc = self.new_vector()
         dc.data = d
         dc.FV().NumPy()[~self.free_mask] = 0.0
-        Md = self.new_vector()
-        Md.data = self.mass_c.mat * dc
-        dDd = float(ngs.InnerProduct(dc, Md))  # Hessian of 0.5 * mass: the mass matrix
+        dDd = solver.shift_energy(dc, d)  # Hessian of 0.5 * mass: the mass matrix
         return d, dDd
 
-    def back_substitute(self, g):
-        """``d = -K^-1 g`` with the factorisation of the last :meth:`solve` (none is made)."""
-        if getattr(self, "_factor", None) is None:
-            raise RuntimeError("no factorised tangent: call solve first")
-        return self._apply_inverse(self._factor, g)
+    def back_substitute(self, g, rtol: float | None = None):
+        """``d = -K^-1 g`` with the tangent of the last :meth:`solve` (no new factorisation)."""
+        d = self._apply_inverse(g, rtol)
+        if d is None:
+            raise GrowshellError("the iterative solver did not converge on a back substitution")
+        return d
 
-    def _apply_inverse(self, inv, g):
+    def _apply_inverse(self, g, rtol=None):
+        """``d = -K^-1 g``: condense, solve on the coupling dofs, extend (None: no convergence)."""
+        form = self.linear_solver.form
         rhs = self.new_vector()
         rhs.data = -1.0 * g
-        rhs.data += self.a.harmonic_extension_trans * rhs
+        rhs.data += form.harmonic_extension_trans * rhs
         d = self.new_vector()
-        d.data = inv * rhs
-        d.data += self.a.harmonic_extension * d
-        d.data += self.a.inner_solve * rhs
+        its0 = sum(self.linear_solver.stats.per_newton)
+        ok = self.linear_solver.apply(rhs, d, rtol)
+        self.counters["krylov"] += sum(self.linear_solver.stats.per_newton) - its0
+        if not ok:
+            return None
+        d.data += form.harmonic_extension * d
+        d.data += form.inner_solve * rhs
         return d
 
     @property

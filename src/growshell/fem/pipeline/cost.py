@@ -29,6 +29,14 @@ plate -> saddle (145 161 + 153 099 dofs, 2713 MiB) gives ``C_MATRIX``, the 32k-f
 the old default (order 3 path, 434 100 dofs; order 4 mixed final, 1 105 719 dofs), killed at
 20.3 GB of 24, is estimated above what it reached.
 
+The iterative solver (``[simulation] solver = "iterative"``: BDDC-preconditioned CG, no factor
+of the whole system) keeps the element-matrix term without the factor's superlinear fill and at
+:data:`C_MATRIX_ITERATIVE` bytes per entry: the ratio of BDDC + CG (``wb_withedges=False``, 3.1 KiB
+per dof) to a bare sparse Cholesky (5.8 KiB per dof) measured on one layer of order-2 prisms (issue
+23), applied to growshell's direct constant (a scaling, to be refitted on growshell's own runs).
+:func:`choose_solver` decides ``solver = "auto"``: the direct solver unless its estimate exceeds
+the limit and the iterative one's does not.
+
 The time bracket: a Newton iteration costs about ``T_ITERATION`` per element-matrix entry (0.11 -
 0.13 us in the benchmarks: plate -> saddle, bumpy plate, the formula sweet melon at order 4), and a
 model's setup (compiling the energy) 5 - 20 s.  The low end assumes the fewest Newton iterations
@@ -55,7 +63,7 @@ __all__ = ["Entities", "ModelCost", "CostEstimate", "box_entities", "prism_entit
            "entities_of", "displacement_dofs", "pressure_dofs", "dofs_of", "cell_dofs", "integration_points",
            "estimate", "available_memory", "memory_limit", "parse_size", "check_memory", "measured_peak_mib",
            "order_by_size", "LARGE_MESH_FACES", "LARGE_MESH_ORDER", "BASE_MIB", "C_MATRIX", "C_DOF", "C_POINT",
-           "FILL_EXPONENT", "N_REF", "T_ITERATION"]
+           "FILL_EXPONENT", "N_REF", "T_ITERATION", "C_MATRIX_ITERATIVE", "choose_solver", "solver_of"]
 
 MIB = 2 ** 20
 
@@ -63,6 +71,8 @@ MIB = 2 ** 20
 BASE_MIB = 250.0
 #: Bytes per element-matrix entry (sum over the cells of (dofs per cell)^2), at ``N_REF`` dofs.
 C_MATRIX = 49.0
+#: Bytes per element-matrix entry of the iterative solver (no fill): C_MATRIX x 3.1 / 5.8 (issue 23).
+C_MATRIX_ITERATIVE = C_MATRIX * 3.1 / 5.8
 #: Bytes per dof: the state, the Newton vectors, the recorded stages (about 40 vectors).
 C_DOF = 320.0
 #: Bytes per integration point: about 60 doubles of fields (gradients, growth, weights).
@@ -242,12 +252,13 @@ def _size(mib: float) -> str:
     return f"{mib * MIB / 1e9:.1f} GB" if mib * MIB >= 1e9 else f"{mib * MIB / 1e6:.0f} MB"
 
 
-def _model_cost(role: str, ent: Entities, disc, pressure_order, start: bool) -> ModelCost:
+def _model_cost(role: str, ent: Entities, disc, pressure_order, start: bool, solver: str = "direct") -> ModelCost:
     k = _pressure_order(disc, pressure_order)
     n = dofs_of(ent, disc, pressure_order)
     entries = ent.cells * cell_dofs(ent.cell, disc.order, disc.formulation, k) ** 2
     fill = (n / N_REF) ** FILL_EXPONENT
-    memory = (C_MATRIX * entries * fill + C_DOF * n + C_POINT * integration_points(ent, disc.order)) / MIB
+    matrix = C_MATRIX_ITERATIVE * entries if solver == "iterative" else C_MATRIX * entries * fill
+    memory = (matrix + C_DOF * n + C_POINT * integration_points(ent, disc.order)) / MIB
     key = "start" if start else "later"
     per_iteration = T_ITERATION * entries * fill
     return ModelCost(role, disc, n, int(entries), float(memory),
@@ -255,23 +266,61 @@ def _model_cost(role: str, ent: Entities, disc, pressure_order, start: bool) -> 
                      T_SETUP[1] + NEWTON_HIGH[key] * SLOW_FACTOR * per_iteration)
 
 
-def estimate(shell, the_plan, settings) -> CostEstimate:
+def estimate(shell, the_plan, settings, solver: str = "direct") -> CostEstimate:
     """The cost of ``the_plan`` (:func:`growshell.fem.pipeline.plan.plan`) on ``shell``: the models
     it builds, all alive at the end (the start model stays referenced by the run and its recorded
-    stages while the final one is built), their dofs, the peak memory and the time bracket."""
+    stages while the final one is built), their dofs, the peak memory and the time bracket.
+    ``solver``: ``"direct"`` or ``"iterative"``, the linear solver of the models (the time
+    bracket is the direct solver's for both)."""
     from dataclasses import replace
 
     p = the_plan
-    models = [_model_cost("path", entities_of(shell, p.growth.elements), p.growth, settings.pressure_order, True)]
+    models = [_model_cost("path", entities_of(shell, p.growth.elements), p.growth, settings.pressure_order, True,
+                          solver)]
     if "transfer" in p.phases:
         transfer = replace(p.growth, elements=p.final.elements, formulation="displacement")
-        models.append(_model_cost("transfer", entities_of(shell, p.final.elements), transfer, None, False))
+        models.append(_model_cost("transfer", entities_of(shell, p.final.elements), transfer, None, False, solver))
     if not p.same_discretisation:
         models.append(_model_cost("final", entities_of(shell, p.final.elements), p.final, settings.pressure_order,
-                                  False))
+                                  False, solver))
     return CostEstimate(models=tuple(models), peak_mib=BASE_MIB + sum(m.memory_mib for m in models),
                         time_low_s=sum(m.time_low_s for m in models), time_high_s=sum(m.time_high_s for m in models),
                         order_choice=dict(p.order_choice))
+
+
+def choose_solver(shell, the_plan, settings) -> dict:
+    """The linear solver of the run and why: ``{"kind", "reason", "requested"}``.
+
+    ``settings.solver`` ``"direct"`` or ``"iterative"`` is taken as it is; ``"auto"`` takes the
+    direct solver unless its estimated peak exceeds the memory limit (:func:`memory_limit`) and
+    the iterative solver's does not (where neither fits, the direct one, and the refusal names it)."""
+    requested = getattr(settings, "solver", "auto")
+    if requested in ("direct", "iterative"):
+        return {"kind": requested, "reason": "set by the user", "requested": requested}
+    direct = estimate(shell, the_plan, settings, "direct").peak_mib
+    limit, source = memory_limit(settings)
+    if direct <= limit:
+        return {"kind": "direct", "requested": "auto",
+                "reason": f"auto: the direct solver's estimated peak {_size(direct)} fits the {_size(limit)} "
+                          f"available ({source})"}
+    iterative = estimate(shell, the_plan, settings, "iterative").peak_mib
+    if iterative <= limit:
+        return {"kind": "iterative", "requested": "auto",
+                "reason": f"auto: the direct solver's estimated peak {_size(direct)} exceeds the {_size(limit)} "
+                          f"available ({source}), the iterative solver's {_size(iterative)} fits"}
+    return {"kind": "direct", "requested": "auto",
+            "reason": f"auto: neither solver fits the {_size(limit)} available ({source}): direct "
+                      f"{_size(direct)}, iterative {_size(iterative)}"}
+
+
+def solver_of(cost: dict | None, settings) -> str:
+    """The linear solver kind of a run: the choice recorded with its cost (:func:`choose_solver`),
+    else the requested one (``"auto"`` without an estimate: direct)."""
+    chosen = (cost or {}).get("solver", {}).get("kind")
+    if chosen:
+        return chosen
+    requested = getattr(settings, "solver", "auto")
+    return requested if requested in ("direct", "iterative") else "direct"
 
 
 def order_by_size(shell, settings) -> dict:

@@ -90,6 +90,7 @@ def build_model(run: Run, disc: Discretisation, formulation: str | None = None):
     says (nothing held: its three supports only remove the rigid motions)."""
     from growshell.fem.model.boundary import Boundary
     from growshell.fem.model.shell_model import ShellModel
+    from growshell.fem.pipeline.cost import solver_of
 
     plan = run.plan
     region = run.shell.region(disc.elements)
@@ -97,7 +98,8 @@ def build_model(run: Run, disc: Discretisation, formulation: str | None = None):
                         mount_later=plan.mount)
     return ShellModel(region, disc.order, run.mu, formulation=formulation or disc.formulation,
                       pressure_order=run.settings.pressure_order, supports=run.shell.supports(region),
-                      compile=run.settings.compile, length_scale=run.length, load=plan.load, boundary=boundary)
+                      compile=run.settings.compile, length_scale=run.length, load=plan.load, boundary=boundary,
+                      linear_solver=solver_of(run.cost, run.settings))
 
 
 def shape_error_of(run: Run, model, x, members=None) -> dict:

@@ -127,13 +127,14 @@ def checked_cost(shell, settings: SimulationSettings, the_plan, what: str = "sim
         The estimated peak memory exceeds the smaller of ``settings.max_memory`` and the
         available memory (one line; nothing is assembled).
     """
-    from growshell.fem.pipeline.cost import check_memory, estimate
+    from growshell.fem.pipeline.cost import check_memory, choose_solver, estimate
 
-    cost = estimate(shell, the_plan, settings)
-    log.info("%s %s: %s", what, shell.name, cost.describe())
+    solver = choose_solver(shell, the_plan, settings)
+    cost = estimate(shell, the_plan, settings, solver["kind"])
+    log.info("%s %s: %s; %s solver (%s)", what, shell.name, cost.describe(), solver["kind"], solver["reason"])
     limit, source = check_memory(cost, settings, what)
     return {"estimate": cost.as_dict(), "limit_MiB": None if limit == float("inf") else round(float(limit), 1),
-            "limit_source": source, "order": dict(cost.order_choice)}
+            "limit_source": source, "order": dict(cost.order_choice), "solver": solver}
 
 
 def _execute(shell, settings, the_plan, progress, restart=None) -> Simulation:
