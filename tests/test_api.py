@@ -24,11 +24,11 @@ def test_dir_lists_the_public_names():
 
 #: The public names by kind: the case, design and simulation types, the functions over them and
 #: the one error family (README "Python API").
-PUBLIC_CLASSES = {"Case", "Compensation", "Design", "GrowthDesign", "GrowthHistory", "Loads", "MeshCase", "MeshDesign",
+PUBLIC_CLASSES = {"Case", "Compensation", "Design", "GrowthDesign", "GrowthHistory", "Loads", "MeshCase", "MeshDesign", "Fabrication",
                   "MeshSimulation", "ParametricSurface", "Simulation", "SimulationSettings", "Supports", "TriangleMesh"}
 #: The protocols (typing.Protocol): what every design of either kind is.
 PUBLIC_PROTOCOLS = {"DesignProtocol"}
-PUBLIC_FUNCTIONS = {"bundled_examples", "compensate", "design", "example_names", "history_of", "load_case",
+PUBLIC_FUNCTIONS = {"bundled_examples", "compensate", "design", "example_names", "fabricate", "history_of", "load_case",
                     "load_example", "parse_case", "read_design", "save_design", "simulate"}
 
 

@@ -33,6 +33,8 @@ _LAZY = {
     "TriangleMesh": "growshell.geometry.triangle_mesh",
     "simulate": "growshell.api",
     "compensate": "growshell.api",
+    "fabricate": "growshell.api",
+    "Fabrication": "growshell.fabrication.fabricate",
     "parse_case": "growshell.case",
     "Case": "growshell.case",
     "Design": "growshell.growth.design",

@@ -28,7 +28,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from growshell.case import Case
 
 __all__ = ["bundled_examples", "example_names", "example_files", "load_case", "load_example", "design", "simulate",
-           "read_design", "save_design"]
+           "read_design", "save_design", "fabricate"]
 
 
 def bundled_examples() -> dict[str, str]:
@@ -242,3 +242,47 @@ def compensate(case_or_design, *, degree: int = 3, tolerance: float | None = Non
         chosen = fem.settings_from_case(chosen, path="compressible-start")
     return compensate_growth(fem.problem_of(grown, chosen), chosen, grown, degree=degree, tolerance=tolerance,
                              max_iterations=max_iterations, progress=progress)
+
+
+def fabricate(case_or_design, *, verify: bool = True, ideal: bool = True, progress=None, simulation=None,
+              **fabrication):
+    """A layered program of a design within a material's bounds, its print paths and its verification.
+
+    Parameters
+    ----------
+    case_or_design : Case, MeshCase, path, Design or MeshDesign
+        A case (designed first on the default grid) or its design.
+    verify : bool
+        Simulate the program (NGSolve); ``ideal``: also the ideal design, for the comparison.
+    progress : callable, optional
+        ``progress(s, info)`` of the simulations.
+    simulation : dict, optional
+        :class:`SimulationSettings` overrides for the simulations, as for :func:`simulate`.
+    **fabrication
+        ``[fabrication]`` keys overriding the case's table (``layers=4``, ``growth="isotropic"``,
+        ``stretch=(1.0, 1.2)``, ...); bad values raise :class:`GrowshellError` naming
+        ``fabrication.<key>`` (docs/guide/fabrication.md).
+
+    Returns
+    -------
+    growshell.fabrication.fabricate.Fabrication
+        ``.program`` (:class:`growshell.fabrication.program.LayerProgram`), ``.paths``,
+        ``.verification``, ``.passed``, ``.verdict``, ``.save(directory, force=False)``.
+    """
+    from growshell.case import Case
+    from growshell.fabrication.fabricate import fabricate_design
+    from growshell.fabrication.settings import settings_of_case
+    from growshell.mesh_case import MeshCase
+
+    if isinstance(case_or_design, (str, os.PathLike)):
+        case_or_design = load_case(case_or_design)
+    case = case_or_design if isinstance(case_or_design, (Case, MeshCase)) else case_or_design.case
+    settings = settings_of_case(case, **fabrication)   # bad input refused before any work
+    grown = design(case) if case_or_design is case else case_or_design
+    chosen = None
+    if verify:
+        require_fem()
+        from growshell.settings import settings_from_case
+
+        chosen = settings_from_case(case.simulation, **(simulation or {}))
+    return fabricate_design(grown, settings, simulation=chosen, verify=verify, ideal=ideal, progress=progress)

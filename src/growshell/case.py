@@ -164,6 +164,8 @@ _TABLES = {"domain": ("theta1", "theta2"), "reference": ("position",),
            "design": ("thickness_order", "z_samples", "stretch_range"), "simulation": CASE_KEYS}
 _OPTIONAL = ("change_of_variables", "growth_path", "design", "simulation")
 _PARTIAL = ("simulation", "design", "shell")   # tables whose keys are all optional
+#: tables kept as read, checked by the module that uses them (``[fabrication]``: growshell.fabrication.settings)
+_LATER = ("fabrication",)
 
 
 def _show(value: Any) -> str:
@@ -266,7 +268,7 @@ class _Reader:
         if is_mesh_case(doc):
             return parse_mesh_case(doc, self, base)
         for key in doc:
-            if key != "name" and key not in _TABLES:
+            if key != "name" and key not in _TABLES and key not in _LATER:
                 what = f"table [{key}]" if isinstance(doc[key], dict) else f"key {key!r}"
                 later = " ([material] is reserved for a later version)" * (key == "material")
                 self.fail(f"unknown top-level {what} (allowed: name, "
@@ -292,10 +294,19 @@ class _Reader:
             self.held_and_loaded(sim, reference, (t1, t2))
         history, sim = self.growth_path(self.table(doc, "growth_path"), sim)
         order, z_samples = self.design_options(self.table(doc, "design"))
+        self.later_table(doc, "fabrication")
         return Case(name, self.source, Domain(t1, t2, t1x, t2x), reference, target, thickness,
                     change_of_variables=cov, simulation=sim, growth_path=history, thickness_order=order,
                     z_samples=z_samples, stretch_range=self.stretch_range(self.table(doc, "design")),
                     placement=placement)
+
+    def later_table(self, doc: dict, name: str) -> dict | None:
+        """A table of :data:`_LATER` as read (None when absent); its keys are checked where it is used
+        (from the case's ``text``)."""
+        table = doc.get(name)
+        if table is not None and not isinstance(table, dict):
+            self.fail(f"{name}: expected a table [{name}], found {_show(table)}")
+        return table
 
     def placement(self, shell: dict) -> str:
         """``[shell] placement``: ``"base"`` (the default) or ``"middle"`` (both kinds)."""

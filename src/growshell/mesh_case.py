@@ -69,7 +69,7 @@ REFERENCE_KINDS = ("mesh", "flatten", "position")
 _REFERENCE_KEYS = ("mesh", "flatten", "scale", "position")
 _TARGET_KEYS = ("mesh", "theta")
 _GROWTH_PATH_KEYS = ("meshes", "s")
-_TABLES = ("reference", "target", "shell", "design", "simulation", "growth_path")
+_TABLES = ("reference", "target", "shell", "design", "simulation", "growth_path", "fabrication")
 
 
 def is_mesh_case(doc: dict) -> bool:
@@ -441,6 +441,7 @@ class _MeshReader:
                 if key not in MESH_DESIGN_KEYS:
                     self.reader.fail(f"unknown key {key!r} in [design] (allowed: {', '.join(MESH_DESIGN_KEYS)})")
         order, z_samples = self.reader.design_options(design)
+        self.reader.later_table(doc, "fabrication")
         return MeshCase(name=name, source=self.reader.source, target_mesh=self.file(target["mesh"], "target.mesh"),
                         thickness=thickness, theta=theta, simulation=sim, base=self.base, thickness_order=order,
                         z_samples=z_samples, growth_path=growth_path, max_fold_angle=self.fold_angle(design),

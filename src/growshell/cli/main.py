@@ -24,6 +24,8 @@ SUBCOMMANDS = {
     "design": ("growshell.cli.design", "compute and check the stress-free growth tensor of a case"),
     "simulate": ("growshell.cli.simulate", "verify a design by a nonlinear FE simulation of the growth (needs growshell[fem])"),
     "compensate": ("growshell.cli.compensate", "correct the growth of a held, loaded shell until it takes the target shape (needs growshell[fem])"),
+    "fabricate": ("growshell.cli.fabricate", "take a design to a layered program within a material's bounds, with "
+                                             "print paths, verified by simulation (needs growshell[fem])"),
     "examples": ("growshell.cli.examples", "list the bundled example cases or write them out"),
     "demo": ("growshell.cli.demo", "the main job on a bundled example in one output directory: its case file, "
                                    "its design and the simulation of its growth (needs growshell[fem])"),

@@ -142,16 +142,21 @@ class PrismRegion:
         ``G = sqrt(C(Z))`` exact at each point's Z (``[design] thickness_order = "exact"``).
     correction : (MeshCorrectionGeometry, CorrectionBasis, coefficients) or None
         A compensated design's correction: the growth is ``G (I + A + Z B)`` at every point.
+    growth_override : callable or None
+        ``(faces (N,), Zp (N,)) -> (N, 3, 3)``: the growth at the points instead of the design's
+        (a layered program, :mod:`growshell.fabrication.verify`), at the real thickness.
     """
 
     kind = "mesh"
     periodic = False
 
-    def __init__(self, prisms, target_vertices, target_normals, exact: bool = False, correction=None):
+    def __init__(self, prisms, target_vertices, target_normals, exact: bool = False, correction=None,
+                 growth_override=None):
         self.prisms, self.mesh = prisms, prisms.mesh
         self.target_vertices = np.asarray(target_vertices, float)
         self.target_normals = np.asarray(target_normals, float)
         self.exact, self.correction = bool(exact), correction
+        self.growth_override = growth_override
 
     # ------------------------------------------------------------------ fields at the points
     def vertex_field(self, model, values: np.ndarray) -> np.ndarray:
@@ -185,6 +190,8 @@ class PrismRegion:
         from growshell.growth.exact_thickness import shell_metric, symmetric_root
         from growshell.growth.metric_design import metric_of_jacobians, stretch_of_metric
 
+        if self.growth_override is not None:
+            return self.growth_override(self.face_ip, Zp)
         if self.exact if exact is None else exact:
             G = symmetric_root(shell_metric(*self._jac_ip, Zp))
         else:
