@@ -95,9 +95,29 @@ def test_a_large_mesh_runs_at_order_2_unless_the_order_is_set(tmp_path):
     assert (today.final.order, today.growth.order, today.order_choice["reason"]) == (4, 3, "the default")
 
 
+#: The 8k-face plate at order 2, direct solver (MiB, benchmarks/memory.py).
+MEASURED_8K_DIRECT = 1314
+#: Measured peaks (MiB, VmHWM of a fresh process, benchmarks/memory.py) of the plate -> saddle at
+#: order 2, one layer, the default path, with the path model released: grid points per side,
+#: solver, peak.
+MEASURED_PEAKS = [(33, "direct", 522), (46, "direct", 783), (64, "direct", MEASURED_8K_DIRECT),
+                  (33, "iterative", 448)]
+
+
+@pytest.mark.parametrize("n, solver, measured", MEASURED_PEAKS)
+def test_the_estimate_is_an_upper_estimate_of_the_measured_peaks(tmp_path, n, solver, measured):
+    """Within 15 % above the measured peak (a little below at most: the fit's scatter)."""
+    design = gs.design(gs.load_case(_mesh_case(tmp_path, n=n, simulation="layers = 1")))
+    shell = shell_of(design)
+    settings = settings_from_case(design.case.simulation)
+    estimate = cost.estimate(shell, plan(shell, settings), settings, solver)
+    assert 0.97 * measured <= estimate.peak_mib <= 1.15 * measured
+
+
 def test_the_estimate_of_the_killed_run_exceeds_what_it_reached(tmp_path):
     """The 8k-face plate at the old defaults (order 3 path, order 4 mixed final) was killed at
-    20.3 GB; at order 2 it took 2713 MiB (docs/benchmarks.md)."""
+    20.3 GB; at order 2 it takes MEASURED_8K_DIRECT MiB (benchmarks/memory.py; 2713 MiB before the
+    path model was released, docs/benchmarks.md)."""
     design = gs.design(gs.load_case(_mesh_case(tmp_path, n=64, simulation="layers = 1")))
     shell = shell_of(design)
     old = settings_from_case(design.case.simulation, order=4)
@@ -107,7 +127,7 @@ def test_the_estimate_of_the_killed_run_exceeds_what_it_reached(tmp_path):
     now = settings_from_case(design.case.simulation)
     estimate = cost.estimate(shell, plan(shell, now), now)
     assert [m.dofs for m in estimate.models] == [145161, 153099]
-    assert estimate.peak_mib == pytest.approx(2713, rel=0.1)
+    assert estimate.peak_mib == pytest.approx(MEASURED_8K_DIRECT, rel=0.15)
 
 
 # ---------------------------------------------------------------- the limit
@@ -229,7 +249,7 @@ def test_the_iterative_estimate_keeps_no_factor_fill(tmp_path):
         fill = (d.dofs / cost.N_REF) ** cost.FILL_EXPONENT
         saved = (cost.C_MATRIX * fill - cost.C_MATRIX_ITERATIVE) * d.matrix_entries / 2 ** 20
         assert d.memory_mib - i.memory_mib == pytest.approx(saved)
-    assert iterative.peak_mib < 0.65 * direct.peak_mib
+    assert iterative.peak_mib < 0.7 * direct.peak_mib
     # auto: the direct solver where it fits, the iterative one where only that fits
     assert cost.choose_solver(shell, the_plan, settings_from_case(design.case.simulation, max_memory="100G"))["kind"] \
         == "direct"

@@ -153,7 +153,7 @@ class FormulaShell:
         return {"elements": list(plan.final.elements), "periodic_theta1": bool(plan.periodic),
                 "path_elements": list(run.continuation_elements or plan.growth.elements),
                 "path_order": plan.growth.order, "growth_path_elements": list(plan.growth.elements),
-                "path_dofs": int(run.start_model.fes.ndof)}
+                "path_dofs": run.start_summary()["dofs"]}
 
     def sample(self, base, run) -> FormulaSample:
         return FormulaSample(theta1=base["theta1"], theta2=base["theta2"], node_mask=base["node_mask"],

@@ -91,7 +91,7 @@ def _path_description(run) -> dict:
         "start": start.get(plan.path, "the reference shell at s = 0"),
         "growth_path": {"formulation": growth.formulation, "material": growth.describe(),
                         "elements": list(growth.elements), "order": growth.order,
-                        "dofs": int(run.start_model.fes.ndof),
+                        "dofs": run.start_summary()["dofs"],
                         "continuations_on": list(run.continuation_elements or growth.elements)},
         "final_solve": {"formulation": final.formulation, "material": final.describe(),
                         "elements": list(final.elements), "order": final.order, "dofs": int(run.model.fes.ndof)},
@@ -245,11 +245,14 @@ def _solver(run) -> dict:
 
     choice = dict((run.cost or {}).get("solver") or {})
     models = {}
-    for role, model in (("final", run.model), ("start", run.start_model)):   # a start model kept to the end: final
-        if model is not None and hasattr(model, "linear_solver") and all(model is not m for m in models.values()):
-            models[role] = model
+    if hasattr(run.model, "linear_solver"):
+        models["final"] = run.model.linear_solver.record()
+    if run.start_model is not run.model:   # a start model kept to the end: final
+        start = run.start_summary().get("solver")
+        if start is not None:
+            models["start"] = start
     return {"kind": solver_of(run.cost, run.settings), "reason": choice.get("reason", "not estimated: the requested one"),
-            "models": {role: model.linear_solver.record() for role, model in models.items()}}
+            "models": models}
 
 
 def postprocess(run) -> Simulation:
@@ -266,7 +269,7 @@ def postprocess(run) -> Simulation:
     m = _measure(run)
     base, err, shape, nodes = m["base"], m["err"], m["shape"], m["base"]["node_mask"]
     run.final_motion = (err["rotation"], err["translation"])
-    sampled = [run.shell.stage_sample(st) for st in run.stages]
+    sampled = [st.settle(run.shell) for st in run.stages]
     model.gfu.vec.data = x_final
     run.timings["postprocess"] = time.perf_counter() - t0
     converged = bool(run.final.converged)

@@ -62,7 +62,6 @@ class DirectSolver:
 
     def __init__(self, model):
         self.model = model
-        self.form = model.a
         self.factor = None
         self._hess_values = None     # the unshifted Hessian values, once a shift overwrote them
         self._matrix_shift = 0.0     # the shift the matrix's values hold now
@@ -72,9 +71,19 @@ class DirectSolver:
         """The values of the condensed mass matrix (assembled once: read in place, not copied)."""
         return self.model.mass_c.mat.AsVector().FV().NumPy()
 
+    @property
+    def form(self):
+        """The condensed energy form whose matrix is factorised: the model's."""
+        return self.model.a
+
     def reset(self) -> None:
         """Forget the factor (other free dofs: a new symbolic factorisation)."""
         self.factor = None
+
+    def release(self) -> None:
+        """Drop the factor and the copy of the Hessian's values (the model drops the matrix)."""
+        self.factor = None
+        self._hess_values, self._matrix_shift = None, 0.0
 
     def assemble(self, x) -> None:
         self.form.AssembleLinearization(x)
@@ -220,6 +229,15 @@ class IterativeSolver:
         self.model = model
         self.maxiter = int(maxiter)
         self.p_shift = ngs.Parameter(0.0)
+        self._x = model.gfu.vec.CreateVector()
+        self._assembled_shift = None     # None: the form holds no Hessian at the stored state
+        self._form = self._pre = None
+        self._build()
+        self.stats = SolveStats()
+
+    def _build(self) -> None:
+        """The shifted form (the model's energy integrators + ``shift * 1/2 w0 |u|^2``) and its BDDC."""
+        ngs, model = self.ngs, self.model
         form = ngs.BilinearForm(model.fes, symmetric=True, condense=True)
         for integrator in model.a.integrators:
             form += integrator
@@ -227,13 +245,30 @@ class IterativeSolver:
         u = u[0] if model.Q is not None else u
         form += ngs.Variation(self.p_shift * 0.5 * model.gf_w0 * ngs.InnerProduct(u, u)
                               * ngs.dx(intrules=model.intrules))
-        self.pre = ngs.Preconditioner(form, "bddc")   # before any assembly: it takes the element matrices
-        self.form = form
-        self._x = model.gfu.vec.CreateVector()
-        self._assembled_shift = None     # None: the form holds no Hessian at the stored state
-        self.stats = SolveStats()
+        self._pre = ngs.Preconditioner(form, "bddc")   # before any assembly: it takes the element matrices
+        self._form = form
+
+    @property
+    def form(self):
+        """The condensed shifted form (built again after :meth:`release`)."""
+        if self._form is None:
+            self._build()
+        return self._form
+
+    @property
+    def pre(self):
+        """The BDDC preconditioner of :attr:`form`."""
+        if self._pre is None:
+            self._build()
+        return self._pre
 
     def reset(self) -> None:
+        self._assembled_shift = None
+
+    def release(self) -> None:
+        """Drop the shifted form, its matrix and the preconditioner (the next :meth:`assemble`
+        and :meth:`prepare` build them again)."""
+        self._form = self._pre = None
         self._assembled_shift = None
 
     def assemble(self, x) -> None:

@@ -131,6 +131,7 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         self.p_invrho = ngs.Parameter(0.0)    # mixed: augmented Lagrangian 1/rho
         self.gf_pk = ngs.GridFunction(self.Q) if self.Q is not None else None
         self.incompressible = False
+        self._compile_mode = compile
         self._build_forms(compile)
 
         # --- supports: three base vertices, 3 + 2 + 1 components
@@ -269,16 +270,76 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         self.mass_full += ngs.Variation(0.5 * mass * dx)
         zero = self.gfu.vec.CreateVector()
         zero[:] = 0.0
+        self.mass_full.AssembleLinearization(zero)
         if self.linear_solver_kind == "direct":   # (the iterative solver's shift is inside its own form)
             self.mass_c.AssembleLinearization(zero)   # never changed: the direct solver reads its values in place
-        self.mass_full.AssembleLinearization(zero)
+            if self._same_masses():
+                self.mass_c = self.mass_full         # one matrix, not two equal ones
         if self.Q is not None:
             p_t = self.Q.TrialFunction()
             q_t = self.Q.TestFunction()
             self.mass_p = ngs.BilinearForm(self.Q, symmetric=True)
             self.mass_p += detM * p_t * q_t * dx
         self.compile_time = time.perf_counter() - t0
-        self._dens = dens
+
+    def _same_masses(self) -> bool:
+        """Whether the condensed mass equals the whole one, value for value: a space without
+        local dofs (order 2 prisms, the displacement formulation) condenses nothing."""
+        if self.Q is not None:
+            return False
+        coupling, every = self.fes.FreeDofs(True), self.fes.FreeDofs(False)
+        if coupling.NumSet() != every.NumSet():
+            return False
+        c, f = self.mass_c.mat, self.mass_full.mat
+        if (c.height, c.width, c.nze) != (f.height, f.width, f.nze):
+            return False
+        return bool(np.array_equal(c.AsVector().FV().NumPy(), f.AsVector().FV().NumPy()))
+
+    # ------------------------------------------------------------------ memory
+    #: The forms :meth:`release` drops and their first use rebuilds.
+    _FORMS = ("a", "mass_c", "mass_full", "mass_p")
+
+    def release(self) -> None:
+        """Free what the model holds beyond its state and its fields: the assembled Hessian,
+        its factor (direct) or preconditioner and shifted form (iterative), the mass matrices,
+        the pressure mass and its inverse, and the L2 projection of the thickness continuation.
+
+        The state ``gfu`` (a transfer's source) and the solver's record stay; a later use of an
+        energy form rebuilds the forms (compiling the energy again, the same numbers)."""
+        self.linear_solver.release()
+        for name in self._FORMS:
+            self.__dict__.pop(name, None)
+        self.__dict__.pop("_proj", None)
+        self._mass_p_inv = None
+        self._released = True
+
+    def rescale_state(self, c_new: float) -> None:
+        """:meth:`ThickenedShellMixin.rescale_state` without holding two factors at once: the
+        linear solver's factor (direct) or preconditioner (iterative) of the old thickness is
+        dropped before the L2 projection is factorised (the next solve builds it afresh, the same
+        numbers), and the projection after it (the thickness continuation rescales a few times;
+        each builds it again)."""
+        self.linear_solver.release()
+        super().rescale_state(c_new)
+        self.release_projection()
+
+    def release_projection(self) -> None:
+        """Free the L2 projection of the thickness continuation (its mass matrix and factor,
+        :meth:`rescale_state`; built again by the next rescale)."""
+        self.__dict__.pop("_proj", None)
+
+    @property
+    def released(self) -> bool:
+        """True between :meth:`release` and the next use of the forms."""
+        return bool(self.__dict__.get("_released"))
+
+    def __getattr__(self, name):
+        # only after release(): the first use of a dropped form rebuilds the forms
+        if name in ShellModel._FORMS and self.__dict__.get("_released"):
+            self._released = False
+            self._build_forms(self._compile_mode)
+            return getattr(self, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     # ------------------------------------------------------------------ supports
     def _constrain(self, supports):

@@ -14,28 +14,40 @@ the ``L2`` pressure of order k per cell, (k + 1)^3 per hexahedron and (k + 1)^2 
 prism (``tests/test_cost.py`` holds both against NGSolve's ``fes.ndof``).  A periodic box keeps
 NGSolve's ``ndof``: the identified dofs stay in the space, unused.
 
-The memory model (MiB), per model alive at the peak::
+The memory model (MiB), per model::
 
     (C_MATRIX S fill(ndof) + C_DOF ndof + C_POINT points) / 2^20,   fill(n) = (n / N_REF)^FILL_EXPONENT
 
 with ``S`` the sum over the cells of (dofs per cell)^2 (the element matrices: the sparse Hessian,
-its copy, the static condensation and the Cholesky factor all scale with it), ``points`` the
-integration points (each holds about 60 doubles of fields: reference gradient, growth, its
-inverse, weights, ...), plus :data:`BASE_MIB` for the process.  The constants are fitted to the
-measured peaks of ``docs/benchmarks.md`` (order 2, one layer, both models alive): the 8k-face
-plate -> saddle (145 161 + 153 099 dofs, 2713 MiB) gives ``C_MATRIX``, the 32k-face one
-(617 483 final dofs, 12.2 GiB) the fill exponent (the sparse factor's superlinear growth); the
-5k-face bumpy plate (93 011 dofs, 1848 MiB) is then estimated 12 % low, and the 8k-face case at
-the old default (order 3 path, 434 100 dofs; order 4 mixed final, 1 105 719 dofs), killed at
-20.3 GB of 24, is estimated above what it reached.
+the copy of its values a trust-region shift needs, the mass matrices and the Cholesky factor all
+scale with it) and ``points`` the integration points (each holds about 60 doubles of fields:
+reference gradient, growth, its inverse, weights, ...).  The models are built one after the
+other, and a model's matrices, factor and preconditioner are released before the next one is
+built (:meth:`growshell.fem.model.shell_model.ShellModel.release`; its state is carried over,
+then it is dropped), so the peak (:func:`peak_of`) is :data:`BASE_MIB` plus the largest of a
+model and the ``C_DOF`` and ``C_POINT`` terms of the models before it.
+
+The constants are fitted (least squares, then rounded up) to the peaks measured by
+``benchmarks/memory.py`` (``VmHWM`` of a fresh process; order 2, one layer, the default path:
+a displacement path model, then the mixed final one) on the plate -> saddle of 2048, 4050 and
+7938 faces: 522, 783 and 1314 MiB with the direct solver for 40 073, 78 579 and 153 099 final
+dofs (13.3, 10.2 and 8.8 KiB per dof; a bare sparse Cholesky of linear elasticity on the same
+prisms, ``benchmarks/memory.py``'s ``bare``, peaks at 313, 435 and 707 MiB: 8.4, 6.0 and 5.0 KiB
+per dof), estimated at 534, 796 and 1346 MiB (+2 %).  Before the path model was released the
+same runs took 786, 1361 and 2713 MiB (20.1, 17.7 and 18.1 KiB per dof).  :data:`BASE_MIB` is
+the fit's intercept, not the bare process (about 115 MiB with NGSolve imported and the case
+designed, 195 MiB once the prism mesh exists at 2k faces).  The fill exponent (the sparse
+factor's superlinear growth) is not refitted: it is the 8k- to 32k-face growth measured with
+both models alive (617 483 final dofs, 12.2 GiB then).  The 8k-face case at the old default
+(order 3 path, 434 100 dofs; order 4 mixed final, 1 105 719 dofs), killed at 20.3 GB of 24, is
+estimated above what it reached.
 
 The iterative solver (``[simulation] solver = "iterative"``: BDDC-preconditioned CG, no factor
-of the whole system) keeps the element-matrix term without the factor's superlinear fill and at
-:data:`C_MATRIX_ITERATIVE` bytes per entry: the ratio of BDDC + CG (``wb_withedges=False``, 3.1 KiB
-per dof) to a bare sparse Cholesky (5.8 KiB per dof) measured on one layer of order-2 prisms (issue
-23), applied to growshell's direct constant (a scaling, to be refitted on growshell's own runs).
-:func:`choose_solver` decides ``solver = "auto"``: the direct solver unless its estimate exceeds
-the limit and the iterative one's does not.
+of the whole system) keeps the element-matrix term without the factor's fill and at
+:data:`C_MATRIX_ITERATIVE` bytes per entry, fitted to one run: the 2048-face plate, 448 MiB
+(11.5 KiB per dof; 668 MiB before the release), estimated at 458 MiB; larger iterative runs
+are yet to be measured.  :func:`choose_solver` decides ``solver = "auto"``: the direct solver
+unless its estimate exceeds the limit and the iterative one's does not.
 
 The time bracket: a Newton iteration costs about ``T_ITERATION`` per element-matrix entry (0.11 -
 0.13 us in the benchmarks: plate -> saddle, bumpy plate, the formula sweet melon at order 4), and a
@@ -61,18 +73,18 @@ from growshell.settings import parse_size
 
 __all__ = ["Entities", "ModelCost", "CostEstimate", "box_entities", "prism_entities", "triangle_edges",
            "entities_of", "displacement_dofs", "pressure_dofs", "dofs_of", "cell_dofs", "integration_points",
-           "estimate", "available_memory", "memory_limit", "parse_size", "check_memory", "measured_peak_mib",
+           "estimate", "peak_of", "available_memory", "memory_limit", "parse_size", "check_memory", "measured_peak_mib",
            "order_by_size", "LARGE_MESH_FACES", "LARGE_MESH_ORDER", "BASE_MIB", "C_MATRIX", "C_DOF", "C_POINT",
            "FILL_EXPONENT", "N_REF", "T_ITERATION", "C_MATRIX_ITERATIVE", "choose_solver", "solver_of"]
 
 MIB = 2 ** 20
 
-#: The resident memory of a process that has imported growshell and NGSolve and designed a case (MiB).
-BASE_MIB = 250.0
+#: The intercept of the fit (MiB): the process with NGSolve, the design and the mesh (see above).
+BASE_MIB = 300.0
 #: Bytes per element-matrix entry (sum over the cells of (dofs per cell)^2), at ``N_REF`` dofs.
-C_MATRIX = 49.0
-#: Bytes per element-matrix entry of the iterative solver (no fill): C_MATRIX x 3.1 / 5.8 (issue 23).
-C_MATRIX_ITERATIVE = C_MATRIX * 3.1 / 5.8
+C_MATRIX = 36.0
+#: Bytes per element-matrix entry of the iterative solver (no fill): the 2048-face plate.
+C_MATRIX_ITERATIVE = 17.0
 #: Bytes per dof: the state, the Newton vectors, the recorded stages (about 40 vectors).
 C_DOF = 320.0
 #: Bytes per integration point: about 60 doubles of fields (gradients, growth, weights).
@@ -210,6 +222,7 @@ class ModelCost:
     memory_mib: float
     time_low_s: float
     time_high_s: float
+    kept_mib: float = 0.0   # what stays of it once the next model is built (fields, vectors)
 
     def describe(self) -> str:
         d = self.discretisation
@@ -258,18 +271,31 @@ def _model_cost(role: str, ent: Entities, disc, pressure_order, start: bool, sol
     entries = ent.cells * cell_dofs(ent.cell, disc.order, disc.formulation, k) ** 2
     fill = (n / N_REF) ** FILL_EXPONENT
     matrix = C_MATRIX_ITERATIVE * entries if solver == "iterative" else C_MATRIX * entries * fill
-    memory = (matrix + C_DOF * n + C_POINT * integration_points(ent, disc.order)) / MIB
+    kept = (C_DOF * n + C_POINT * integration_points(ent, disc.order)) / MIB
+    memory = matrix / MIB + kept
     key = "start" if start else "later"
     per_iteration = T_ITERATION * entries * fill
     return ModelCost(role, disc, n, int(entries), float(memory),
                      T_SETUP[0] + NEWTON_LOW[key] * per_iteration,
-                     T_SETUP[1] + NEWTON_HIGH[key] * SLOW_FACTOR * per_iteration)
+                     T_SETUP[1] + NEWTON_HIGH[key] * SLOW_FACTOR * per_iteration, float(kept))
+
+
+def peak_of(models) -> float:
+    """The peak (MiB) of models built one after the other: each model's matrices, factor and
+    preconditioner are released before the next is built (its state is carried over), its
+    fields at the integration points and its vectors stay; so the peak is :data:`BASE_MIB` plus
+    the largest of (a model + what stays of the models before it)."""
+    peak, kept = 0.0, 0.0
+    for m in models:
+        peak = max(peak, kept + m.memory_mib)
+        kept += m.kept_mib
+    return BASE_MIB + peak
 
 
 def estimate(shell, the_plan, settings, solver: str = "direct") -> CostEstimate:
     """The cost of ``the_plan`` (:func:`growshell.fem.pipeline.plan.plan`) on ``shell``: the models
-    it builds, all alive at the end (the start model stays referenced by the run and its recorded
-    stages while the final one is built), their dofs, the peak memory and the time bracket.
+    it builds, one after the other (:func:`peak_of`: a model's matrices are freed before the next
+    one is built), their dofs, the peak memory and the time bracket.
     ``solver``: ``"direct"`` or ``"iterative"``, the linear solver of the models (the time
     bracket is the direct solver's for both)."""
     from dataclasses import replace
@@ -283,7 +309,7 @@ def estimate(shell, the_plan, settings, solver: str = "direct") -> CostEstimate:
     if not p.same_discretisation:
         models.append(_model_cost("final", entities_of(shell, p.final.elements), p.final, settings.pressure_order,
                                   False, solver))
-    return CostEstimate(models=tuple(models), peak_mib=BASE_MIB + sum(m.memory_mib for m in models),
+    return CostEstimate(models=tuple(models), peak_mib=peak_of(models),
                         time_low_s=sum(m.time_low_s for m in models), time_high_s=sum(m.time_high_s for m in models),
                         order_choice=dict(p.order_choice))
 

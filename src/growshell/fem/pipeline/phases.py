@@ -118,11 +118,14 @@ def transfer_to_final_mesh(run: Run) -> None:
     t0 = time.perf_counter()
     growth, control = run.plan.growth, run.plan.control
     run.report(1.0, {"phase": "transfer", "step": run.logs["growth"].steps})
+    path_model = run.model
+    run.release_model(path_model)   # its matrices freed before the transfer model is built: its state stays
     model = build_model(run, replace(growth, elements=run.plan.final.elements), formulation="displacement")
     model.set_growth(1.0)
     model.set_thickness_factor(run.thickness_factor)
     model.set_material(run.lam(growth), None)
-    model.u.Set(run.model.u)
+    model.u.Set(path_model.u)
+    run.retire_model(path_model)
     x = model.gfu.vec
     res = solve_state(model, x, control.final_tolerance, 4 * control.max_newton, run.scales.shift_unit,
                       run.scales.length, None, glog=run.logs["transfer"], on_iteration=run.newton_progress("transfer"))
@@ -158,11 +161,15 @@ def final_solve(run: Run) -> None:
     if plan.same_discretisation:
         model, x = run.model, run.x
     else:
+        earlier = run.model
+        run.release_model(earlier)   # its matrices freed before the final model is built: its state stays
         model = build_model(run, plan.final)  # the held dofs keep their transferred values
         run.timings["setup_final"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        model.u.Set(run.model.u)
+        model.u.Set(earlier.u)
         x = model.gfu.vec
+        run.model = model
+        run.retire_model(earlier)
     model.set_growth(1.0)
     rho = run.rho if plan.final_augmented else None
     model.set_material(run.lam(plan.final), rho)

@@ -15,7 +15,8 @@ __all__ = ["Run", "Stage", "build_model", "shape_error_of"]
 
 @dataclass
 class Stage:
-    """A recorded state: load parameter, model, a copy of its vector and the phase."""
+    """A recorded state: load parameter, model, a copy of its vector and the phase; once
+    :meth:`settle` d, the outputs' sample of it (growth.pvd) and neither model nor vector."""
 
     s: float
     model: Any
@@ -23,11 +24,19 @@ class Stage:
     phase: str
     thickness_factor: float = 1.0
     lam: float | None = None
+    sample: Any = None
 
     @classmethod
     def copy_of(cls, s, model, x, phase) -> "Stage":
         return cls(float(s), model, x.CreateVector(copy=True), phase, model.thickness_factor,
                    getattr(model, "lam_value", None))
+
+    def settle(self, shell):
+        """The stage sampled by ``shell.stage_sample`` (plain arrays), its model and vector dropped."""
+        if self.model is not None:
+            self.sample = shell.stage_sample(self)
+            self.model = self.vec = None
+        return self.sample
 
 
 @dataclass
@@ -49,7 +58,8 @@ class Run:
     restart: tuple | None = None     # (model, vector) of an earlier grown state
     model: Any = None                # the current model and its state vector
     x: Any = None
-    start_model: Any = None          # the model of the start phase (growth path)
+    start_model: Any = None          # the model of the start phase (growth path) while it is alive
+    start_record: dict | None = None  # what the report keeps of it once retired: dofs, solver record
     continuation_elements: tuple | None = None
     thickness_factor: float = 1.0
     path_end: dict | None = None     # shape error at the end of the growth path
@@ -72,6 +82,35 @@ class Run:
     def record(self, s, phase) -> None:
         if self.settings.record_states:
             self.stages.append(Stage.copy_of(s, self.model, self.x, phase))
+
+    def owns(self, model) -> bool:
+        """Whether this run built ``model`` (an earlier result's model, a restart, is not its to free)."""
+        return model is not None and (self.restart is None or model is not self.restart[0])
+
+    def release_model(self, model) -> None:
+        """Free the assembled matrices, factors and preconditioners of a model this run is done
+        solving on (:meth:`growshell.fem.model.shell_model.ShellModel.release`); its state stays
+        to be carried over."""
+        if self.owns(model):
+            model.release()
+
+    def retire_model(self, model) -> None:
+        """After its state was carried over: sample the stages recorded on ``model`` and keep of
+        the start model only what the report needs, so that nothing holds ``model`` any more."""
+        for stage in self.stages:
+            if stage.model is model:
+                stage.settle(self.shell)
+        if model is self.start_model:
+            self.start_record = self.start_summary()
+            self.start_model = None
+
+    def start_summary(self) -> dict:
+        """``{"dofs", "solver"}`` of the start model (alive or retired)."""
+        model = self.start_model
+        if model is None:
+            return dict(self.start_record or {})
+        return {"dofs": int(model.fes.ndof),
+                "solver": model.linear_solver.record() if hasattr(model, "linear_solver") else None}
 
     def report(self, s, info) -> None:
         if self.progress is not None:
