@@ -26,6 +26,11 @@ def example(name: str) -> str:
     return (resources.files("growshell") / "examples" / f"{name}.toml").read_text()
 
 
+def as_printed(text: str) -> str:
+    """A bundled case without its ``[growth_path]`` (the last table): the paper's case as printed."""
+    return text.split("\n[growth_path]")[0] + "\n"
+
+
 def without_map(text: str) -> str:
     return text.split("[change_of_variables]")[0]
 
@@ -41,7 +46,8 @@ def cereus():
 
 @pytest.fixture(scope="module")
 def tendril():
-    return design(parse_case(example("pumpkin-tendril"), source="tendril.toml"), grid=(101, 101))
+    # the printed tendril designed alone (its bundled eversion history is checked in test_history)
+    return design(parse_case(as_printed(example("pumpkin-tendril")), source="tendril.toml"), grid=(101, 101))
 
 
 RESIDUALS = {"eta_net": ("max_F_relative", "max_M_relative"), "QG": ("residual", "Q_orthogonality"),
@@ -226,7 +232,7 @@ def test_tendril_is_designed_inside_out(tendril):
 
 def test_tendril_with_reversed_orientation_is_not_inside_out():
     # the same tube with theta1 -> -theta1: the shell lies outside the tube, like the cylinder's
-    text = example("pumpkin-tendril").replace('"sin(theta1)+theta2"', '"-sin(theta1)+theta2"')
+    text = as_printed(example("pumpkin-tendril")).replace('"sin(theta1)+theta2"', '"-sin(theta1)+theta2"')
     assert "-sin(theta1)+theta2" in text
     d = design(parse_case(text, source="flipped.toml"), grid=(41, 41))
     assert d.checks["validity"]["inside_out_fraction"] == 0.0

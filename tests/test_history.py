@@ -65,6 +65,26 @@ def test_the_case_file_written_from_the_fields_keeps_the_growth_path():
 
 
 # ------------------------------------------------------------------ checks of the history
+def test_the_bundled_tendril_history_everts_the_cylinder_into_the_printed_tube():
+    """The printed tendril's n_t points into the tube: its history turns the cylinder inside out.
+    x_0 is the cylinder turned by 90 degrees and moved by 2 e_x (a rigid motion), x_1 the target
+    symbolically, and every sampled member regular and thin (1 - kappa Z > 0), with positive growth."""
+    from growshell.api import load_example
+
+    history = history_of(load_example("pumpkin-tendril"))
+    checks = history.checks
+    assert checks["start"]["max_misfit"] < 1e-12 and "rotation by 90 degrees" in checks["start"]["motion"]
+    assert checks["end"]["equal"] == "symbolically"
+    assert checks["min_regularity"] > 0.5 and checks["max_thickness_curvature"] < 0.1
+    assert 0 < checks["principal_growth_stretch_min"] < 1 < checks["principal_growth_stretch_max"] < 10
+    # half way the tube is turned over: its normal points to the other side of the theta1 loops
+    T1, T2 = np.meshgrid(np.linspace(0, 2 * np.pi, 9), np.linspace(0, 8, 5), indexing="ij")
+    ends = [history.family.sample(s, T1, T2) for s in (1e-6, 1.0)]
+    sides = [np.sign(np.einsum("...i,...i->...", m.n, m.r - m.r[:-1].mean(axis=0, keepdims=True)))
+             for m in ends]
+    assert np.all(sides[0][:-1] > 0) and np.mean(sides[1][:-1] < 0) > 0.9
+
+
 def test_the_apple_family_starts_at_the_cylinder_through_its_removable_singularity():
     history = history_of(apple_case())
     assert [str(c) for c in history.start] == ["4*cos(theta1)", "4*sin(theta1)", "theta2"]

@@ -134,6 +134,7 @@ def _flat_case(tmp_path, simulation: str = ""):
     return case
 
 
+@pytest.mark.slow
 def test_cli_fabricates_and_passes(tmp_path, capsys):
     """``growshell fabricate``: the files, the verdict line, exit 0 within the tolerance."""
     from growshell.cli.main import main

@@ -68,6 +68,7 @@ def test_mid_surface_plate_grows_into_the_saddle_by_the_default_path(tmp_path):
 
 
 @pytest.mark.needs_ngsolve
+@pytest.mark.slow
 def test_mid_surface_tube_grows_to_the_wider_tube(tmp_path):
     """A half tube of radius 1 on its mid-surface (2h = 0.1) grown into radius 1.25: the box spans
     Z in [-h, h]; the grown mid-surface is the target up to the discretisation (order 3)."""
