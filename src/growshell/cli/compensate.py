@@ -16,9 +16,8 @@ from __future__ import annotations
 import argparse
 import logging
 import time
-from pathlib import Path
 
-from growshell.cli.options import add_memory_arg, add_output_args, check_output, max_memory
+from growshell.cli.options import add_design_args, add_memory_arg, add_output_args, check_output, max_memory
 from growshell.cli.progress import shown_progress
 from growshell.cli.verdict import EXIT_FAILED, report_verdict
 
@@ -48,10 +47,7 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("case", metavar="CASE.toml", help="case file with [simulation.supports] and [simulation.loads]")
     add_output_args(parser)
     add_memory_arg(parser)
-    parser.add_argument("--design", type=Path, metavar="DIR", default=None,
-                        help="start from the output of 'growshell design' for this case")
-    parser.add_argument("--grid", nargs=2, type=int, default=(101, 101), metavar=("N1", "N2"),
-                        help="design grid when designing (default 101 101)")
+    add_design_args(parser)
     parser.add_argument("--degree", type=_count(0, 8), default=3,
                         help="largest degree per direction of the correction fields (default 3)")
     parser.add_argument("--tolerance", type=_positive_float, default=None,

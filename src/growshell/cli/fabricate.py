@@ -14,9 +14,8 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
-from growshell.cli.options import add_memory_arg, add_output_args, check_output, max_memory
+from growshell.cli.options import add_design_args, add_memory_arg, add_output_args, check_output, max_memory
 from growshell.cli.progress import shown_progress
 from growshell.cli.verdict import report_verdict
 
@@ -25,10 +24,7 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("case", metavar="CASE.toml", help="case file with a [fabrication] table")
     add_output_args(parser)
     add_memory_arg(parser)
-    parser.add_argument("--design", type=Path, metavar="DIR", default=None,
-                        help="start from the output of 'growshell design' for this case")
-    parser.add_argument("--grid", nargs=2, type=int, default=(101, 101), metavar=("N1", "N2"),
-                        help="design grid when designing (default 101 101)")
+    add_design_args(parser)
     parser.add_argument("--no-ideal", action="store_true",
                         help="do not simulate the ideal design (its shape error is then not compared)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")

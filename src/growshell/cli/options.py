@@ -40,6 +40,15 @@ def check_output(args: argparse.Namespace, *, command: str, protect: list) -> Pa
     return Path(args.out)
 
 
+def add_design_args(parser: argparse.ArgumentParser,
+                    design_help: str = "start from the output of 'growshell design' for this case") -> None:
+    """``--design DIR`` (an earlier design of the case) and ``--grid N1 N2`` (the design grid
+    when designing): the commands that simulate a design."""
+    parser.add_argument("--design", type=Path, metavar="DIR", default=None, help=design_help)
+    parser.add_argument("--grid", nargs=2, type=int, default=(101, 101), metavar=("N1", "N2"),
+                        help="design grid when designing (default 101 101)")
+
+
 def add_memory_arg(parser: argparse.ArgumentParser) -> None:
     """``--max-memory SIZE``: the most memory the simulation may take (its estimate is refused above it)."""
     parser.add_argument("--max-memory", default=None, metavar="SIZE",
