@@ -41,6 +41,7 @@ def _curvature(points: np.ndarray) -> tuple[float, float]:
     return 2 * abs(c[3]), 2 * abs(c[5])
 
 
+@pytest.mark.slow
 def test_uniform_bilayer_strip_curls_to_the_timoshenko_curvature(tmp_path):
     """Equal layers and moduli, growth 1 -+ EPS/2 along the strip: kappa = 3 EPS / (2 2h)."""
     import growshell as gs

@@ -46,7 +46,8 @@ def _simulate(case, out) -> dict:
 
 
 @pytest.mark.needs_ngsolve
-@pytest.mark.parametrize("layers", [1, pytest.param(2, marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("layers", [1, 2])
 def test_mid_surface_prisms_reach_the_target_to_round_off(tmp_path, layers):
     """The exact growth at every integration point makes the target prisms ``x + Z n_t``, Z in
     [-h, h], stress-free: the grown mid-surface (inside one layer, or a vertex layer of two) is the
