@@ -302,14 +302,13 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
     def release(self) -> None:
         """Free what the model holds beyond its state and its fields: the assembled Hessian,
         its factor (direct) or preconditioner and shifted form (iterative), the mass matrices,
-        the pressure mass and its inverse, and the L2 projection of the thickness continuation.
+        the pressure mass and its inverse.
 
         The state ``gfu`` (a transfer's source) and the solver's record stay; a later use of an
         energy form rebuilds the forms (compiling the energy again, the same numbers)."""
         self.linear_solver.release()
         for name in self._FORMS:
             self.__dict__.pop(name, None)
-        self.__dict__.pop("_proj", None)
         self._mass_p_inv = None
         self._released = True
 
@@ -317,16 +316,9 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         """:meth:`ThickenedShellMixin.rescale_state` without holding two factors at once: the
         linear solver's factor (direct) or preconditioner (iterative) of the old thickness is
         dropped before the L2 projection is factorised (the next solve builds it afresh, the same
-        numbers), and the projection after it (the thickness continuation rescales a few times;
-        each builds it again)."""
+        numbers; the projection is freed after its call)."""
         self.linear_solver.release()
         super().rescale_state(c_new)
-        self.release_projection()
-
-    def release_projection(self) -> None:
-        """Free the L2 projection of the thickness continuation (its mass matrix and factor,
-        :meth:`rescale_state`; built again by the next rescale)."""
-        self.__dict__.pop("_proj", None)
 
     @property
     def released(self) -> bool:

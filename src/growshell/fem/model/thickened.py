@@ -49,21 +49,24 @@ class ThickenedShellMixin:
         self._set_displacement_at_ips(u_new)
 
     def _set_displacement_at_ips(self, u_new: np.ndarray) -> None:
-        """The displacement L2-projected from its values ``(N, 3)`` at the integration points."""
+        """The displacement L2-projected from its values ``(N, 3)`` at the integration points.
+
+        The projection (a mass matrix and its factor) is built for the call and freed after it:
+        a rescale or a mount happens a few times a run, and kept it would sit beside the
+        Newton factor."""
         import ngsolve as ngs
 
-        if not hasattr(self, "_proj"):
-            V = self.V
-            u, v = V.TnT()
-            dx = ngs.dx(intrules=self.intrules)
-            m = ngs.BilinearForm(V, symmetric=True)
-            m += ngs.InnerProduct(u, v) * dx
-            m.Assemble()
-            gir = ngs.GridFunction(ngs.VectorValued(self.irspace, 3))
-            f = ngs.LinearForm(V)
-            f += ngs.InnerProduct(gir, v) * dx
-            self._proj = (m, m.mat.Inverse(V.FreeDofs(), inverse="sparsecholesky"), gir, f, ngs.GridFunction(V))
-        m, minv, gir, f, gv = self._proj
+        V = self.V
+        u, v = V.TnT()
+        dx = ngs.dx(intrules=self.intrules)
+        m = ngs.BilinearForm(V, symmetric=True)
+        m += ngs.InnerProduct(u, v) * dx
+        m.Assemble()
+        minv = m.mat.Inverse(V.FreeDofs(), inverse="sparsecholesky")
+        gir = ngs.GridFunction(ngs.VectorValued(self.irspace, 3))
+        f = ngs.LinearForm(V)
+        f += ngs.InnerProduct(gir, v) * dx
+        gv = ngs.GridFunction(V)
         gir.vec.FV().NumPy()[:] = u_new.T.reshape(-1)
         f.Assemble()
         gv.vec.data = minv * f.vec
