@@ -135,6 +135,13 @@ def test_a_cut_off_is_logged_at_debug_level_only(caplog):
     assert "kept as it is" in records[0].getMessage()
 
 
+def _burn(seconds: float) -> None:
+    """Spend ``seconds`` of this process's CPU time (a sleep spends none)."""
+    end = time.process_time() + seconds
+    while time.process_time() < end:
+        pass
+
+
 def test_a_quick_simplification_runs_untraced_and_a_long_one_is_counted(monkeypatch):
     """Counting doubles SymPy's time, so a simplification that finishes within UNTRACED_SECONDS
     is taken untraced; a longer one is run again under the count, which alone decides."""
@@ -153,7 +160,7 @@ def test_a_quick_simplification_runs_untraced_and_a_long_one_is_counted(monkeypa
 
     def slow(e):
         seen.append(sys.gettrace())
-        time.sleep(0.2)
+        _burn(0.2)  # CPU seconds: the alarm counts the process's CPU time
         return sympy.simplify(e)
 
     assert simplify_within(sympy.sin(t2) ** 2 + sympy.cos(t2) ** 2, slow) == 1
@@ -171,7 +178,7 @@ def test_a_swallowed_alarm_leaves_the_decision_to_the_count(monkeypatch):
 
     def slow(e):
         seen.append(sys.gettrace())
-        time.sleep(0.2)
+        _burn(0.2)  # CPU seconds: the alarm counts the process's CPU time
         return sympy.simplify(e)
 
     assert simplify_within(sympy.sin(t2) ** 2 + sympy.cos(t2) ** 2, slow) == 1

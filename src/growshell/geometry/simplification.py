@@ -35,12 +35,15 @@ morning-glory             24               0.26 M                     1.2 M
 ``SIMPLIFY_CALLS`` (20 M) is 9 times the largest.  Counting runs a Python function at
 every call (an empty trace function alone costs nearly as much), so a counted
 simplification takes about 2.5 times as long; Python 3.11 offers no cheaper hook.  A
-simplification is therefore first run untraced for :data:`UNTRACED_SECONDS` (SIGALRM, where
+simplification is therefore first run untraced for :data:`UNTRACED_SECONDS` (SIGPROF, where
 it can be set): one that finishes within it made fewer calls than the budget on any
 machine up to 7 times faster per core than these, so taking its result changes nothing;
-only a longer one (on a busy or slow machine, or a runaway) is run again, counted, and
-decided by its count alone.  ``growshell design`` of the sweet melon takes 3.7 s so (4.3 s
-with the earlier timer, 8.9 s counting every simplification).  Traced SymPy makes about a
+only a longer one (on a slow machine, or a runaway) is run again, counted, and decided by
+its count alone.  The seconds are the process's CPU seconds (``ITIMER_PROF``), not wall
+seconds: beside other jobs a wall-clock alarm sent simplifications of 0.5 s to the counted
+run (a fuzz case of 9.5 CPU s idle took 17 CPU s beside three busy loops, 12 s with the CPU
+alarm, and 86 s in CI).  ``growshell design`` of the sweet melon takes 3.7 s so (4.3 s with
+the earlier timer, 8.9 s counting every simplification).  Traced SymPy makes about a
 million calls a second there, so a runaway simplification is cut off after about 21 s.
 """
 
@@ -63,7 +66,7 @@ log = logging.getLogger(__name__)
 
 #: Python function calls one simplification may make (see the module docstring).
 SIMPLIFY_CALLS = 20_000_000
-#: Wall seconds a simplification may run untraced before it is counted: untraced SymPy makes
+#: CPU seconds a simplification may run untraced before it is counted: untraced SymPy makes
 #: about 2.8 M calls a second on the 2-core machines here, so a run that finishes within this
 #: made at most ~2.8 M calls here and below the 20 M budget on a machine 7 times faster.
 UNTRACED_SECONDS = 1.0
@@ -111,29 +114,30 @@ def _raise_unfinished(signum, frame):
 
 
 def _untraced_quickly(expr: sympy.Expr, simplifier: Callable, seconds: float):
-    """``(True, simplifier(expr))`` when that finishes untraced within ``seconds`` (SIGALRM), else
+    """``(True, simplifier(expr))`` when that finishes untraced within ``seconds`` of the process's
+    CPU time (``ITIMER_PROF``, SIGPROF), else
     ``(False, None)`` with SymPy's parameters restored; ``(False, None)`` at once where no alarm
     can be set (another thread, a timer pending, a trace function installed)."""
     if not (hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
-            and sys.gettrace() is None and signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)):
+            and sys.gettrace() is None and signal.getitimer(signal.ITIMER_PROF) == (0.0, 0.0)):
         return False, None
     parameters = {name: getattr(global_parameters, name) for name in _PARAMETERS}
-    previous = signal.signal(signal.SIGALRM, _raise_unfinished)
-    start = time.perf_counter()
+    previous = signal.signal(signal.SIGPROF, _raise_unfinished)
+    start = time.process_time()
     try:
         try:
-            signal.setitimer(signal.ITIMER_REAL, seconds)
+            signal.setitimer(signal.ITIMER_PROF, seconds)
             result = simplifier(expr)
         finally:
-            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.setitimer(signal.ITIMER_PROF, 0)
         # the alarm can be swallowed (raised inside a gc callback or a __del__): then the run went
         # on past its time, and only the count may decide
-        return (True, result) if time.perf_counter() - start <= seconds else (False, None)
+        return (True, result) if time.process_time() - start <= seconds else (False, None)
     except _Unfinished:
         _restore(parameters)
         return False, None
     finally:
-        signal.signal(signal.SIGALRM, previous)
+        signal.signal(signal.SIGPROF, previous)
 
 
 def simplify_within(expr: sympy.Expr, simplifier: Callable = sympy.simplify,
