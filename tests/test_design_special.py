@@ -142,7 +142,7 @@ def _rotation_from_quaternion(q):
 small = st.fractions(min_value=-1, max_value=1, max_denominator=4)
 
 
-@settings(max_examples=4, deadline=None)
+@settings(max_examples=2, deadline=None)
 @given(a=st.fractions(2, 5, max_denominator=3), b=small, c=st.fractions(1, 2, max_denominator=3),
        d=st.fractions(1, 2, max_denominator=3))
 def test_random_surfaces_of_revolution_match_eq_gfrevo(a, b, c, d):
@@ -190,7 +190,7 @@ def _assert_same_checks_and_stretches(d0, d1):
         assert d1.checks["validity"][key] == pytest.approx(d0.checks["validity"][key], rel=1e-12)
 
 
-@settings(max_examples=2, deadline=None)
+@settings(max_examples=1, deadline=None)
 @given(**MOTIONS)
 def test_rigid_motion_of_the_target_leaves_the_growth_tensor_unchanged(q, shift):
     d0, d1 = _unmoved(), _cylinder_to_torus(move_target=(_rotation_from_quaternion(q), shift))

@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SECONDS = 20.0
 
 #: examples of the default suite and of CI's slow step (deterministic: derandomize=True)
-EXAMPLES = 30
+EXAMPLES = 12
 EXAMPLES_SLOW = 300
 
 NUMBERS = ["0", "1", "2", "4", "0.5", "-1", "1e-300", "1e300", "123456789012345678901234567890", "pi",

@@ -7,15 +7,36 @@ import sys
 import threading
 import time
 
+import pytest
 import sympy
 from sympy.core.parameters import global_parameters
 
 from growshell.expressions import THETA1 as t1, THETA2 as t2
-from growshell.geometry.simplification import SIMPLIFY_CALLS, simplify_within
+from growshell.geometry.simplification import SIMPLIFY_CALLS, forget_simplifications, simplify_within
 
 sin, cos = sympy.sin, sympy.cos
 PYTHAGORAS = sin(t1) ** 2 + cos(t1) ** 2
 ONE = sympy.Integer(1)
+
+
+@pytest.fixture(autouse=True)
+def _afresh():
+    """Each test simplifies afresh: what an earlier one simplified is not remembered."""
+    forget_simplifications()
+
+
+def test_a_repeated_simplification_is_remembered():
+    calls = []
+
+    def counted(e):
+        calls.append(e)
+        return sympy.simplify(e)
+
+    assert simplify_within(PYTHAGORAS, counted) == 1 and simplify_within(PYTHAGORAS, counted) == 1
+    assert len(calls) == 1
+    assert simplify_within(PYTHAGORAS, counted, calls=10**8) == 1 and len(calls) == 2  # another budget
+    forget_simplifications()
+    assert simplify_within(PYTHAGORAS, counted) == 1 and len(calls) == 3
 
 
 def _work():

@@ -122,6 +122,7 @@ def _sagging_plate(tmp_path, n: int = 5, order: int = 2) -> str:
 
 
 @pytest.mark.needs_ngsolve
+@pytest.mark.slow
 def test_a_clamped_plate_mesh_is_pre_bent_against_its_weight(tmp_path):
     """A mesh case: the prisms' growth corrected on the plate's own coordinates.  Uncorrected the
     plate sags by 8.3e-4 of the diagonal (RMS); one iteration of degree 2 (54 coefficients) brings

@@ -55,12 +55,13 @@ import signal
 import sys
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 
 import sympy
 from sympy.core.parameters import global_parameters
 
-__all__ = ["simplify_within", "SIMPLIFY_CALLS"]
+__all__ = ["simplify_within", "forget_simplifications", "SIMPLIFY_CALLS"]
 
 log = logging.getLogger(__name__)
 
@@ -146,7 +147,33 @@ def simplify_within(expr: sympy.Expr, simplifier: Callable = sympy.simplify,
 
     A simplification that finishes untraced within :data:`UNTRACED_SECONDS` is taken as it is
     (on any machine it made far fewer than ``calls`` calls); only a longer one is counted.
+    The outcome is remembered for the process (the last :data:`REMEMBERED` of them): designing
+    the same surfaces again, as a compensation, a fabrication or a test does, simplifies
+    nothing twice (the sweet melon's second design: 5.3 s before, most of it simplification).
     """
+    key = (expr, simplifier, calls)
+    if key in _remembered:
+        _remembered.move_to_end(key)
+        return _remembered[key]
+    result = _simplify_within(expr, simplifier, calls)
+    _remembered[key] = result
+    if len(_remembered) > REMEMBERED:
+        _remembered.popitem(last=False)
+    return result
+
+
+#: simplifications :func:`simplify_within` remembers (least recently used dropped first)
+REMEMBERED = 2048
+_remembered: OrderedDict = OrderedDict()
+
+
+def forget_simplifications() -> None:
+    """Forget what :func:`simplify_within` remembers (the next call simplifies afresh)."""
+    _remembered.clear()
+
+
+def _simplify_within(expr: sympy.Expr, simplifier: Callable, calls: int) -> sympy.Expr:
+    """:func:`simplify_within` without its memory."""
     done, result = _untraced_quickly(expr, simplifier, UNTRACED_SECONDS) if calls >= _UNTRACED_FLOOR else (False, None)
     if done:
         return result
