@@ -6,6 +6,11 @@ outputs are written and say so); 2 an error caused by the user's data or flags, 
 one line ``growshell: error: <case file>: <field>: <problem>`` on stderr with no output
 directory left behind; 1 a bug in growshell (one line, or the traceback with ``--debug``);
 130 Ctrl-C (no output left behind).  ``--debug`` shows the traceback of any error.
+
+Under ``mpirun -np N`` (:mod:`growshell.fem.parallel`) every rank runs the command; rank 0 alone
+logs, shows the progress and prints the last line, the others are silent.  An error on any rank
+is one line (rank 0's, or the failing rank's, ``growshell: error: rank K: ...``) and ends every
+rank with its exit status (``MPI_Abort``: the ranks still computing cannot finish alone).
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ import argparse
 import importlib
 import logging
 import sys
+import time
+import traceback
 import warnings
 
 from growshell import __version__
@@ -85,14 +92,21 @@ def user_error_message(error: BaseException, case: str | None) -> str | None:
     return with_source(one_line(message), case)
 
 
-def configure_logging(args: argparse.Namespace) -> None:
+#: Seconds a failing rank other than 0 waits before it reports and aborts: an error every rank
+#: meets (the case file, the design) is then rank 0's one line.
+RANK_ERROR_DELAY = 2.0
+
+
+def configure_logging(args: argparse.Namespace, root: bool = True) -> None:
+    """Log lines on stderr (``-q``: warnings and errors; ``-v``: DEBUG); none on an MPI rank
+    other than 0 (``root`` False)."""
     logging.basicConfig(
-        level=logging.WARNING if args.quiet else logging.INFO,
+        level=(logging.WARNING if args.quiet else logging.INFO) if root else logging.CRITICAL + 1,
         format="growshell: %(message)s",
         stream=sys.stderr,
         force=True,
     )
-    if args.verbose and not args.quiet:
+    if args.verbose and not args.quiet and root:
         logging.getLogger("growshell").setLevel(logging.DEBUG)
 
 
@@ -101,28 +115,59 @@ def _log_python_warning(message, category, filename, lineno, file=None, line=Non
     logging.getLogger("growshell.cli").debug("%s:%s: %s: %s", filename, lineno, category.__name__, message)
 
 
+def _rank() -> tuple[int, int]:
+    """``(rank, ranks)`` of this process (``(0, 1)``: one process; see :mod:`growshell.fem.parallel`)."""
+    from growshell.fem import parallel
+
+    return parallel.rank(), parallel.ranks()
+
+
+def _report_error(line: str, status: int, rank: int, ranks: int) -> int:
+    """Print ``line`` (the error's one line) and return ``status``; distributed, rank 0 prints it
+    as it is and a failing rank K > 0, after :data:`RANK_ERROR_DELAY` (rank 0 failing too aborts
+    first), with ``rank K: `` in it, and every rank ends with ``status`` (MPI_Abort)."""
+    if ranks > 1 and rank > 0:
+        time.sleep(RANK_ERROR_DELAY)
+        line = line.replace("growshell: error: ", f"growshell: error: rank {rank}: ", 1)
+    print(line, file=sys.stderr, flush=True)
+    if ranks > 1:
+        from growshell.fem.parallel import world
+
+        world().Abort(status)
+    return status
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit status."""
     args = build_parser().parse_args(argv)
-    configure_logging(args)
+    try:
+        rank, ranks = _rank()
+    except GrowshellError as error:   # mpirun, but no mpi4py
+        configure_logging(args)
+        print(f"growshell: error: {one_line(error)}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    configure_logging(args, root=rank == 0)
     case = getattr(args, "case", None)
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _log_python_warning
             return int(importlib.import_module(args._module).run(args) or 0)
     except KeyboardInterrupt:
-        print("growshell: interrupted; no output written", file=sys.stderr)
+        if rank == 0:
+            print("growshell: interrupted; no output written", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Exception as error:
+        if args.debug and ranks > 1:   # the traceback, then every rank ends
+            traceback.print_exc()
+            return _report_error(f"growshell: internal error: {type(error).__name__}: {one_line(error)}", EXIT_BUG,
+                                 rank, ranks)
         if args.debug:
             raise
         message = user_error_message(error, case)
         if message is not None:
-            print(f"growshell: error: {message}", file=sys.stderr)
-            return EXIT_USER_ERROR
-        print(f"growshell: internal error: {type(error).__name__}: {one_line(error)} "
-              "(a bug in growshell; --debug shows the traceback)", file=sys.stderr)
-        return EXIT_BUG
+            return _report_error(f"growshell: error: {message}", EXIT_USER_ERROR, rank, ranks)
+        return _report_error(f"growshell: internal error: {type(error).__name__}: {one_line(error)} "
+                             "(a bug in growshell; --debug shows the traceback)", EXIT_BUG, rank, ranks)
 
 
 if __name__ == "__main__":  # pragma: no cover

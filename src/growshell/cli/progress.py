@@ -164,7 +164,10 @@ def progress_renderer(name: str, *, enabled: bool = True, stream: TextIO | None 
 def shown_progress(name: str, args):
     """The progress renderer of a command's long run (none with ``--no-progress`` or ``-q``),
     closed when the run ends, also by an error or Ctrl-C."""
-    progress = progress_renderer(name, enabled=not (args.no_progress or args.quiet), stream=sys.stderr)
+    from growshell.fem.parallel import is_root
+
+    shown = not (args.no_progress or args.quiet) and is_root()   # under MPI: rank 0's bar only
+    progress = progress_renderer(name, enabled=shown, stream=sys.stderr)
     try:
         yield progress
     finally:

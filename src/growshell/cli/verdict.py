@@ -16,6 +16,10 @@ EXIT_FAILED = 3
 
 
 def report_verdict(name: str, passed: bool, verdict: str, written: str = "") -> int:
-    """Print ``growshell: NAME: VERDICT[; WRITTEN]`` on stderr; return 0 or :data:`EXIT_FAILED`."""
-    print(f"growshell: {name}: {verdict}" + (f"; {written}" if written else ""), file=sys.stderr, flush=True)
+    """Print ``growshell: NAME: VERDICT[; WRITTEN]`` on stderr (under MPI: rank 0 only); return 0
+    or :data:`EXIT_FAILED`."""
+    from growshell.fem.parallel import is_root
+
+    if is_root():
+        print(f"growshell: {name}: {verdict}" + (f"; {written}" if written else ""), file=sys.stderr, flush=True)
     return 0 if passed else EXIT_FAILED

@@ -303,10 +303,13 @@ class Simulation(JudgedSimulation):
         (:func:`growshell.io.atomic_output_dir`, command ``"simulate"``): an existing
         non-empty directory is replaced only when it is an earlier ``simulate`` output, or with
         ``force`` (never the cwd, a parent of it, or a directory holding one of the ``protect``
-        paths or the case's own input files).  Returns ``directory``."""
+        paths or the case's own input files); under MPI only rank 0 writes.  Returns ``directory``."""
+        from growshell.fem.parallel import is_root
         from growshell.io import atomic_output_dir
 
         directory = Path(directory)
+        if not is_root():   # distributed over MPI ranks: rank 0 writes the files
+            return directory
         with atomic_output_dir(directory, command="simulate", force=force,
                                protect=[*self.inputs(), *protect]) as tmp:
             self.sample.write(self, tmp)

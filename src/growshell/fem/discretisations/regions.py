@@ -84,10 +84,13 @@ class BoxRegion:
         return self._X_numeric
 
     def support_nodes(self, supports) -> list[tuple[int, np.ndarray]]:
-        """``(mesh vertex number, reference position)`` of the three support vertices (i, j)."""
+        """``(mesh vertex number, reference position)`` of the three support vertices (i, j); a
+        distributed mesh: the number in this rank's part, None where the vertex is not in it."""
+        from growshell.fem.parallel import local_vertex
+
         X0, box = self.position(), self.box
-        return [(int(box.vertex[i, j, 0]), np.asarray(X0(box.t1[i], box.t2[j], box.z[0]), float))
-                for i, j in supports]
+        return [(local_vertex(self.mesh, (box.t1[i], box.t2[j], box.z[0]), box.vertex[i, j, 0]),
+                 np.asarray(X0(box.t1[i], box.t2[j], box.z[0]), float)) for i, j in supports]
 
     def support_info(self, supports) -> dict:
         box = self.box

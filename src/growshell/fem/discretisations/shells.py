@@ -107,13 +107,17 @@ class FormulaShell:
         return self._fields[1].kind
 
     def region(self, elements):
+        from dataclasses import replace
+
         from growshell.fem.discretisations.box import box_mesh
         from growshell.fem.discretisations.regions import BoxRegion
+        from growshell.fem.parallel import distribute
 
         p = self.problem
         refmap, growth = self._fields
-        return BoxRegion(box_mesh(p.domain, p.thickness, elements, periodic=self.periodic, bottom=p.z_bottom),
-                         refmap, growth, p.target)
+        box = box_mesh(p.domain, p.thickness, elements, periodic=self.periodic, bottom=p.z_bottom)
+        box = replace(box, mesh=distribute(box.mesh))   # (one process: the same mesh)
+        return BoxRegion(box, refmap, growth, p.target)
 
     def supports(self, region):
         from growshell.fem.discretisations.box import choose_supports

@@ -94,7 +94,7 @@ def _path_description(run) -> dict:
                         "dofs": run.start_summary()["dofs"],
                         "continuations_on": list(run.continuation_elements or growth.elements)},
         "final_solve": {"formulation": final.formulation, "material": final.describe(),
-                        "elements": list(final.elements), "order": final.order, "dofs": int(run.model.fes.ndof)},
+                        "elements": list(final.elements), "order": final.order, "dofs": int(run.model.fes.ndofglobal)},
     }
 
 
@@ -210,9 +210,11 @@ def _measure(run) -> dict:
 def _mesh_record(run) -> dict:
     """``simulation.json``'s ``mesh``: the final model's order and dofs, and the kind's mesh."""
     model = run.model
-    return {"kind": run.shell.kind, "order": run.plan.final.order, "dofs": int(model.fes.ndof),
-            "free_coupling_dofs": int(model.freedofs.NumSet()), "pressure_order": model.pressure_order,
-            "integration_points": int(model.ip.shape[0]), **run.shell.mesh_record(run)}
+    from growshell.fem import parallel
+
+    return {"kind": run.shell.kind, "order": run.plan.final.order, "dofs": int(model.fes.ndofglobal),
+            "free_coupling_dofs": model.free_coupling_dofs(), "pressure_order": model.pressure_order,
+            "integration_points": int(parallel.total(model.ip.shape[0])), **run.shell.mesh_record(run)}
 
 
 def _supports(run) -> dict:
@@ -253,6 +255,18 @@ def _solver(run) -> dict:
             models["start"] = start
     return {"kind": solver_of(run.cost, run.settings), "reason": choice.get("reason", "not estimated: the requested one"),
             "models": models}
+
+
+def _parallel(run) -> dict:
+    """``simulation.json``'s ``parallel``: the MPI ranks of the run (1: one process), how the mesh
+    was held and the NGSolve threads of each rank."""
+    from growshell.fem import parallel
+    from growshell.fem.pipeline.cost import measured_peak_mib
+
+    ranks = parallel.ranks()
+    return {"ranks": ranks, "mesh": "distributed by netgen (METIS partition; rank 0, the master, holds no elements)"
+            if ranks > 1 else "one process", "threads_per_rank": 1 if ranks > 1 else int(run.settings.threads),
+            "measured_peak_MiB_per_rank": [round(float(v), 1) for v in parallel.gathered(measured_peak_mib())]}
 
 
 def postprocess(run) -> Simulation:
@@ -311,6 +325,7 @@ def postprocess(run) -> Simulation:
         "settings": {**run.settings.as_dict(), "order": run.plan.final.order},   # the order that ran (cost.order: why)
         "settings_given": sorted(run.settings.given),
         "ngsolve": ngs.__version__,
+        "parallel": _parallel(run),
     }
     return Simulation(summary=summary, base_positions=err["aligned"], target_positions=base["target"],
                       distance=err["distance"], shape_error=shape, elastic_energy=m["measures"]["elastic_energy"],

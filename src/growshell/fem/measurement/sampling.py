@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from growshell.fem import parallel
 from growshell.fem.model.coefficients import lambdify_matrix
 
 __all__ = ["base_sample", "sample_stage", "final_measures", "evaluate", "distortion", "target_distortion"]
@@ -23,8 +24,7 @@ def evaluate(model, cf, t1, t2, z):
     a = _inside(np.asarray(t1, float).ravel(), box.t1[0], box.t1[-1])
     b = _inside(np.asarray(t2, float).ravel(), box.t2[0], box.t2[-1])
     c = _inside(np.asarray(z, float).ravel(), box.z[0], box.z[-1])
-    vals = np.asarray(cf(model.mesh(a, b, c)), float)
-    return vals.reshape(a.size, -1)
+    return parallel.evaluate_at(cf, model.mesh, a, b, c)
 
 
 def base_grid(model) -> tuple[np.ndarray, np.ndarray]:
@@ -138,16 +138,16 @@ def final_measures(model, x) -> dict:
     dev = S - ngs.Trace(S) / 3 * ngs.Id(3)
     vm = ngs.sqrt(1.5 * ngs.InnerProduct(dev, dev))
     strain = ngs.sqrt(ngs.InnerProduct(E, E))
-    vol = ngs.Integrate(model.gf_detM * dx, model.mesh)
+    vol = parallel.integrate(model.gf_detM * dx, model.mesh)
     out = {"elastic_energy": energy, "grown_volume": vol,
            "elastic_energy_per_mu_volume": energy / (mu * vol)}
     for name, cf in (("strain", strain), ("von_mises_over_mu", vm / mu), ("volume_change", ngs.log(J))):
         g = ngs.GridFunction(model.irspace)
         g.Interpolate(cf)
         vals = g.vec.FV().NumPy()
-        rms = math.sqrt(max(0.0, ngs.Integrate(cf * cf * model.gf_detM * dx, model.mesh)) / vol)
+        rms = math.sqrt(max(0.0, parallel.integrate(cf * cf * model.gf_detM * dx, model.mesh)) / vol)
         out[f"{name}_rms"] = rms
-        out[f"{name}_max"] = float(np.max(np.abs(vals)))
+        out[f"{name}_max"] = parallel.maximum(np.max(np.abs(vals), initial=-np.inf))
     return out
 
 
@@ -167,8 +167,8 @@ def distortion(model, u=None) -> float:
     A = (model._matrix(model.gf_gradX) + ngs.grad(u)) * model._matrix(model.gf_Minv)
     J = ngs.Det(A)
     w = 0.5 * (ngs.InnerProduct(A, A) - 3 - 2 * ngs.log(J))
-    vol = ngs.Integrate(model.gf_detM * dx, model.mesh)
-    value = float(ngs.Integrate(w * model.gf_detM * dx, model.mesh)) / vol
+    vol = parallel.integrate(model.gf_detM * dx, model.mesh)
+    value = float(parallel.integrate(w * model.gf_detM * dx, model.mesh)) / vol
     return value if math.isfinite(value) else math.nan
 
 
@@ -190,7 +190,7 @@ def target_displacement(model, target):
         return None
     gf = ngs.GridFunction(model.V)
     gf.Set(ngs.CoefficientFunction(tuple(cf[i, 0] for i in range(3))))
-    if not np.all(np.isfinite(gf.vec.FV().NumPy())):
+    if not parallel.all_true(np.all(np.isfinite(gf.vec.FV().NumPy()))):
         return None
     return gf
 

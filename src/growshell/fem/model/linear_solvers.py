@@ -30,6 +30,8 @@ import time
 
 import numpy as np
 
+from growshell.fem import parallel
+
 __all__ = ["BDDC_SPACE_FLAGS", "DirectSolver", "IterativeSolver", "LINEAR_SOLVERS", "make_linear_solver", "conjugate_gradients"]
 
 log = logging.getLogger(__name__)
@@ -336,7 +338,7 @@ class IterativeSolver:
             log.debug("CG found the shifted Hessian indefinite: GMRES, %d iterations", solver.iterations)
         self.stats.add(its)
         self.stats.seconds += time.perf_counter() - t0
-        ok = status == "converged" and np.all(np.isfinite(d.FV().NumPy()))
+        ok = parallel.all_true(status == "converged" and np.all(np.isfinite(d.FV().NumPy())))
         if not ok:
             log.debug("Krylov solve failed (%s after %d iterations)", status, its)
         return bool(ok)

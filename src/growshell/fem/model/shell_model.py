@@ -26,6 +26,7 @@ from growshell.fem.model.boundary import Boundary, HeldShellMixin
 from growshell.fem.model.thickened import ThickenedShellMixin
 from growshell.fem.model.linear_solvers import BDDC_SPACE_FLAGS, LINEAR_SOLVERS, make_linear_solver
 from growshell.fem.model.material import compressible_density, mixed_density
+from growshell.fem import parallel
 from growshell.settings import LOADS
 
 __all__ = ["ShellModel"]
@@ -137,14 +138,14 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         # --- supports: three base vertices, 3 + 2 + 1 components
         self.freedofs = ngs.BitArray(self.fes.FreeDofs(True))  # coupling dofs (static condensation)
         self.support_info = self._constrain(supports)
-        self.volume = float(np.sum(self._weights_ip() * self.det_gradX))
+        self.volume = float(parallel.total(np.sum(self._weights_ip() * self.det_gradX)))
         self.timings = {"setup": time.perf_counter() - t0}
         self.counters = {"hessian": 0, "factor": 0, "energy": 0, "gradient": 0, "krylov": 0}
         self.linear_solver = make_linear_solver(self, linear_solver)
         #: True where the Newton steps are solved inexactly (the solver passes a forcing term).
         self.inexact = self.linear_solver.inexact
-        log.info("model: %d elements, order %d, %s, %d dofs (%d coupling)", self.mesh.ne, self.order,
-                 formulation, self.fes.ndof, self.freedofs.NumSet())
+        log.info("model: %d elements, order %d, %s, %d dofs (%d coupling)", parallel.total(self.mesh.ne), self.order,
+                 formulation, self.fes.ndofglobal, self.free_coupling_dofs())
 
     def _set_boundary(self, boundary: Boundary) -> None:
         self.held_part = tuple(boundary.held)
@@ -198,10 +199,10 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         self.G_ip = G
         self.MG_ip = self.path_growth(G) @ gradX  # G gradX (U gradX for the stretch load)
         self.det_gradX = np.linalg.det(gradX)
-        if np.min(self.det_gradX) <= 0:
+        if np.min(self.det_gradX, initial=np.inf) <= 0:
             raise GrowshellError("the reference shell map X = s + Z n is singular or inverted "
                                  "(shell too thick for its curvature?)")
-        if np.min(np.linalg.det(G)) <= 0 or np.min(np.linalg.det(self.MG_ip)) <= 0:
+        if np.min(np.linalg.det(G), initial=np.inf) <= 0 or np.min(np.linalg.det(self.MG_ip), initial=np.inf) <= 0:
             raise GrowshellError("the growth tensor has det G <= 0 at some integration points")
         self.gf_Minv = ngs.GridFunction(self.ir9)
         self.gf_detM = ngs.GridFunction(self.irspace)
@@ -349,6 +350,8 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         kc = int(np.argmax(np.abs(nrm)))  # C is held in this component
         fixed = []
         for (v, _), comps in zip(nodes, ([0, 1, 2], [k for k in range(3) if k != kb], [kc])):
+            if v is None:   # distributed: the vertex lies in another rank's part
+                continue
             dofs = self.fes.GetDofNrs(ngs.NodeId(ngs.VERTEX, v))
             dofs = [d for d in dofs if d >= 0]
             if len(dofs) < 3:
@@ -393,7 +396,8 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
             raise ValueError("the growth tensor is replaced at the real thickness")
         G = np.asarray(G, float)
         MG = self.path_growth(G) @ self.gradX_ip
-        if not np.all(np.isfinite(G)) or min(np.min(np.linalg.det(G)), np.min(np.linalg.det(MG))) <= 0:
+        lowest = min(np.min(np.linalg.det(G), initial=np.inf), np.min(np.linalg.det(MG), initial=np.inf))
+        if not np.all(np.isfinite(G)) or lowest <= 0:
             raise GrowshellError("the growth tensor has det G <= 0 at some integration points")
         self.G_ip, self.MG_ip = G, MG
         s, self.s = self.s, None
@@ -407,7 +411,7 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
             return
         Ms = self.path_tensor(s)
         det = np.linalg.det(Ms)
-        if np.min(det) <= 0:
+        if np.min(det, initial=np.inf) <= 0:
             raise GrowshellError(f"det(G_s gradX) <= 0 at s = {s:.4g}: the growth path is singular")
         Minv = np.linalg.inv(Ms)
         n = Ms.shape[0]
@@ -480,7 +484,7 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
             self._pressure_update(x)
             if not np.all(np.isfinite(x.FV().NumPy())):
                 return math.nan
-        e = self.a.Energy(x)
+        e = parallel.total(float(self.a.Energy(x)))   # (each rank's part: summed where distributed)
         return float(e) if math.isfinite(e) else math.nan
 
     def gradient(self, x):
@@ -566,13 +570,29 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
 
     def energy_noise(self) -> float:
         """Rounding level of energy differences: ``1e-19 mu V sqrt(#integration points)``."""
-        return 1e-19 * self.mu_value * self.volume * math.sqrt(self.ip.shape[0])
+        return 1e-19 * self.mu_value * self.volume * math.sqrt(parallel.total(self.ip.shape[0]))
+
+    def free_coupling_dofs(self) -> int:
+        """The number of free coupling dofs (distributed: a dof shared by ranks counted once)."""
+        if not parallel.active():
+            return int(self.freedofs.NumSet())
+        ones = self.new_vector()
+        ones.FV().NumPy()[:] = self.free_mask
+        ones.SetParallelStatus(self.ngs.la.PARALLEL_STATUS.CUMULATED)
+        return int(round(self.ngs.InnerProduct(ones, ones)))
 
     def free_norm(self, g) -> float:
-        """Euclidean norm of ``g`` on the free coupling dofs."""
-        return float(np.linalg.norm(g.FV().NumPy()[self.free_mask]))
+        """Euclidean norm of ``g`` on the free coupling dofs (distributed: every dof once, its
+        value summed over the ranks that share it)."""
+        if not parallel.active():
+            return float(np.linalg.norm(g.FV().NumPy()[self.free_mask]))
+        free = g.CreateVector()
+        free.data = g
+        free.Cumulate()
+        free.FV().NumPy()[~self.free_mask] = 0.0
+        return float(free.Norm())
 
     # ------------------------------------------------------------------ post-processing
     def elastic_energy(self, x) -> float:
         """The energy at ``x`` (the mixed formulation at converged multipliers, p = p*(u))."""
-        return float(self.a.Energy(x))
+        return float(parallel.total(float(self.a.Energy(x))))

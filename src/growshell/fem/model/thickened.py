@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from growshell.errors import GrowshellError
+from growshell.fem import parallel
 
 __all__ = ["ThickenedShellMixin"]
 
@@ -28,12 +29,14 @@ class ThickenedShellMixin:
         gX, G = self.region.thick_fields(self, c)
         det_x = np.linalg.det(gX)
         MG = self.path_growth(G) @ gX
-        if np.min(det_x) <= 0 or not np.all(np.isfinite(G)) or min(np.min(np.linalg.det(G)), np.min(np.linalg.det(MG))) <= 0:
+        lowest = min(np.min(det_x, initial=np.inf), np.min(np.linalg.det(G), initial=np.inf),
+                     np.min(np.linalg.det(MG), initial=np.inf))   # (a rank without elements: inf)
+        if lowest <= 0 or not np.all(np.isfinite(G)):
             raise GrowshellError(f"thickness factor {c:g}: singular reference map or growth")
         n = gX.shape[0]
         self.gradX_ip, self.G_ip, self.MG_ip, self.det_gradX = gX, G, MG, det_x
         self.gf_gradX.vec.FV().NumPy()[:] = gX.transpose(1, 2, 0).reshape(9 * n)
-        self.volume = float(np.sum(self._weights_ip() * det_x))
+        self.volume = float(parallel.total(np.sum(self._weights_ip() * det_x)))
         self.thickness_factor = c
         self.p_thick.Set(c)
         s, self.s = self.s, None

@@ -319,8 +319,17 @@ def choose_solver(shell, the_plan, settings) -> dict:
 
     ``settings.solver`` ``"direct"`` or ``"iterative"`` is taken as it is; ``"auto"`` takes the
     direct solver unless its estimated peak exceeds the memory limit (:func:`memory_limit`) and
-    the iterative solver's does not (where neither fits, the direct one, and the refusal names it)."""
+    the iterative solver's does not (where neither fits, the direct one, and the refusal names it).
+    Distributed over MPI ranks (:mod:`growshell.fem.parallel`) the iterative solver, always: the
+    pip wheels of NGSolve have no distributed sparse direct solver."""
+    from growshell.fem.parallel import ranks
+
     requested = getattr(settings, "solver", "auto")
+    if ranks() > 1:
+        note = "; the direct solver requested is not available distributed" if requested == "direct" else ""
+        return {"kind": "iterative", "requested": requested,
+                "reason": f"MPI, {ranks()} ranks: BDDC-preconditioned CG on the distributed mesh (no distributed "
+                          f"sparse direct solver){note}"}
     if requested in ("direct", "iterative"):
         return {"kind": requested, "reason": "set by the user", "requested": requested}
     direct = estimate(shell, the_plan, settings, "direct").peak_mib

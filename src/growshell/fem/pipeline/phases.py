@@ -180,7 +180,7 @@ def final_solve(run: Run) -> None:
                                f"{res.correction:.2e}, residual {res.residual:.3e}")
     run.timings["final"] = time.perf_counter() - t0
     log.info("final solve (%s, order %d, %d dofs): %d Newton iterations, correction %.1e, %.1f s",
-             plan.final.formulation, plan.final.order, model.fes.ndof, res.iterations, res.correction,
+             plan.final.formulation, plan.final.order, model.fes.ndofglobal, res.iterations, res.correction,
              run.timings["final"])
     run.model, run.x, run.final = model, x, res
     run.report(1.0, {"phase": "final", "done": True, "step": steps, "newton": res.iterations})

@@ -109,7 +109,7 @@ class Run:
         model = self.start_model
         if model is None:
             return dict(self.start_record or {})
-        return {"dofs": int(model.fes.ndof),
+        return {"dofs": int(model.fes.ndofglobal),
                 "solver": model.linear_solver.record() if hasattr(model, "linear_solver") else None}
 
     def report(self, s, info) -> None:

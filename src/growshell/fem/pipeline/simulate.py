@@ -37,7 +37,7 @@ from growshell.geometry.placement import DEFAULT_PLACEMENT
 from growshell.settings import DEFAULT_THICKNESS_ORDER, DEFAULTS, SimulationSettings
 
 __all__ = ["simulate_growth", "resolve_on_mesh", "problem_from_design", "problem_of", "new_run", "choose_supports",
-           "checked_cost"]
+           "checked_cost", "check_distributable"]
 
 log = logging.getLogger(__name__)
 
@@ -137,15 +137,47 @@ def checked_cost(shell, settings: SimulationSettings, the_plan, what: str = "sim
             "limit_source": source, "order": dict(cost.order_choice), "solver": solver}
 
 
+def check_distributable(shell, the_plan) -> None:
+    """Refuse, in one line, what a run distributed over MPI ranks (:mod:`growshell.fem.parallel`)
+    does not do: a closed theta1 (netgen's distributed meshes with periodic identification
+    crash, netgen issue 254), mesh cases (their prisms are numbered by the serial mesh), and the
+    phases that carry a state between two meshes or thicknesses (a coarser growth-path mesh, a
+    thickened path shell), the clamps and the designed path (not verified distributed).
+
+    Raises
+    ------
+    GrowshellError
+        One of these under ``mpirun -np N`` with N > 1 (nothing is assembled).
+    """
+    from growshell.fem.parallel import ranks
+
+    if ranks() <= 1:
+        return
+    where = f"simulate under MPI ({ranks()} ranks)"
+    if shell.kind != "formula":
+        raise GrowshellError(f"{where}: mesh cases run on one process only so far; run without mpirun")
+    if the_plan.periodic:
+        raise GrowshellError(f"{where}: the reference closes in theta1 (a periodic mesh), which netgen cannot "
+                             f"distribute (netgen issue 254); run it on one process, or simulate an open part of it")
+    carried = [p for p in the_plan.phases if p in ("transfer", "thickness", "designed", "mount", "restart")]
+    if carried or the_plan.clamped:
+        what = ", ".join(carried) or "clamped supports"
+        raise GrowshellError(f"{where}: the phase(s) {what} of simulation.path = {the_plan.path!r} are not available "
+                             f"distributed; set simulation.path = \"direct\" or \"from-target\" (and no clamps), "
+                             f"or run on one process")
+
+
 def _execute(shell, settings, the_plan, progress, restart=None) -> Simulation:
+    check_distributable(shell, the_plan)
     cost = checked_cost(shell, settings, the_plan)   # refused before anything is assembled
     import ngsolve as ngs
 
+    from growshell.fem.parallel import active
     from growshell.fem.pipeline.phases import run_phases
     from growshell.fem.measurement.report import postprocess
 
     t_start = time.perf_counter()
-    ngs.SetNumThreads(int(settings.threads))
+    ngs.SetNumThreads(1 if active() else int(settings.threads))   # one thread per MPI rank
     with ngs.TaskManager():
         run = new_run(shell, settings, the_plan, progress, restart)
         run.cost = cost
