@@ -1,5 +1,7 @@
 """Layered programs simulated (NGSolve, small meshes): the Timoshenko bilayer, a program whose
-bounds do not bind, the command line (docs/guide/fabrication.md)."""
+bounds do not bind, the optimisation of a program (it recovers the bending the plain layer
+averages lose; it stops where the bounds bind and says where), the command line
+(docs/guide/fabrication.md)."""
 
 from __future__ import annotations
 
@@ -82,7 +84,7 @@ def test_bilayer_of_a_plate_bent_into_an_arc_keeps_its_bending_by_the_moments(tm
     kappa, errors = {}, {}
     for projection in ("average", "moments"):
         fab = gs.fabricate(design, layers=2, growth="orthotropic", stretch_along=(0.5, 2.0), stretch_across=(0.5, 2.0),
-                           projection=projection, ideal=False)
+                           projection=projection, ideal=False, optimise=False)
         kappa[projection] = _curvature(fab.verification.base_positions)[0] * radius
         errors[projection] = fab.shape_error
     assert abs(kappa["average"] - 0.75) < 0.01 and abs(kappa["moments"] - 1.0) < 0.01, kappa
@@ -117,7 +119,7 @@ def test_a_program_within_its_bounds_reproduces_the_designed_shape(tmp_path):
     errors = {}
     for layers in (1, 2, 4):
         fab = gs.fabricate(design, layers=layers, growth="orthotropic", stretch_along=(0.5, 2.0),
-                           stretch_across=(0.5, 2.0), ideal=layers == 1)
+                           stretch_across=(0.5, 2.0), ideal=layers == 1, optimise=False)
         assert max(b["any"] for b in fab.program.binding) == 0.0
         errors[layers] = fab.shape_error
         if layers == 1:
@@ -157,8 +159,11 @@ def test_cli_exit_3_beyond_the_tolerance(tmp_path, capsys):
     from growshell.cli.main import main
 
     case = _flat_case(tmp_path, "shape_tolerance = 1e-30")
-    assert main(["fabricate", str(case), "--out", str(tmp_path / "out"), "--no-progress", "--no-ideal"]) == 3
+    assert main(["fabricate", str(case), "--out", str(tmp_path / "out"), "--no-progress", "--no-ideal",
+                 "--no-optimise"]) == 3       # (round-off cannot be optimised below 1e-30)
     assert "FAILED" in capsys.readouterr().err
+    summary = json.loads((tmp_path / "out" / "fabrication.json").read_text())
+    assert summary["optimisation"]["done"] is False and summary["shape_error"]["optimised"] is None
 
 
 ARC_FORMULA = """name = "bent"
@@ -190,7 +195,49 @@ def test_formula_case_program_through_the_growth_problem():
     errors = {}
     for projection in ("average", "moments"):
         fab = gs.fabricate(design, layers=2, growth="orthotropic", stretch_along=(0.5, 2.0),
-                           stretch_across=(0.5, 2.0), projection=projection, ideal=False)
+                           stretch_across=(0.5, 2.0), projection=projection, ideal=False, optimise=False)
         assert fab.verification.summary["mesh"]["elements"] == [6, 2, 2]
         errors[projection] = fab.shape_error
     assert errors["moments"] < 1e-4 < 1e-3 < errors["average"], errors
+
+
+def test_optimisation_recovers_the_bending_of_plain_layer_averages():
+    """The known answer: the plain averages of a bilayer keep 3/4 of a bent plate's curvature
+    (Timoshenko); the optimised program reaches the tolerance, the whole curvature."""
+    import growshell as gs
+    from growshell.case import parse_case
+
+    design = gs.design(parse_case(ARC_FORMULA.replace("order = 3", "order = 2")), grid=(11, 5))
+    fab = gs.fabricate(design, layers=2, growth="orthotropic", stretch_along=(0.5, 2.0), stretch_across=(0.5, 2.0),
+                       projection="average", degree=0, ideal=False, simulation={"compile": "plain"})
+    errors, record = fab.summary["shape_error"], fab.summary["optimisation"]
+    assert errors["program"]["rms"] > 1e-3 and errors["optimised"]["rms"] < fab.tolerance, errors
+    assert record["reached"] and record["iterations"] >= 1 and not record["bounds_limit"]
+    assert fab.passed and fab.shape_error == errors["optimised"]["rms"]
+    radius = 5.0
+    assert _curvature(fab.projected_verification.base_positions)[0] * radius < 0.9    # 0.75 with finer elements
+    assert _curvature(fab.verification.base_positions)[0] * radius == pytest.approx(1.0, abs=0.01)
+    assert fab.projected is not fab.program and fab.program.binding == record["binding"]
+
+
+@pytest.mark.slow
+def test_optimisation_stops_where_the_bounds_bind_and_says_where(tmp_path):
+    """Plate -> cap as a bilayer that may only swell (stretch in [1, 1.2]): the cap needs the plate
+    to shrink, the projection clips every face to 1.  The optimised program is better, does not
+    reach the tolerance, and the record says the bounds bind and on which faces."""
+    import growshell as gs
+
+    design = gs.design(gs.load_case(_stereographic_cap(tmp_path, n=5)))
+    fab = gs.fabricate(design, layers=2, growth="isotropic", stretch=(1.0, 1.2), degree=1, max_iterations=4,
+                       ideal=False, simulation={"compile": "plain"})
+    errors, record = fab.summary["shape_error"], fab.summary["optimisation"]
+    assert errors["optimised"]["rms"] < errors["program"]["rms"] and not record["reached"]
+    assert record["bounds_limit"] and "the bounds bind" in record["reason"]
+    for layer, points in zip(fab.summary["layers"], record["bound_points"]):
+        assert layer["binding"]["any"] == pytest.approx(len(points) / design.reference.n_faces)
+    assert max(b["any"] for b in record["binding"]) > 0
+    assert np.all(fab.program.stretch_along >= 1.0) and np.all(fab.program.stretch_along <= 1.2)
+    out = fab.save(tmp_path / "out")
+    summary = json.loads((out / "fabrication.json").read_text())
+    assert summary["shape_error"]["optimised"]["rms"] == errors["optimised"]["rms"]
+    assert (out / "layers.csv").is_file() and (out / "layers_projected.csv").is_file()

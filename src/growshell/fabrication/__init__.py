@@ -8,6 +8,8 @@ material's limits (``[fabrication]``, :mod:`growshell.fabrication.settings`).  M
 - :mod:`~growshell.fabrication.program`: :class:`LayerProgram`, the projection of a design;
 - :mod:`~growshell.fabrication.paths`: print paths along each layer's direction field;
 - :mod:`~growshell.fabrication.verify`: the FE simulation of a program (NGSolve, lazily);
+- :mod:`~growshell.fabrication.optimise`: the program improved within its bounds by the FE
+  equilibrium of the layered shell (the Levenberg-Marquardt loop of ``compensate``);
 - :mod:`~growshell.fabrication.files`: ``layers.csv``, ``fabrication.json``, the figure;
 - :mod:`~growshell.fabrication.fabricate`: :func:`fabricate_design`, :class:`Fabrication`.
 """

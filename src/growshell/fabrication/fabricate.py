@@ -5,11 +5,13 @@
 2. the projected program (:func:`growshell.fabrication.program.project_design`);
 3. per layer the print paths along its direction field (:mod:`growshell.fabrication.paths`);
 4. optionally the FE simulation of the program (:mod:`growshell.fabrication.verify`) and of the
-   ideal design, and their shape errors.
+   ideal design, and their shape errors;
+5. with ``optimise`` (the default) the projected program improved by the FE equilibrium of the
+   layered shell within the bounds (:mod:`growshell.fabrication.optimise`): the optimised program
+   is the one written (``layers.csv``, ``verification/``).
 
-The verdict: the program's simulated shape error (RMS, of the target's bounding-box diagonal)
-within the case's ``[simulation] shape_tolerance``.  Not done here: the improvement of the
-program by the compensate machinery (issue 25, item 2's Levenberg-Marquardt step).
+The verdict: the (optimised) program's simulated shape error (RMS, of the target's bounding-box
+diagonal) within the case's ``[simulation] shape_tolerance``.
 """
 
 from __future__ import annotations
@@ -42,14 +44,18 @@ class Fabrication:
         The case and its (stress-free) design.
     settings : FabricationSettings
     program : LayerProgram
-        The projected program.
+        The program made: the optimised one where the optimisation ran, else the projected one.
+    projected : LayerProgram or None
+        The projected program (None: ``program`` itself).
     paths : list of list of (N, 3) arrays
         Per layer the print paths.
     surface : dict
         The reference triangle mesh the paths lie on: ``vertices``, ``faces`` (and the formula
         grid's ``tangents``).
     verification, ideal : Simulation or None
-        The simulation of the program and of the ideal design (None when not run).
+        The simulation of ``program`` and of the ideal design (None when not run).
+    projected_verification : Simulation or None
+        The simulation of the projected program (``verification`` where nothing was optimised).
     summary : dict
         ``fabrication.json``.
     """
@@ -63,6 +69,8 @@ class Fabrication:
     verification: Any = None
     ideal: Any = None
     summary: dict = field(default_factory=dict)
+    projected: LayerProgram | None = None
+    projected_verification: Any = None
 
     @property
     def tolerance(self) -> float:
@@ -84,12 +92,16 @@ class Fabrication:
         errors = self.summary["shape_error"]
         if self.verification is None:
             return "NOT VERIFIED: the program was not simulated"
-        rms = errors["program"]["rms"]
-        ideal = errors.get("ideal")
+        rms = self.shape_error
+        ideal, optimised = errors.get("ideal"), errors.get("optimised")
         text = (f"{'PASSED' if self.passed else 'FAILED'}: program shape error RMS {rms:.2e} "
                 f"{'<=' if rms <= self.tolerance else '>'} tolerance {self.tolerance:.0e}")
+        notes = ([f"optimised in {self.summary['iterations']} iterations from {errors['program']['rms']:.2e}"]
+                 if optimised is not None else [])
         if ideal is not None:
-            text += f" (ideal design {ideal['rms']:.2e})"
+            notes.append(f"ideal design {ideal['rms']:.2e}")
+        if notes:
+            text += f" ({'; '.join(notes)})"
         bound = max((b["any"] for b in self.program.binding), default=0.0)
         return text + f"; bounds bind on {100 * bound:.0f}% of the points of the worst layer"
 
@@ -140,6 +152,26 @@ def _error_record(sim) -> dict | None:
             "time_s": float(sim.summary.get("wall_time", {}).get("total", float("nan")))}
 
 
+def _ranges(program: LayerProgram, k: int) -> dict:
+    return {"stretch_along": [float(program.stretch_along[k].min()), float(program.stretch_along[k].max())],
+            "stretch_across": [float(program.stretch_across[k].min()), float(program.stretch_across[k].max())]}
+
+
+def layer_records(program: LayerProgram, paths: list, projected: LayerProgram | None = None) -> list[dict]:
+    """``fabrication.json``'s ``"layers"``: per layer of the program made its bounds in Z, stretch
+    ranges, ``binding`` and paths; where it was optimised, ``"projected"``: the projected program's
+    ranges and binding."""
+    out = []
+    for k in range(program.layers):
+        record = {"layer": k + 1, "z_bottom": float(program.z_bottom[k]), "z_top": float(program.z_top[k]),
+                  **_ranges(program, k), "binding": program.binding[k], "paths": len(paths[k]),
+                  "path_length": float(sum(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)) for p in paths[k]))}
+        if projected is not None and projected is not program:
+            record["projected"] = {**_ranges(projected, k), "binding": projected.binding[k]}
+        out.append(record)
+    return out
+
+
 def fabricate_design(design, settings: FabricationSettings | None = None, *, simulation=None, verify: bool = True,
                      ideal: bool = True, progress=None) -> Fabrication:
     """The :class:`Fabrication` of ``design`` (module docstring).
@@ -148,7 +180,8 @@ def fabricate_design(design, settings: FabricationSettings | None = None, *, sim
     ----------
     design : Design or MeshDesign
     settings : FabricationSettings, optional
-        Default: the case's ``[fabrication]`` table.
+        Default: the case's ``[fabrication]`` table (``optimise``, ``max_iterations``, ``degree``:
+        the improvement of the projected program, when verified).
     simulation : SimulationSettings, optional
         The verification's settings (default: the case's ``[simulation]``).
     verify, ideal : bool
@@ -156,11 +189,13 @@ def fabricate_design(design, settings: FabricationSettings | None = None, *, sim
     progress : callable, optional
         ``progress(s, info)`` of the simulations.
     """
+    from growshell.settings import settings_from_case
+
     case = design.case
     settings = settings or settings_of_case(case)
     timings: dict = {}
     t0 = time.perf_counter()
-    program = project_design(design, settings)
+    projected = program = project_design(design, settings)
     timings["projection"] = time.perf_counter() - t0
     surface = path_surface(design)
     V = surface["vertices"]
@@ -170,15 +205,14 @@ def fabricate_design(design, settings: FabricationSettings | None = None, *, sim
     timings["paths"] = time.perf_counter() - t0
     log.info("%s: %d-layer %s program, %s print paths", case.name, program.layers, program.growth,
              "+".join(str(len(p)) for p in paths))
-    verification = ideal_sim = None
-    tolerance = None
+    verification = ideal_sim = projected_sim = None
+    optimisation = {"done": False, "reason": "not verified: the program was not simulated", "iterations": 0}
+    chosen = settings_from_case(case.simulation if simulation is None else simulation)
+    tolerance = float(chosen.shape_tolerance)
     if verify:
-        from growshell.fabrication.verify import simulate_program
+        from growshell.fabrication.optimise import optimise_program
         from growshell.fem.pipeline.simulate import problem_of, simulate_growth
-        from growshell.settings import settings_from_case
 
-        chosen = settings_from_case(case.simulation if simulation is None else simulation)
-        tolerance = chosen.shape_tolerance
         if ideal:
             t0 = time.perf_counter()
             log.info("%s: simulating the ideal design", case.name)
@@ -186,33 +220,28 @@ def fabricate_design(design, settings: FabricationSettings | None = None, *, sim
             timings["ideal_simulation"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         log.info("%s: simulating the %d-layer program", case.name, program.layers)
-        verification = simulate_program(design, program, chosen, progress=progress)
-        timings["program_simulation"] = time.perf_counter() - t0
+        result = optimise_program(design, program, settings, chosen, optimise=settings.optimise, progress=progress)
+        timings["program_simulation"] = float(result.projected_simulation.summary["wall_time"]["total"])
+        timings["optimisation"] = time.perf_counter() - t0 - timings["program_simulation"]
+        program, verification, projected_sim = result.program, result.simulation, result.projected_simulation
+        optimisation = result.record
         tolerance = float(verification.shape_error.tolerance)
-    if tolerance is None:
-        from growshell.settings import settings_from_case
-
-        tolerance = float(settings_from_case(case.simulation).shape_tolerance)
+    optimised = _error_record(verification) if optimisation["done"] else None
     summary = {
         "case": case.name, "kind": design.kind,
         "settings": settings.as_dict(), "spacing": spacing,
         "bounds": {"stretch_along": list(settings.stretch_along), "stretch_across": list(settings.stretch_across)},
-        "layers": [{"layer": k + 1, "z_bottom": float(program.z_bottom[k]), "z_top": float(program.z_top[k]),
-                    "stretch_along": [float(program.stretch_along[k].min()), float(program.stretch_along[k].max())],
-                    "stretch_across": [float(program.stretch_across[k].min()),
-                                       float(program.stretch_across[k].max())],
-                    "binding": program.binding[k], "paths": len(paths[k]),
-                    "path_length": float(sum(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)) for p in paths[k]))}
-                   for k in range(program.layers)],
+        "layers": layer_records(program, paths, projected),
         "tolerance": tolerance,
-        "shape_error": {"ideal": _error_record(ideal_sim), "program": _error_record(verification),
-                        "optimised": None},
-        "optimisation": {"done": False, "reason": "not implemented: the projected program is verified as it is"},
-        "iterations": 0,
+        "shape_error": {"ideal": _error_record(ideal_sim), "program": _error_record(projected_sim),
+                        "optimised": optimised},
+        "optimisation": optimisation,
+        "iterations": int(optimisation.get("iterations", 0)),
         "normal_stretch": 1.0,
         "timings": timings,
     }
     result = Fabrication(case=case, design=design, settings=settings, program=program, paths=paths, surface=surface,
-                         verification=verification, ideal=ideal_sim, summary=summary)
+                         verification=verification, ideal=ideal_sim, summary=summary, projected=projected,
+                         projected_verification=projected_sim)
     summary["passed"] = result.passed
     return result

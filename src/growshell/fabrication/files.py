@@ -4,11 +4,14 @@
 - ``layers.csv``: one row per layer and point, the columns :func:`layer_columns`: ``face``
   (mesh) or ``theta1,theta2`` (formula), then ``layer,z_bottom,z_top,stretch_along,
   stretch_across,direction_x,direction_y,direction_z`` (layers numbered from 1, the bottom one
-  first; the direction a unit vector in the reference tangent plane);
+  first; the direction a unit vector in the reference tangent plane): the program made (the
+  optimised one where it was optimised); ``layers_projected.csv`` beside it, the same columns,
+  the projected program it started from;
 - ``layer_K.path`` per layer (:func:`growshell.fabrication.paths.write_path_file`) and, for a
   flat reference, ``layer_K.svg``;
-- ``fabrication.json``: the settings, the bounds, the shape errors (ideal design, program),
-  where the bounds bind, the paths per layer, timings;
+- ``fabrication.json``: the settings, the bounds, the shape errors (ideal design, projected and
+  optimised program), the optimisation (iterations, why it stopped, where the bounds bind), the
+  paths per layer, timings;
 - ``fabrication.png``: per layer the direction field over the stretch along it.
 """
 
@@ -122,6 +125,9 @@ def write_fabrication(fabrication, directory) -> list[str]:
     directory = Path(directory)
     program = fabrication.program
     written = [write_layers_csv(directory / "layers.csv", program).name]
+    projected = fabrication.projected
+    if projected is not None and projected is not program:      # the program before its optimisation
+        written.append(write_layers_csv(directory / "layers_projected.csv", projected).name)
     flat = is_flat(fabrication.surface["vertices"])
     for k, lines in enumerate(fabrication.paths):
         written.append(write_path_file(directory / f"layer_{k + 1}.path", lines).name)

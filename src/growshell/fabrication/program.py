@@ -38,7 +38,7 @@ from growshell.fabrication.settings import FabricationSettings
 from growshell.growth.exact_thickness import shell_metric, symmetric_root
 
 __all__ = ["LayerProgram", "project_design", "project_growth", "layer_bounds", "layer_average", "design_points",
-           "tangent_basis", "fallback_direction", "GAUSS_POINTS"]
+           "tangent_basis", "fallback_direction", "clip_to_bounds", "binding_records", "GAUSS_POINTS"]
 
 #: Gauss-Legendre points per layer of the average in Z.
 GAUSS_POINTS = 4
@@ -164,10 +164,27 @@ def design_points(design) -> dict:
             "where": {"theta1": T1.ravel(), "theta2": T2.ravel(), "shape": T1.shape}}
 
 
-def _clip(values: np.ndarray, bounds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def clip_to_bounds(values: np.ndarray, bounds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(clipped, below, above)``: ``values`` clipped into ``bounds = (lo, hi)`` and where they lay
+    below ``lo`` or above ``hi`` by more than :data:`BINDING_TOLERANCE` (relative)."""
     lo, hi = bounds
     tol = BINDING_TOLERANCE * max(abs(lo), abs(hi))
     return np.clip(values, lo, hi), values < lo - tol, values > hi + tol
+
+
+def binding_records(a_lo, a_hi, c_lo, c_hi, isotropic: bool) -> list[dict]:
+    """Per layer the fraction of points at each bound (the masks ``(L, P)`` of
+    :func:`clip_to_bounds` of the stretches along and across): ``along_lo``, ``along_hi``,
+    ``across_lo``, ``across_hi`` (isotropic: ``stretch_lo``, ``stretch_hi``) and ``any``."""
+    binding = []
+    for k in range(a_lo.shape[0]):
+        record = {"along_lo": float(a_lo[k].mean()), "along_hi": float(a_hi[k].mean()),
+                  "across_lo": float(c_lo[k].mean()), "across_hi": float(c_hi[k].mean()),
+                  "any": float((a_lo[k] | a_hi[k] | c_lo[k] | c_hi[k]).mean())}
+        if isotropic:
+            record = {"stretch_lo": record["along_lo"], "stretch_hi": record["along_hi"], "any": record["any"]}
+        binding.append(record)
+    return binding
 
 
 def _log_excess(values: np.ndarray, bounds) -> np.ndarray:
@@ -216,16 +233,9 @@ def project_growth(layer_growth: np.ndarray, normal: np.ndarray, settings: Fabri
         swap = second < first
         along, across = np.where(swap, w2, w1), np.where(swap, w1, w2)
         direction = np.where(swap[..., None], v2, v1)
-    a, a_lo, a_hi = _clip(along, settings.stretch_along)
-    c, c_lo, c_hi = _clip(across, settings.stretch_across)
-    binding = []
-    for k in range(layer_growth.shape[0]):
-        record = {"along_lo": float(a_lo[k].mean()), "along_hi": float(a_hi[k].mean()),
-                  "across_lo": float(c_lo[k].mean()), "across_hi": float(c_hi[k].mean()),
-                  "any": float((a_lo[k] | a_hi[k] | c_lo[k] | c_hi[k]).mean())}
-        if settings.isotropic:
-            record = {"stretch_lo": record["along_lo"], "stretch_hi": record["along_hi"], "any": record["any"]}
-        binding.append(record)
+    a, a_lo, a_hi = clip_to_bounds(along, settings.stretch_along)
+    c, c_lo, c_hi = clip_to_bounds(across, settings.stretch_across)
+    binding = binding_records(a_lo, a_hi, c_lo, c_hi, settings.isotropic)
     direction = direction / np.linalg.norm(direction, axis=-1, keepdims=True)
     return a, (a if settings.isotropic else c), direction, binding, {"stretch_along": along,
                                                                       "stretch_across": across}

@@ -8,6 +8,9 @@ stretch_along = [0.58, 1.0]     # bounds along the layer's direction
 stretch_across = [1.0, 1.08]    # bounds across it ("isotropic": stretch = [a, b])
 spacing = 0.4                   # print-path spacing, in the case's length unit
 projection = "moments"          # or "average": the layers' plain averages of G(Z)
+optimise = true                 # improve the projected program by the FE equilibrium (verified runs)
+max_iterations = 8              # Levenberg-Marquardt iterations of the improvement (0: none)
+degree = 2                      # degree of the smooth correction fields per layer
 ```
 
 The case readers accept the table (a table, its keys unread); it is read from the case's
@@ -32,9 +35,12 @@ GROWTH_KINDS = ("orthotropic", "isotropic")
 #: How a layer's growth is taken from the design's G(Z) (:mod:`growshell.fabrication.program`).
 PROJECTIONS = ("moments", "average")
 #: The keys of ``[fabrication]``.
-FABRICATION_KEYS = ("layers", "growth", "stretch", "stretch_along", "stretch_across", "spacing", "projection")
+FABRICATION_KEYS = ("layers", "growth", "stretch", "stretch_along", "stretch_across", "spacing", "projection",
+                    "optimise", "max_iterations", "degree")
 #: The most layers a program may have (the FE mesh has a prism layer or element per layer).
 MAX_LAYERS = 16
+#: The most Levenberg-Marquardt iterations and the largest degree of the correction fields.
+MAX_ITERATIONS, MAX_DEGREE = 100, 8
 
 
 @dataclass(frozen=True)
@@ -56,6 +62,13 @@ class FabricationSettings:
     projection : str
         ``"moments"`` (the layer averages of ``G(Z)`` corrected to its exact first moment in Z)
         or ``"average"`` (the plain averages).
+    optimise : bool
+        Improve the projected program by the FE equilibrium of the layered shell
+        (:mod:`growshell.fabrication.optimise`) when it is verified.
+    max_iterations : int
+        The most Levenberg-Marquardt iterations of the improvement (0 .. 100; 0: none).
+    degree : int
+        The largest degree per direction of the smooth correction fields (0 .. 8).
     """
 
     layers: int = 2
@@ -64,6 +77,9 @@ class FabricationSettings:
     stretch_across: tuple[float, float] = (0.5, 2.0)
     spacing: float | None = None
     projection: str = "moments"
+    optimise: bool = True
+    max_iterations: int = 8
+    degree: int = 2
 
     @property
     def isotropic(self) -> bool:
@@ -81,6 +97,7 @@ class FabricationSettings:
         else:
             out["stretch_along"], out["stretch_across"] = list(self.stretch_along), list(self.stretch_across)
         out["spacing"], out["projection"] = self.spacing, self.projection
+        out["optimise"], out["max_iterations"], out["degree"] = self.optimise, self.max_iterations, self.degree
         return out
 
 
@@ -157,8 +174,19 @@ def fabrication_settings(table: dict | None, source: str = "", **overrides) -> F
     projection = merged.get("projection", settings.projection)
     if projection not in PROJECTIONS:
         _fail(source, "projection", f"expected one of {', '.join(map(repr, PROJECTIONS))}, found {_show(projection)}")
+    optimise = merged.get("optimise", settings.optimise)
+    if not isinstance(optimise, bool):
+        _fail(source, "optimise", f"expected true or false, found {_show(optimise)}")
+    counts = {key: _integer(merged.get(key, getattr(settings, key)), key, limit, source)
+              for key, limit in (("max_iterations", MAX_ITERATIONS), ("degree", MAX_DEGREE))}
     return replace(settings, layers=layers, growth=growth, stretch_along=along, stretch_across=across,
-                   spacing=spacing, projection=projection)
+                   spacing=spacing, projection=projection, optimise=optimise, **counts)
+
+
+def _integer(value: Any, key: str, limit: int, source: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= limit:
+        _fail(source, key, f"expected an integer in 0..{limit}, found {_show(value)}")
+    return int(value)
 
 
 def case_table(case) -> dict | None:

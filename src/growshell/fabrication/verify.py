@@ -30,7 +30,8 @@ import numpy as np
 from growshell.fabrication.program import LayerProgram
 from growshell.fem.discretisations.shells import FormulaShell, MeshShell
 
-__all__ = ["formula_growth", "LayeredMeshShell", "verification_settings", "simulate_program"]
+__all__ = ["formula_growth", "LayeredMeshShell", "verification_settings", "program_shell", "set_program",
+           "program_growth_at", "simulate_program"]
 
 #: The most prism layers of a mesh case (``[simulation] layers``).
 MAX_PRISM_LAYERS = 16
@@ -73,6 +74,10 @@ class LayeredMeshShell(MeshShell):
 
     def __init__(self, design, program: LayerProgram):
         super().__init__(design)
+        self.set_program(program)
+
+    def set_program(self, program: LayerProgram) -> None:
+        """Grow by ``program`` from now on (the same layers and faces; an optimised program)."""
         self.program = program
         self._tensors = program.tensors()                    # (L, nf, 3, 3)
 
@@ -113,15 +118,44 @@ def verification_settings(design, program: LayerProgram, settings):
     return settings_from_case(settings, **changes)
 
 
-def simulate_program(design, program: LayerProgram, settings, progress=None):
-    """The :class:`~growshell.fem.problem.Simulation` of ``design``'s case grown by ``program``
-    instead of the design (``settings``: the case's simulation settings)."""
-    from growshell.fem.pipeline.simulate import problem_from_design, simulate_growth
+def program_shell(design, program: LayerProgram, settings):
+    """``(shell, settings)``: the shell of ``design``'s case grown by ``program`` (a
+    :class:`LayeredMeshShell` or the :class:`FormulaShell` of the growth problem whose
+    ``growth_exact`` is the program) and the simulation settings of :func:`verification_settings`."""
+    from growshell.fem.pipeline.simulate import problem_from_design
 
     chosen = verification_settings(design, program, settings)
     if design.kind == "mesh":
-        return simulate_growth(LayeredMeshShell(design, program), chosen, progress=progress)
+        return LayeredMeshShell(design, program), chosen
     problem = problem_from_design(design.case, design)
     problem = replace(problem, growth_symbolic=None, growth_table=None, history=None,
                       growth_exact=formula_growth(program, design.reference), growth_thickened=None)
-    return simulate_growth(FormulaShell(problem), chosen, progress=progress)
+    return FormulaShell(problem), chosen
+
+
+def set_program(shell, program: LayerProgram, reference) -> None:
+    """Make ``shell`` (of :func:`program_shell`) grow by ``program`` (same layers and points)."""
+    if isinstance(shell, LayeredMeshShell):
+        shell.set_program(program)
+    else:
+        shell.problem = replace(shell.problem, growth_exact=formula_growth(program, reference))
+
+
+def program_growth_at(model, program: LayerProgram, reference) -> np.ndarray:
+    """The growth ``(N, 3, 3)`` of ``program`` at the integration points of a model of its shell
+    (:func:`program_shell`): per face and layer (mesh) or :func:`formula_growth` at the points'
+    ``(theta1, theta2, Z)`` (formula), as the shell gives it when the model is built."""
+    if program.kind == "mesh":
+        region = model.region
+        return program.tensors()[program.layer_of(region.Z_ip), region.face_ip]
+    ip = model.ip
+    return formula_growth(program, reference)(ip[:, 0], ip[:, 1], ip[:, 2])
+
+
+def simulate_program(design, program: LayerProgram, settings, progress=None):
+    """The :class:`~growshell.fem.problem.Simulation` of ``design``'s case grown by ``program``
+    instead of the design (``settings``: the case's simulation settings)."""
+    from growshell.fem.pipeline.simulate import simulate_growth
+
+    shell, chosen = program_shell(design, program, settings)
+    return simulate_growth(shell, chosen, progress=progress)

@@ -155,10 +155,11 @@ class FitResult:
     final: object = None
 
 
-def formula_compensator(run, basis: CorrectionBasis) -> Compensator:
+def formula_compensator(run, basis: CorrectionBasis, kind: type = Compensator) -> Compensator:
     """The :class:`Compensator` of a finished formula :class:`growshell.fem.pipeline.run.Run`: the
     basis in (theta1, theta2), the frame of the reference map, the shape error at the base
-    sample grid of :func:`growshell.fem.measurement.sampling.base_sample`."""
+    sample grid of :func:`growshell.fem.measurement.sampling.base_sample`.  ``kind``: the class
+    made (a subclass with its own parametrisation of the growth, e.g. a layered program's)."""
     from growshell.fem.measurement.sampling import base_grid, evaluate
 
     model = run.model
@@ -172,17 +173,18 @@ def formula_compensator(run, basis: CorrectionBasis) -> Compensator:
         return evaluate(model, u, T1, T2, np.zeros_like(T1))
 
     shell = run.shell
-    return Compensator(model, run.x, basis, coordinates=(ip[:, 0], ip[:, 1]), frame=reference_frame(model.gradX_ip),
-                       Z=ip[:, 2], base_displacement=base_displacement,
-                       reference=shell.reference_fn(T1, T2).reshape(-1, 3),
-                       target=shell.target_fn(T1, T2).reshape(-1, 3),
-                       length=run.length, equilibrium=final_equilibrium(run))
+    return kind(model, run.x, basis, coordinates=(ip[:, 0], ip[:, 1]), frame=reference_frame(model.gradX_ip),
+                Z=ip[:, 2], base_displacement=base_displacement,
+                reference=shell.reference_fn(T1, T2).reshape(-1, 3),
+                target=shell.target_fn(T1, T2).reshape(-1, 3),
+                length=run.length, equilibrium=final_equilibrium(run))
 
 
-def mesh_compensator(run, geometry, basis) -> Compensator:
+def mesh_compensator(run, geometry, basis, kind: type = Compensator) -> Compensator:
     """The :class:`Compensator` of a finished mesh run: the basis on the reference mesh's
     coordinates (``geometry``, :class:`growshell.growth.mesh_correction.MeshCorrectionGeometry`)
-    interpolated at the prisms' points, the residual at the base vertices."""
+    interpolated at the prisms' points, the residual at the base vertices (``kind``: as
+    :func:`formula_compensator`)."""
     model, design = run.model, run.shell.design
     region = model.region
     xi, frame = region.correction_fields(model, geometry)
@@ -191,9 +193,9 @@ def mesh_compensator(run, geometry, basis) -> Compensator:
     def base_displacement(vec):       # the displacement of the surface Z = 0 (base or mid-surface)
         return region.surface_points(model, vec) - design.reference.vertices
 
-    return Compensator(model, model.gfu.vec, basis, coordinates=(xi[:, 0], xi[:, 1]), frame=frame, Z=region.Z_ip,
-                       base_displacement=base_displacement, reference=design.reference.vertices,
-                       target=design.target.vertices, length=run.length, equilibrium=final_equilibrium(run))
+    return kind(model, model.gfu.vec, basis, coordinates=(xi[:, 0], xi[:, 1]), frame=frame, Z=region.Z_ip,
+                base_displacement=base_displacement, reference=design.reference.vertices,
+                target=design.target.vertices, length=run.length, equilibrium=final_equilibrium(run))
 
 
 def final_equilibrium(run) -> Equilibrium:
