@@ -32,8 +32,11 @@ from growshell.expressions import FUNCTIONS
 ROOT = Path(__file__).resolve().parents[1]
 
 #: CPU seconds one design run may take (grid 9 x 9, no figures; the process's CPU time, so that
-#: other jobs on the machine, pytest-xdist's other worker included, do not count)
-SECONDS = 20.0
+#: other jobs on the machine, pytest-xdist's other worker included, count little): a bound on
+#: runaways, not a benchmark.  The slowest case known (a sphere through its pole from a cylinder,
+#: 2h = 1) takes 9.5 s idle, 12 s beside three busy loops and 22 s beside some fifteen jobs on
+#: 2 cores; a runaway simplification runs without end.
+SECONDS = 60.0
 
 #: examples of the default suite and of CI's slow step (deterministic: derandomize=True)
 EXAMPLES = 12
