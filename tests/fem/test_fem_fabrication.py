@@ -201,6 +201,7 @@ def test_formula_case_program_through_the_growth_problem():
     assert errors["moments"] < 1e-4 < 1e-3 < errors["average"], errors
 
 
+@pytest.mark.slow
 def test_optimisation_recovers_the_bending_of_plain_layer_averages():
     """The known answer: the plain averages of a bilayer keep 3/4 of a bent plate's curvature
     (Timoshenko); the optimised program reaches the tolerance, the whole curvature."""
