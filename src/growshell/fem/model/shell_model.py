@@ -199,11 +199,11 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         self.G_ip = G
         self.MG_ip = self.path_growth(G) @ gradX  # G gradX (U gradX for the stretch load)
         self.det_gradX = np.linalg.det(gradX)
-        if np.min(self.det_gradX, initial=np.inf) <= 0:
+        if not np.all(self.det_gradX > 0):   # (a NaN fails too; a rank without elements passes)
             raise GrowshellError("the reference shell map X = s + Z n is singular or inverted "
                                  "(shell too thick for its curvature?)")
-        if np.min(np.linalg.det(G), initial=np.inf) <= 0 or np.min(np.linalg.det(self.MG_ip), initial=np.inf) <= 0:
-            raise GrowshellError("the growth tensor has det G <= 0 at some integration points")
+        if not (np.all(np.linalg.det(G) > 0) and np.all(np.linalg.det(self.MG_ip) > 0)):
+            raise GrowshellError("the growth tensor has det G <= 0 or not finite at some integration points")
         self.gf_Minv = ngs.GridFunction(self.ir9)
         self.gf_detM = ngs.GridFunction(self.irspace)
         self.gf_w0 = ngs.GridFunction(self.irspace)
@@ -411,7 +411,7 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
             return
         Ms = self.path_tensor(s)
         det = np.linalg.det(Ms)
-        if np.min(det, initial=np.inf) <= 0:
+        if not np.all(det > 0):
             raise GrowshellError(f"det(G_s gradX) <= 0 at s = {s:.4g}: the growth path is singular")
         Minv = np.linalg.inv(Ms)
         n = Ms.shape[0]
