@@ -115,6 +115,33 @@ def test_what_a_distributed_run_does_not_do_is_refused_in_one_line(monkeypatch):
     assert "transfer" in coarse and 'simulation.path = "direct"' in coarse
 
 
+def test_compensation_and_fabrication_are_refused_distributed(monkeypatch):
+    from growshell.fem.discretisations.shells import shell_of
+    from growshell.fem.pipeline.plan import plan
+    from growshell.fem.pipeline.simulate import check_distributable
+    from growshell.settings import SimulationSettings
+
+    quarter = GrowthProblem(REF, tuple(1.1 * c for c in REF), ((0.0, math.pi / 2), (0.0, 2.0)), 0.02,
+                            growth_symbolic=1.1 * sympy.eye(3), name="quarter")
+    shell = shell_of(quarter)
+    the_plan = plan(shell, SimulationSettings(elements=(4, 2, 1), path="from-target"))
+    monkeypatch.setattr(parallel, "ranks", lambda: 2)
+    check_distributable(shell, the_plan)                        # a simulation: distributable
+    for what in ("compensation", "fabrication"):
+        with pytest.raises(GrowshellError, match=f"{what} under MPI .*run the {what} on one process"):
+            check_distributable(shell, the_plan, what)
+
+
+def test_one_process_numbers_are_the_serial_mesh():
+    cells = np.array([[0, 1, 2, 3, 4, 5]])
+    points = np.vstack([np.eye(3), np.eye(3) + [0.0, 0.0, 1.0]])
+    numbers = parallel.serial_numbers(None, points, cells)
+    assert np.array_equal(numbers.vertices, np.arange(6)) and np.array_equal(numbers.elements, [0])
+    values = np.arange(18.0).reshape(6, 3)
+    assert numbers.gathered(values) is not None and np.array_equal(numbers.gathered(values), values)
+    assert numbers.local(4) == 4 and numbers.local(9) is None
+
+
 def test_under_mpi_the_iterative_solver_is_chosen(monkeypatch):
     from growshell.fem.discretisations.shells import shell_of
     from growshell.fem.pipeline.cost import choose_solver
@@ -183,3 +210,40 @@ def test_an_error_is_one_line_and_every_rank_exits_non_zero(tmp_path):
     errors = [line for line in run.stderr.splitlines() if line.startswith("growshell: error:")]
     assert len(errors) == 1 and "netgen issue 254" in errors[0], run.stderr
     assert not (tmp_path / "mpi").exists()
+
+
+def _mesh_case(directory: Path, placement: str) -> str:
+    """The plate -> saddle on a 9 x 9-point grid (128 faces), grown along the direct path."""
+    from growshell.mesh_examples import plate_saddle
+
+    for name, text in plate_saddle(9).items():
+        if name.endswith(".toml"):
+            text = text.replace("[shell]\n", f'[shell]\nplacement = "{placement}"\n')
+            text += 'layers = 1\npath = "direct"\nsolver = "iterative"\n'
+        (directory / name).write_text(text)
+    return "plate-saddle.toml"
+
+
+@pytest.mark.needs_ngsolve
+@pytest.mark.slow
+@needs_mpi
+@pytest.mark.parametrize("placement", ["base", "middle"])
+def test_two_ranks_grow_the_serial_mesh_case(tmp_path, placement):
+    # a mesh case's prisms are numbered by layer and face: the parts renumber them
+    # (parallel.SerialNumbers); "middle" with one layer measures the surface inside the prisms
+    case = _mesh_case(tmp_path, placement)
+    serial = _growshell(["simulate", case, "--out", "serial", "--no-progress"], tmp_path)
+    assert serial.returncode == 0, serial.stderr
+    run = _growshell(["simulate", case, "--out", "mpi", "--no-progress"], tmp_path, ranks=2)
+    assert run.returncode == 0, run.stderr
+    assert sum("PASSED" in line for line in run.stderr.splitlines()) == 1
+    a, b = _surface(tmp_path / "serial"), _surface(tmp_path / "mpi")
+    assert a.shape == b.shape == (81, 3)
+    diagonal = float(np.linalg.norm(np.ptp(b, axis=0)))
+    assert np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))) < 1e-8 * diagonal
+    summary = json.loads((tmp_path / "mpi" / "simulation.json").read_text())
+    earlier = json.loads((tmp_path / "serial" / "simulation.json").read_text())
+    assert summary["parallel"]["ranks"] == 2 and summary["mesh"]["prisms"] == earlier["mesh"]["prisms"] == 128
+    assert summary["mesh"]["dofs"] == earlier["mesh"]["dofs"]
+    assert summary["shape_error"]["rms"] == pytest.approx(earlier["shape_error"]["rms"], rel=1e-3, abs=1e-12)
+    assert_matches_schema(summary, "simulation")

@@ -318,24 +318,16 @@ def optimise_program(design, program: LayerProgram, settings: FabricationSetting
     aligns the layers).  ``optimise`` False, ``settings.max_iterations == 0``, a projected
     program within the tolerance or an unconverged simulation: the projected program only.
     """
-    import ngsolve as ngs
-
     from growshell.fabrication.verify import program_growth_at, program_shell, set_program
     from growshell.fem.compensation.fit import fit_correction, formula_compensator, mesh_compensator
     from growshell.fem.measurement.report import postprocess
-    from growshell.fem.pipeline.phases import run_phases
     from growshell.fem.pipeline.plan import plan
-    from growshell.fem.pipeline.simulate import checked_cost, new_run
+    from growshell.fem.pipeline.simulate import phases_run
 
     shell, chosen = program_shell(design, program, simulation)
     the_plan = plan(shell, chosen)
-    cost = checked_cost(shell, chosen, the_plan, "fabrication")
     t0 = time.perf_counter()
-    ngs.SetNumThreads(int(chosen.threads))
-    with ngs.TaskManager():
-        run = new_run(shell, chosen, the_plan, progress)
-        run.cost = cost
-        run_phases(run)
+    with phases_run(shell, chosen, the_plan, progress, "fabrication") as run:
         run.timings["total"] = time.perf_counter() - t0
         projected = postprocess(run)
         projected.summary["wall_time"] = dict(run.timings)

@@ -7,8 +7,10 @@ elements), and the assembly, the BDDC preconditioner, the inner products and nor
 parallel vectors are the distributed ones. What NumPy computes from a rank's own part is made
 global here: :func:`total` (sums), :func:`maximum`, :func:`all_true` (one decision on every rank),
 :func:`evaluate_at` (a field at points that lie on other ranks' parts) and :func:`local_vertex`
-(a vertex of the serial mesh in this rank's numbering). Rank 0 alone writes files, progress and
-log lines (:func:`is_root`).
+(a vertex of the serial mesh in this rank's numbering); :class:`SerialNumbers` maps a rank's
+vertices and elements to the serial mesh's (a mesh case's prisms are numbered by layer and face)
+and gathers vertex values into the serial order. Rank 0 alone writes files, progress and log
+lines (:func:`is_root`).
 
 Without ``mpirun`` (no launcher in the environment) nothing here imports mpi4py: one process,
 and every function is the identity of the serial code.
@@ -17,6 +19,7 @@ and every function is the identity of the serial code.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -24,7 +27,7 @@ import numpy as np
 from growshell.errors import GrowshellError
 
 __all__ = ["launched_ranks", "world", "ranks", "rank", "is_root", "active", "total", "maximum", "gathered", "all_true", "integrate",
-           "distribute", "evaluate_at", "local_vertex", "LAUNCHER_SIZE_VARIABLES"]
+           "distribute", "evaluate_at", "local_vertex", "SerialNumbers", "serial_numbers", "LAUNCHER_SIZE_VARIABLES"]
 
 #: What the MPI launchers put in each rank's environment: the number of ranks (Open MPI, MPICH /
 #: Intel MPI / Slurm's PMI).
@@ -190,3 +193,82 @@ def local_vertex(mesh, point, serial: int, tolerance: float = 1e-9):
     scale = max(1.0, float(np.max(np.abs(coords))))
     return k if distance[k] <= tolerance * scale else None
 
+
+
+@dataclass(frozen=True)
+class SerialNumbers:
+    """This rank's part of a mesh in the numbering of the serial mesh it was distributed from:
+    ``vertices[k]`` the serial number of local vertex k, ``elements[e]`` of local element e
+    (one process: ``arange``)."""
+
+    vertices: np.ndarray
+    elements: np.ndarray
+    n_vertices: int
+
+    def local(self, serial: int):
+        """The local number of serial vertex ``serial`` (None: not in this rank's part)."""
+        where = np.flatnonzero(self.vertices == int(serial))
+        return int(where[0]) if where.size else None
+
+    def gathered(self, values: np.ndarray) -> np.ndarray:
+        """Per-vertex ``values`` of this rank's vertices ``(nv_local, ...)`` as the serial mesh's
+        ``(n_vertices, ...)``, on every rank (a vertex shared by parts: the mean of its ranks'
+        values, equal for a continuous field).
+
+        Raises
+        ------
+        GrowshellError
+            A serial vertex lies in no rank's part.
+        """
+        values = np.asarray(values, float)
+        if world() is None:
+            return values
+        shape = values.shape[1:]
+        flat = values.reshape(len(self.vertices), int(np.prod(shape)))
+        out = np.zeros((self.n_vertices, flat.shape[1] + 1))
+        out[self.vertices, :-1] = flat
+        out[self.vertices, -1] = 1.0
+        out = total(out)
+        count = out[:, -1]
+        if np.any(count == 0):
+            raise GrowshellError(f"vertex {int(np.flatnonzero(count == 0)[0])} of the serial mesh lies in no part "
+                                 f"of the distributed mesh")
+        return (out[:, :-1] / count[:, None]).reshape((self.n_vertices, *shape))
+
+
+def serial_numbers(mesh, points: np.ndarray, cells: np.ndarray, tolerance: float = 1e-9) -> SerialNumbers:
+    """The :class:`SerialNumbers` of ``mesh`` (this rank's part; one process: the serial mesh
+    itself) distributed from the serial mesh of ``points`` ``(nv, 3)`` and volume ``cells``
+    ``(ne, k)``: vertices matched by position, elements by the centroid of their vertices.
+
+    Raises
+    ------
+    GrowshellError
+        A vertex or element of the part matches none of the serial mesh (farther than
+        ``tolerance`` times its extent).
+    """
+    points, cells = np.asarray(points, float), np.asarray(cells)
+    if world() is None:
+        return SerialNumbers(np.arange(len(points)), np.arange(len(cells)), len(points))
+    from scipy.spatial import cKDTree
+
+    scale = tolerance * max(1.0, float(np.max(np.abs(points))))
+    coords = np.asarray(mesh.ngmesh.Coordinates(), float).reshape(-1, 3)
+    vertices = _matched(cKDTree(points), coords, scale, "vertex")
+    elements = np.zeros(0, dtype=int)
+    if mesh.ne:
+        nodes = mesh.ngmesh.Elements3D().NumPy()["nodes"][:, :cells.shape[1]] - 1
+        centroids = points[cells].mean(axis=1)
+        elements = _matched(cKDTree(centroids), points[vertices[nodes]].mean(axis=1), scale, "element")
+    return SerialNumbers(vertices, elements, len(points))
+
+
+def _matched(tree, where: np.ndarray, scale: float, what: str) -> np.ndarray:
+    if not len(where):
+        return np.zeros(0, dtype=int)
+    distance, index = tree.query(where)
+    if np.any(distance > scale):
+        k = int(np.argmax(distance))
+        raise GrowshellError(f"{what} {k} of rank {rank()}'s part matches no {what} of the serial mesh "
+                             f"(nearest at {distance[k]:.3g})")
+    return np.asarray(index, dtype=int)

@@ -127,25 +127,17 @@ def compensate_growth(problem, settings, design, *, degree: int = 3, tolerance: 
     ConvergenceError
         The uncorrected simulation or a corrected equilibrium does not converge.
     """
-    import ngsolve as ngs
-
-    from growshell.fem.pipeline.simulate import checked_cost, new_run
+    from growshell.fem.pipeline.simulate import phases_run
     from growshell.fem.compensation.fit import fit_correction
-    from growshell.fem.pipeline.phases import run_phases
     from growshell.fem.measurement.report import postprocess
     from growshell.fem.discretisations.shells import shell_of
     from growshell.fem.pipeline.plan import plan
 
     shell = shell_of(problem)
     the_plan = plan(shell, settings)
-    cost = checked_cost(shell, settings, the_plan, "compensation")   # refused before anything is assembled
     timings = {}
     t0 = time.perf_counter()
-    ngs.SetNumThreads(int(settings.threads))
-    with ngs.TaskManager():
-        run = new_run(shell, settings, the_plan, progress)
-        run.cost = cost
-        run_phases(run)
+    with phases_run(shell, settings, the_plan, progress, "compensation") as run:
         before = postprocess(run)
         timings["uncorrected"] = time.perf_counter() - t0
         log.info("%s: uncorrected shape error RMS %.3e (max %.3e)", shell.name, before.shape_error.rms,

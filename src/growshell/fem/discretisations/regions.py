@@ -148,6 +148,11 @@ class PrismRegion:
     growth_override : callable or None
         ``(faces (N,), Zp (N,)) -> (N, 3, 3)``: the growth at the points instead of the design's
         (a layered program, :mod:`growshell.fabrication.verify`), at the real thickness.
+
+    ``prisms.mesh`` may be a rank's part of the distributed prisms (:mod:`growshell.fem.parallel`):
+    what the region reads from the serial numbering (the vertex layers, the face of each prism)
+    goes through :attr:`numbers`, and the vertex values it returns are the serial mesh's, on
+    every rank.
     """
 
     kind = "mesh"
@@ -160,24 +165,29 @@ class PrismRegion:
         self.target_normals = np.asarray(target_normals, float)
         self.exact, self.correction = bool(exact), correction
         self.growth_override = growth_override
+        from growshell.fem.parallel import serial_numbers
+        from growshell.geometry.prisms import prism_cells
+
+        self.numbers = serial_numbers(self.mesh, prisms.points, prism_cells(prisms.faces, prisms.n_vertices,
+                                                                            prisms.layers))
 
     # ------------------------------------------------------------------ fields at the points
     def vertex_field(self, model, values: np.ndarray) -> np.ndarray:
         """A per-vertex vector field (constant through the thickness), interpolated at the points."""
-        layered = np.tile(values, (self.prisms.layers + 1, 1))
+        layered = np.tile(values, (self.prisms.layers + 1, 1))[self.numbers.vertices]
         P1 = model.ngs.H1(self.mesh, order=1)
         return np.stack([_interpolated_at_points(model, P1, layered[:, k]) for k in range(3)], axis=1)
 
     def scalar_vertex_field(self, model, values: np.ndarray) -> np.ndarray:
         """A per-vertex scalar (constant through the thickness) at the points."""
         return _interpolated_at_points(model, model.ngs.H1(self.mesh, order=1),
-                                       np.tile(values, self.prisms.layers + 1))
+                                       np.tile(values, self.prisms.layers + 1)[self.numbers.vertices])
 
     def reference_fields(self, model) -> tuple[np.ndarray, np.ndarray]:
         ngs, prisms = model.ngs, self.prisms
         element = np.rint(_interpolated_at_points(model, ngs.L2(self.mesh, order=0),
-                                                  np.arange(self.mesh.ne))).astype(int)
-        heights = np.repeat(prisms.heights, prisms.n_vertices)
+                                                  self.numbers.elements)).astype(int)
+        heights = np.repeat(prisms.heights, prisms.n_vertices)[self.numbers.vertices]
         self.Z_ip = _interpolated_at_points(model, ngs.H1(self.mesh, order=1), heights)
         self.face_ip = element % prisms.n_faces
         self.n_ip = self.vertex_field(model, prisms.normals)
@@ -276,14 +286,15 @@ class PrismRegion:
         if not hasattr(self, "_vertex_dofs"):
             ngs = model.ngs
             self._vertex_dofs = np.array([[d for d in model.V.GetDofNrs(ngs.NodeId(ngs.VERTEX, v)) if d >= 0][:3]
-                                          for v in range(self.mesh.nv)])
+                                          for v in range(self.mesh.nv)], dtype=np.int64).reshape(-1, 3)
         return self._vertex_dofs
 
     def vertex_displacements(self, model, vec=None) -> np.ndarray:
-        """The displacement at every prism vertex ``((layers + 1) nv, 3)`` (vertex dofs of the H1 space)."""
+        """The displacement at every prism vertex ``((layers + 1) nv, 3)`` (vertex dofs of the H1
+        space; distributed: gathered in the serial numbering on every rank)."""
         values = model.gfu.vec if vec is None else vec
         u = values[model.urange] if model.urange is not None else values
-        return u.FV().NumPy()[self.vertex_dofs(model)]
+        return self.numbers.gathered(u.FV().NumPy()[self.vertex_dofs(model)])
 
     def current_points(self, model, vec=None, thickness_factor: float | None = None) -> np.ndarray:
         """The deformed prism vertices ``X_c + u`` (``X_c``: the reference at the thickness factor)."""
@@ -306,12 +317,16 @@ class PrismRegion:
         state = model.ngs.GridFunction(model.fes)
         state.vec.data = model.gfu.vec if vec is None else vec
         u = state.components[0] if model.urange is not None else state
+        from growshell.fem.parallel import evaluate_at
+
         p = prisms.vertices
-        return p + np.asarray(u(self.mesh(p[:, 0], p[:, 1], p[:, 2])), float).reshape(nv, 3)
+        return p + evaluate_at(u, self.mesh, p[:, 0], p[:, 1], p[:, 2])
 
     # ------------------------------------------------------------------ supports and loads
     def support_nodes(self, supports):
-        return [(int(v), np.asarray(self.prisms.points[v], float)) for v in supports]
+        """``(mesh vertex number, reference position)`` of the support vertices (distributed: the
+        number in this rank's part, None where the vertex is not in it)."""
+        return [(self.numbers.local(v), np.asarray(self.prisms.points[v], float)) for v in supports]
 
     def support_info(self, supports) -> dict:
         return {"vertices": [int(v) for v in supports]}
@@ -366,5 +381,6 @@ class PrismRegion:
         tgt = prism_points(self.target_vertices, self.target_normals, prisms.thickness, prisms.layers, prisms.bottom)
         gf = model.ngs.GridFunction(model.V)
         gf.vec[:] = 0.0
-        gf.vec.FV().NumPy()[self.vertex_dofs(model)] = tgt - prisms.points
+        local = self.numbers.vertices
+        gf.vec.FV().NumPy()[self.vertex_dofs(model)] = tgt[local] - prisms.points[local]
         return gf

@@ -273,12 +273,16 @@ class MeshShell:
     growth_kind = "mesh"
 
     def region(self, elements):
+        from dataclasses import replace
+
         from growshell.fem.discretisations.prisms import prism_mesh
         from growshell.fem.discretisations.regions import PrismRegion
+        from growshell.fem.parallel import distribute
         from growshell.growth.mesh_correction import correction_of
 
         d = self.design
         prisms = prism_mesh(d.reference, self.thickness, int(elements[1]), bottom=self.z_bottom)
+        prisms = replace(prisms, mesh=distribute(prisms.mesh))   # (one process: the same mesh)
         return PrismRegion(prisms, d.target.vertices, d.target.normals, exact=self.thickness_order == "exact",
                            correction=correction_of(d))
 
@@ -315,7 +319,7 @@ class MeshShell:
     def mesh_record(self, run) -> dict:
         prisms = run.model.region.prisms
         return {"vertices": int(self.design.reference.n_vertices), "faces": int(self.design.reference.n_faces),
-                "layers": int(prisms.layers), "prisms": int(prisms.mesh.ne)}
+                "layers": int(prisms.layers), "prisms": int(prisms.n_faces * prisms.layers)}
 
     def sample(self, base, run) -> MeshSample:
         R, t = run.final_motion

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +38,7 @@ from growshell.geometry.placement import DEFAULT_PLACEMENT
 from growshell.settings import DEFAULT_THICKNESS_ORDER, DEFAULTS, SimulationSettings
 
 __all__ = ["simulate_growth", "resolve_on_mesh", "problem_from_design", "problem_of", "new_run", "choose_supports",
-           "checked_cost", "check_distributable"]
+           "checked_cost", "check_distributable", "phases_run"]
 
 log = logging.getLogger(__name__)
 
@@ -137,12 +138,13 @@ def checked_cost(shell, settings: SimulationSettings, the_plan, what: str = "sim
             "limit_source": source, "order": dict(cost.order_choice), "solver": solver}
 
 
-def check_distributable(shell, the_plan) -> None:
+def check_distributable(shell, the_plan, what: str = "simulation") -> None:
     """Refuse, in one line, what a run distributed over MPI ranks (:mod:`growshell.fem.parallel`)
     does not do: a closed theta1 (netgen's distributed meshes with periodic identification
-    crash, netgen issue 254), mesh cases (their prisms are numbered by the serial mesh), and the
-    phases that carry a state between two meshes or thicknesses (a coarser growth-path mesh, a
-    thickened path shell), the clamps and the designed path (not verified distributed).
+    crash, netgen issue 254), the phases that carry a state between two meshes or thicknesses
+    (a coarser growth-path mesh, a thickened path shell), the clamps and the designed path (not
+    verified distributed), and the compensation and fabrication fits (their residuals and
+    sensitivities are gathered on one process).
 
     Raises
     ------
@@ -153,9 +155,10 @@ def check_distributable(shell, the_plan) -> None:
 
     if ranks() <= 1:
         return
-    where = f"simulate under MPI ({ranks()} ranks)"
-    if shell.kind != "formula":
-        raise GrowshellError(f"{where}: mesh cases run on one process only so far; run without mpirun")
+    where = f"{what} under MPI ({ranks()} ranks)"
+    if what != "simulation":
+        raise GrowshellError(f"{where}: only growshell simulate runs distributed so far; run the {what} "
+                             f"on one process (without mpirun)")
     if the_plan.periodic:
         raise GrowshellError(f"{where}: the reference closes in theta1 (a periodic mesh), which netgen cannot "
                              f"distribute (netgen issue 254); run it on one process, or simulate an open part of it")
@@ -167,27 +170,41 @@ def check_distributable(shell, the_plan) -> None:
                              f"or run on one process")
 
 
-def _execute(shell, settings, the_plan, progress, restart=None) -> Simulation:
-    check_distributable(shell, the_plan)
-    cost = checked_cost(shell, settings, the_plan)   # refused before anything is assembled
+@contextmanager
+def phases_run(shell, settings: SimulationSettings, the_plan, progress, what: str = "simulation", restart=None):
+    """The phases of ``the_plan`` run on ``shell``: the start every run shares (simulation,
+    compensation, fabrication), as a context manager yielding the :class:`~growshell.fem.pipeline.run.Run`
+    after :func:`~growshell.fem.pipeline.phases.run_phases`, inside NGSolve's task manager (the
+    caller measures and corrects in the ``with`` body).  Before anything is assembled: the run
+    refused under MPI where it is not distributable (:func:`check_distributable`) and where its
+    estimated memory is too large (:func:`checked_cost`, recorded as ``run.cost``); the threads
+    are ``settings.threads``, one per rank under MPI.  ``run.timings["total"]`` on leaving."""
+    check_distributable(shell, the_plan, what)
+    cost = checked_cost(shell, settings, the_plan, what)
     import ngsolve as ngs
 
     from growshell.fem.parallel import active
     from growshell.fem.pipeline.phases import run_phases
-    from growshell.fem.measurement.report import postprocess
 
     t_start = time.perf_counter()
-    ngs.SetNumThreads(1 if active() else int(settings.threads))   # one thread per MPI rank
+    ngs.SetNumThreads(1 if active() else int(settings.threads))
     with ngs.TaskManager():
         run = new_run(shell, settings, the_plan, progress, restart)
         run.cost = cost
-        log.info("simulate %s: %s order %d (path %s order %d, %s), %s", run.name,
+        log.info("%s %s: %s order %d (path %s order %d, %s), %s", what, run.name,
                  run.shell.describe_elements(the_plan.final.elements), the_plan.final.order,
                  run.shell.describe_elements(the_plan.growth.elements), the_plan.growth.order, the_plan.path,
                  run.shell.describe_closure(the_plan.periodic))
         run_phases(run)
-        result = postprocess(run)
+        yield run
     run.timings["total"] = time.perf_counter() - t_start
+
+
+def _execute(shell, settings, the_plan, progress, restart=None) -> Simulation:
+    from growshell.fem.measurement.report import postprocess
+
+    with phases_run(shell, settings, the_plan, progress, restart=restart) as run:
+        result = postprocess(run)
     return result
 
 
