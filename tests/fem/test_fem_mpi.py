@@ -247,3 +247,15 @@ def test_two_ranks_grow_the_serial_mesh_case(tmp_path, placement):
     assert summary["mesh"]["dofs"] == earlier["mesh"]["dofs"]
     assert summary["shape_error"]["rms"] == pytest.approx(earlier["shape_error"]["rms"], rel=1e-3, abs=1e-12)
     assert_matches_schema(summary, "simulation")
+
+
+@pytest.mark.needs_ngsolve
+@pytest.mark.slow
+@needs_mpi
+def test_a_command_that_does_not_run_distributed_is_refused_before_any_work(tmp_path):
+    (tmp_path / "patch.toml").write_text(PATCH)
+    run = _growshell(["fabricate", "patch.toml", "--out", "fab"], tmp_path, ranks=2, timeout=300)
+    assert run.returncode == 2, run.stderr
+    errors = [line for line in run.stderr.splitlines() if line.startswith("growshell: error:")]
+    assert len(errors) == 1 and "fabricate under MPI (2 ranks)" in errors[0] and "one process" in errors[0]
+    assert not (tmp_path / "fab").exists()

@@ -92,6 +92,9 @@ def user_error_message(error: BaseException, case: str | None) -> str | None:
     return with_source(one_line(message), case)
 
 
+#: The commands that run under ``mpirun -np N`` with N > 1 (the others are refused in one line).
+DISTRIBUTED_COMMANDS = ("simulate",)
+
 #: Seconds a failing rank other than 0 waits before it reports and aborts: an error every rank
 #: meets (the case file, the design) is then rank 0's one line.
 RANK_ERROR_DELAY = 2.0
@@ -147,6 +150,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"growshell: error: {one_line(error)}", file=sys.stderr)
         return EXIT_USER_ERROR
     configure_logging(args, root=rank == 0)
+    command = args._module.rsplit(".", 1)[-1]
+    if ranks > 1 and command not in DISTRIBUTED_COMMANDS:   # every rank would write the same files
+        return _report_error(f"growshell: error: growshell {command} under MPI ({ranks} ranks): only "
+                             f"{', '.join(DISTRIBUTED_COMMANDS)} run(s) distributed; run {command} on one process "
+                             f"(without mpirun)", EXIT_USER_ERROR, rank, ranks)
     case = getattr(args, "case", None)
     try:
         with warnings.catch_warnings():
