@@ -26,7 +26,7 @@ import numpy as np
 
 from growshell.errors import GrowshellError
 
-__all__ = ["launched_ranks", "world", "ranks", "rank", "is_root", "active", "total", "maximum", "gathered", "all_true", "integrate",
+__all__ = ["launched_ranks", "world", "ranks", "node_ranks", "rank", "is_root", "active", "total", "maximum", "gathered", "all_true", "integrate",
            "distribute", "evaluate_at", "local_vertex", "SerialNumbers", "serial_numbers", "LAUNCHER_SIZE_VARIABLES"]
 
 #: What the MPI launchers put in each rank's environment: the number of ranks (Open MPI, MPICH /
@@ -67,6 +67,17 @@ def world():
 def ranks() -> int:
     comm = world()
     return 1 if comm is None else int(comm.Get_size())
+
+
+@lru_cache(maxsize=1)
+def node_ranks() -> int:
+    """The number of ranks on this node (sharing its memory; one process: 1)."""
+    comm = world()
+    if comm is None:
+        return 1
+    from mpi4py import MPI
+
+    return int(comm.Split_type(MPI.COMM_TYPE_SHARED).Get_size())
 
 
 def rank() -> int:

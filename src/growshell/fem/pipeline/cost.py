@@ -75,7 +75,7 @@ __all__ = ["Entities", "ModelCost", "CostEstimate", "box_entities", "prism_entit
            "entities_of", "displacement_dofs", "pressure_dofs", "dofs_of", "cell_dofs", "integration_points",
            "estimate", "peak_of", "available_memory", "memory_limit", "parse_size", "check_memory", "measured_peak_mib",
            "order_by_size", "LARGE_MESH_FACES", "LARGE_MESH_ORDER", "BASE_MIB", "C_MATRIX", "C_DOF", "C_POINT",
-           "FILL_EXPONENT", "N_REF", "T_ITERATION", "C_MATRIX_ITERATIVE", "choose_solver", "solver_of"]
+           "FILL_EXPONENT", "N_REF", "T_ITERATION", "C_MATRIX_ITERATIVE", "choose_solver", "solver_of", "per_rank"]
 
 MIB = 2 ** 20
 
@@ -398,10 +398,33 @@ def memory_limit(settings) -> tuple[float, str]:
     return available, source
 
 
-def check_memory(cost: CostEstimate, settings, what: str = "simulation") -> tuple[float, str]:
+def per_rank(cost: CostEstimate, ranks: int, node_ranks: int) -> dict:
+    """The estimate of one MPI rank and of this node's ranks together (MiB), ``ranks`` in all
+    and ``node_ranks`` on this node: every rank holds the process, the design and the serial mesh
+    (:data:`BASE_MIB`; rank 0, the master, no more: netgen gives it no elements), and each of
+    the ``ranks - 1`` solving ranks an equal share of the rest (the matrices, the BDDC
+    preconditioner, the fields at its points), which ignores the interfaces' duplicated dofs."""
+    solving = BASE_MIB + (cost.peak_mib - BASE_MIB) / max(1, ranks - 1)
+    return {"ranks": int(ranks), "ranks_on_this_node": int(node_ranks), "master_MiB": round(BASE_MIB, 1),
+            "solving_rank_MiB": round(float(solving), 1), "this_node_MiB": round(float(node_ranks * solving), 1)}
+
+
+def check_memory(cost: CostEstimate, settings, what: str = "simulation", ranks: int = 1,
+                 node_ranks: int = 1) -> tuple[float, str]:
     """The limit used (:func:`memory_limit`); raises :class:`GrowshellError` (one line) when the
-    estimated peak exceeds it."""
+    estimated peak exceeds it (distributed over ``ranks`` MPI ranks, ``node_ranks`` of them on
+    this node: their estimates together, :func:`per_rank`, against this node's limit)."""
     limit, source = memory_limit(settings)
+    if ranks > 1:
+        shares = per_rank(cost, ranks, node_ranks)
+        if shares["this_node_MiB"] > limit:
+            where = "--max-memory" if source == "max_memory" else source
+            raise GrowshellError(
+                f"{what}: the estimated peak memory of this node's {node_ranks} MPI ranks, "
+                f"{_size(shares['this_node_MiB'])} ({_size(shares['solving_rank_MiB'])} per solving rank of "
+                f"{ranks - 1}; {_size(cost.peak_mib)} on one process), exceeds the {_size(limit)} available "
+                f"({where}): use fewer ranks per node and more nodes, a coarser mesh, or raise --max-memory")
+        return limit, source
     if cost.peak_mib > limit:
         big = cost.largest
         d = big.discretisation

@@ -120,22 +120,27 @@ def new_run(problem, settings: SimulationSettings, the_plan, progress, restart=N
 def checked_cost(shell, settings: SimulationSettings, the_plan, what: str = "simulation") -> dict:
     """The estimated cost of ``the_plan`` (:func:`growshell.fem.pipeline.cost.estimate`), logged in
     one line, as recorded in ``simulation.json`` (``"cost"``: the estimate, the memory limit
-    used and its source, the order choice).
+    used and its source, the order choice; under MPI ``per_rank``, :func:`growshell.fem.pipeline.cost.per_rank`).
 
     Raises
     ------
     GrowshellError
-        The estimated peak memory exceeds the smaller of ``settings.max_memory`` and the
-        available memory (one line; nothing is assembled).
+        The estimated peak memory (under MPI: of this node's ranks together) exceeds the
+        smaller of ``settings.max_memory`` and the available memory (one line; nothing is
+        assembled).
     """
-    from growshell.fem.pipeline.cost import check_memory, choose_solver, estimate
+    from growshell.fem.parallel import node_ranks, ranks
+    from growshell.fem.pipeline.cost import check_memory, choose_solver, estimate, per_rank
 
     solver = choose_solver(shell, the_plan, settings)
     cost = estimate(shell, the_plan, settings, solver["kind"])
     log.info("%s %s: %s; %s solver (%s)", what, shell.name, cost.describe(), solver["kind"], solver["reason"])
-    limit, source = check_memory(cost, settings, what)
-    return {"estimate": cost.as_dict(), "limit_MiB": None if limit == float("inf") else round(float(limit), 1),
-            "limit_source": source, "order": dict(cost.order_choice), "solver": solver}
+    limit, source = check_memory(cost, settings, what, ranks(), node_ranks())
+    record = {"estimate": cost.as_dict(), "limit_MiB": None if limit == float("inf") else round(float(limit), 1),
+              "limit_source": source, "order": dict(cost.order_choice), "solver": solver}
+    if ranks() > 1:
+        record["per_rank"] = per_rank(cost, ranks(), node_ranks())
+    return record
 
 
 def check_distributable(shell, the_plan, what: str = "simulation") -> None:

@@ -1,0 +1,125 @@
+"""Mesh size sweep: direct against iterative solver against ``mpirun -np 2``, the command line as
+a user runs it (one fresh process, or two ranks, per run).
+
+    python benchmarks/scaling_sweep.py [--points 64 128 180 254] [--layers 1] [--modes direct iterative np2]
+                                       [--path direct] [--max-memory 22GB] [--out DIR]
+
+The case is the bundled plate -> saddle mesh example (``growshell.mesh_examples.plate_saddle``) on a
+``points x points`` grid: 64, 128, 180, 254 points give 7 938, 32 258, 64 082, 126 002 faces. Each
+run writes its case (order 2, ``layers``, ``path``, the solver) into a directory of its own and
+runs ``growshell simulate`` (``np2``: under ``mpirun -np 2``, the iterative solver on the
+distributed prisms); a run the cost estimate refuses is reported as refused, with its estimate.
+Per run: faces, dofs, the solver, Newton iterations (path + final), Krylov iterations, the peak
+resident memory (one process: ``cost.measured_peak_MiB``; two ranks: each rank's), KiB per dof,
+the process wall clock, ``wall_time.total``, the shape error RMS and the verdict; the load
+average before and after. One JSON line per run, a Markdown table at the end. Time it on an idle
+machine (``uptime``) and give the load beside the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "src"))
+
+BIN = Path(sys.executable).parent
+MPI_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
+           "OMPI_MCA_rmaps_base_oversubscribe": "1"}
+
+
+def write_case(directory: Path, points: int, layers: int, path: str, solver: str) -> Path:
+    """The plate -> saddle case on ``points x points`` vertices with the sweep's settings."""
+    from growshell.mesh_examples import plate_saddle
+
+    for name, text in plate_saddle(points).items():
+        if name.endswith(".toml"):
+            text = text.replace("order = 2", f'order = 2\nlayers = {layers}\npath = "{path}"\nsolver = "{solver}"')
+        (directory / name).write_text(text)
+    return directory / "plate-saddle.toml"
+
+
+def one(points: int, layers: int, mode: str, path: str, max_memory: str, keep: Path | None) -> dict:
+    """Run one case and mode; the row of the table."""
+    work = Path(tempfile.mkdtemp(prefix=f"sweep-{points}-{mode}-"))
+    try:
+        case = write_case(work, points, layers, path, "iterative" if mode == "np2" else mode)
+        command = [str(BIN / "growshell"), "simulate", str(case), "--out", str(work / "out"), "--no-progress",
+                   "--max-memory", max_memory]
+        if mode == "np2":
+            mpirun = shutil.which("mpirun", path=str(BIN)) or "mpirun"
+            command = [mpirun, "-np", "2", "--oversubscribe", *command]
+        load = os.getloadavg()[0]
+        t0 = time.perf_counter()
+        done = subprocess.run(command, capture_output=True, text=True, env={**os.environ, **MPI_ENV})
+        wall = time.perf_counter() - t0
+        row = {"points": points, "layers": layers, "mode": mode, "path": path, "load_before": round(load, 2),
+               "load_after": round(os.getloadavg()[0], 2), "process_s": round(wall, 1), "rc": done.returncode}
+        summary_file = work / "out" / "simulation.json"
+        if not summary_file.exists():
+            lines = [ln for ln in done.stderr.splitlines() if ln.startswith("growshell: error")]
+            row["error"] = lines[0] if lines else done.stderr.strip().splitlines()[-1:]
+            return row
+        s = json.loads(summary_file.read_text())
+        peaks = s["parallel"].get("measured_peak_MiB_per_rank") if mode == "np2" else [s["cost"]["measured_peak_MiB"]]
+        models = s["solver"]["models"]
+        row.update(faces=s["mesh"]["faces"], dofs=s["mesh"]["dofs"], solver=s["solver"]["kind"],
+                   newton=s["newton_iterations"], krylov={k: m.get("krylov_iterations") for k, m in models.items()},
+                   peak_MiB=[round(float(p), 1) for p in peaks], estimate_MiB=s["cost"]["estimate"]["peak_MiB"],
+                   KiB_per_dof=round(1024 * max(peaks) / s["mesh"]["dofs"], 2),
+                   total_s=round(float(s["wall_time"]["total"]), 1), rms=s["shape_error"]["rms"],
+                   passed=s["passed"])
+        if keep is not None:
+            shutil.copy(summary_file, keep / f"simulation-{points}-{layers}-{mode}.json")
+        return row
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def table(rows: list[dict]) -> str:
+    head = ("| faces | layers | mode | dofs | Newton (path + final) | Krylov | peak MiB (per rank) | KiB/dof | "
+            "simulate s | process s | RMS | load |")
+    out = [head, "|" + "---|" * 12]
+    for r in rows:
+        if "dofs" not in r:
+            out.append(f"| {r['points']} pts | {r['layers']} | {r['mode']} | | | | | | | {r['process_s']} | "
+                       f"{r.get('error')} | {r['load_before']}–{r['load_after']} |")
+            continue
+        n = r["newton"]
+        out.append(f"| {r['faces']} | {r['layers']} | {r['mode']} | {r['dofs']} | {n.get('path')} + {n.get('final')} | "
+                   f"{r['krylov']} | {', '.join(f'{p:.0f}' for p in r['peak_MiB'])} | {r['KiB_per_dof']} | "
+                   f"{r['total_s']:.0f} | {r['process_s']:.0f} | {r['rms']:.2e} | {r['load_before']}–{r['load_after']} |")
+    return "\n".join(out)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, nargs="+", default=[64, 128, 180, 254])
+    parser.add_argument("--layers", type=int, default=1)
+    parser.add_argument("--modes", nargs="+", default=["direct", "iterative", "np2"],
+                        choices=["direct", "iterative", "np2"])
+    parser.add_argument("--path", default="direct")
+    parser.add_argument("--max-memory", default="22GB")
+    parser.add_argument("--out", type=Path, default=None, help="keep each run's simulation.json here")
+    args = parser.parse_args()
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+    print(f"load: {os.getloadavg()}", flush=True)
+    rows = []
+    for points in args.points:
+        for mode in args.modes:
+            rows.append(one(points, args.layers, mode, args.path, args.max_memory, args.out))
+            print(json.dumps(rows[-1]), flush=True)
+    print(f"\nload after: {os.getloadavg()}\n")
+    print(table(rows))
+
+
+if __name__ == "__main__":
+    main()
