@@ -73,6 +73,10 @@ def _plane(program: LayerProgram):
         return uv, None
     centred = program.points - program.points.mean(axis=0)
     _, _, Vt = np.linalg.svd(centred, full_matrices=False)
+    normal = np.abs(Vt[2]) if len(Vt) == 3 else np.zeros(3)
+    if normal.max() > 0.99:          # a plane of two coordinate axes: those axes, in order
+        axes = np.delete(np.eye(3), int(np.argmax(normal)), axis=0)
+        return centred @ axes.T, axes
     return centred @ Vt[:2].T, Vt[:2]
 
 
@@ -87,9 +91,9 @@ def fabrication_figure(program: LayerProgram, path, title: str = "", jacobians=N
     uv, axes2 = _plane(program)
     span = float(np.max(np.ptp(uv, axis=0))) or 1.0
     step = max(1, program.n_points // 600)
-    lo = float(min(program.stretch_along.min(), program.stretch_across.min()))
-    hi = float(max(program.stretch_along.max(), program.stretch_across.max()))
+    lo, hi = float(program.stretch_along.min()), float(program.stretch_along.max())
     hi = hi if hi > lo else lo + 1e-9
+    orthotropic = not np.allclose(program.stretch_along, program.stretch_across)
     for k in range(L):
         ax = fig.add_subplot(rows, cols, k + 1)
         d = program.direction[k]
@@ -110,10 +114,11 @@ def fabrication_figure(program: LayerProgram, path, title: str = "", jacobians=N
 
         ax.add_collection(LineCollection(segments, colors="k", linewidths=0.6))
         ax.set_aspect("equal")
-        ax.set_title(f"layer {k + 1}: Z in [{program.z_bottom[k]:.3g}, {program.z_top[k]:.3g}]", fontsize=8)
+        across = program.stretch_across[k]
+        ax.set_title(f"layer {k + 1}: Z in [{program.z_bottom[k]:.3g}, {program.z_top[k]:.3g}]"
+                     + (f"\nacross d: {across.min():.3g} .. {across.max():.3g}" if orthotropic else ""), fontsize=8)
         ax.tick_params(labelsize=6)
-        if k == L - 1:
-            fig.colorbar(sc, ax=ax, shrink=0.8, label="stretch along d")
+    fig.colorbar(sc, ax=fig.axes, shrink=0.8 if rows > 1 else 0.9, label="stretch along d (segments: d)")
     if title:
         fig.suptitle(title, fontsize=9)
     return save_figure(fig, path)
