@@ -77,11 +77,19 @@ def test_the_path_model_is_released_and_dropped_after_the_path(runs, solver):
     assert not run.model.released
 
 
-def test_the_displacement_model_of_order_2_prisms_holds_one_mass_matrix(tmp_path):
+def test_a_model_holds_one_mass_matrix_and_integrates_the_mass_norm(tmp_path):
+    import ngsolve as ngs
+
     run, built = _run(_design(tmp_path, n=5), solver="direct", poisson_ratio=0.3)
-    model = run.model   # compressible: the path model is the final one
+    model, x = run.model, run.x   # compressible: the path model is the final one
     assert built[0]() is model and model.formulation == "displacement"
-    assert model.mass_c is model.mass_full
+    with pytest.raises(Exception, match="assemble"):
+        model.mass_full.mat          # the displacement mass is an energy, never a matrix
+    # order 2 prisms have no local dofs: the condensed mass (the shift's matrix) is the whole one
+    Mx = x.CreateVector()
+    Mx.data = model.mass_c.mat * x
+    assert model.mass_energy(x) == pytest.approx(ngs.InnerProduct(x, Mx), rel=1e-12)
+    assert model.mass_norm(x) == pytest.approx((ngs.InnerProduct(x, Mx) / model.volume) ** 0.5, rel=1e-12)
 
 
 @pytest.mark.parametrize("solver", ["direct", "iterative"])
@@ -93,7 +101,7 @@ def test_a_released_model_rebuilds_its_forms_with_the_same_numbers(runs, solver)
     model.release()
     assert model.released and not {"a", "mass_c", "mass_full", "mass_p", "_proj"} & set(vars(model))
     if solver == "direct":
-        assert model.linear_solver.factor is None and model.linear_solver._hess_values is None
+        assert model.linear_solver.factor is None and model.linear_solver._matrix_shift == 0.0
     else:
         assert model.linear_solver._form is None and model.linear_solver._pre is None
     assert model.elastic_energy(x) == energy and not model.released

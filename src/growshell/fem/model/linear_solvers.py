@@ -55,9 +55,9 @@ MAX_KRYLOV = 2000
 class DirectSolver:
     """The sparse Cholesky factor of the model's condensed Hessian (``model.a``).
 
-    The Hessian's values are shifted in place (``H + shift D``, D the condensed mass); the
-    unshifted values are copied only once a shift is applied.  Results are bit-identical to
-    the solver growshell had before the iterative kind."""
+    The Hessian's values are shifted in place, ``H + shift D`` (D the condensed mass), from the
+    shift they hold to the next (``+ (new - old) D``): no copy of the Hessian is kept (the
+    values differ from a fresh shift of ``H`` by rounding only)."""
 
     kind = "direct"
     inexact = False
@@ -65,7 +65,6 @@ class DirectSolver:
     def __init__(self, model):
         self.model = model
         self.factor = None
-        self._hess_values = None     # the unshifted Hessian values, once a shift overwrote them
         self._matrix_shift = 0.0     # the shift the matrix's values hold now
         self.stats = SolveStats()
 
@@ -83,14 +82,13 @@ class DirectSolver:
         self.factor = None
 
     def release(self) -> None:
-        """Drop the factor and the copy of the Hessian's values (the model drops the matrix)."""
+        """Drop the factor (the model drops the matrix)."""
         self.factor = None
-        self._hess_values, self._matrix_shift = None, 0.0
+        self._matrix_shift = 0.0
 
     def assemble(self, x) -> None:
         self.form.AssembleLinearization(x)
-        # the matrix holds the unshifted Hessian; a copy is kept only once a shift is applied
-        self._hess_values, self._matrix_shift = None, 0.0
+        self._matrix_shift = 0.0     # the matrix holds the unshifted Hessian
         if self.form.mat.AsVector().FV().NumPy().shape != self._mass_values().shape:
             raise RuntimeError("Hessian and mass matrix have different sparsity patterns")
         self.stats.newton_step()
@@ -98,12 +96,8 @@ class DirectSolver:
     def prepare(self, shift: float) -> bool:
         """Shift and factorise; False where the factorisation fails (a singular pivot)."""
         if shift != self._matrix_shift:
-            vals = self.form.mat.AsVector().FV().NumPy()
-            if self._hess_values is None:
-                self._hess_values = vals.copy()
-            vals[:] = self._hess_values
-            if shift:
-                vals += shift * self._mass_values()
+            values = self.form.mat.AsVector()       # (NGSolve's vector expression: no temporary)
+            values.data += (shift - self._matrix_shift) * self.model.mass_c.mat.AsVector()
             self._matrix_shift = shift
         t0 = time.perf_counter()
         try:
@@ -345,9 +339,7 @@ class IterativeSolver:
 
     def shift_energy(self, dc, dfull) -> float:
         """``d^T M d`` of the shift's matrix: the displacement mass of the whole ``dfull``."""
-        Md = dfull.CreateVector()
-        Md.data = self.model.mass_full.mat * dfull
-        return float(self.ngs.InnerProduct(dfull, Md))
+        return self.model.mass_energy(dfull)
 
     def record(self) -> dict:
         return {"kind": self.kind, **self.stats.record(), "preconditioner": "bddc (wb_withedges=False)",

@@ -267,34 +267,19 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         # (the pressure term only makes the local blocks invertible: it has no coupling to u,
         # so the condensed shift matrix on the coupling dofs is the displacement mass alone)
         self.mass_c += ngs.Variation(0.5 * (mass + (self.gf_w0 * p * p if self.Q is not None else 0)) * dx)
+        # the displacement mass as an energy, never assembled: d^T M d = 2 Energy(d) (mass_energy)
         self.mass_full = ngs.BilinearForm(self.fes, symmetric=True)
         self.mass_full += ngs.Variation(0.5 * mass * dx)
-        zero = self.gfu.vec.CreateVector()
-        zero[:] = 0.0
-        self.mass_full.AssembleLinearization(zero)
         if self.linear_solver_kind == "direct":   # (the iterative solver's shift is inside its own form)
+            zero = self.gfu.vec.CreateVector()
+            zero[:] = 0.0
             self.mass_c.AssembleLinearization(zero)   # never changed: the direct solver reads its values in place
-            if self._same_masses():
-                self.mass_c = self.mass_full         # one matrix, not two equal ones
         if self.Q is not None:
             p_t = self.Q.TrialFunction()
             q_t = self.Q.TestFunction()
             self.mass_p = ngs.BilinearForm(self.Q, symmetric=True)
             self.mass_p += detM * p_t * q_t * dx
         self.compile_time = time.perf_counter() - t0
-
-    def _same_masses(self) -> bool:
-        """Whether the condensed mass equals the whole one, value for value: a space without
-        local dofs (order 2 prisms, the displacement formulation) condenses nothing."""
-        if self.Q is not None:
-            return False
-        coupling, every = self.fes.FreeDofs(True), self.fes.FreeDofs(False)
-        if coupling.NumSet() != every.NumSet():
-            return False
-        c, f = self.mass_c.mat, self.mass_full.mat
-        if (c.height, c.width, c.nze) != (f.height, f.width, f.nze):
-            return False
-        return bool(np.array_equal(c.AsVector().FV().NumPy(), f.AsVector().FV().NumPy()))
 
     # ------------------------------------------------------------------ memory
     #: The forms :meth:`release` drops and their first use rebuilds.
@@ -562,11 +547,16 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
             self._free_mask = np.array(list(self.freedofs), dtype=bool)
         return self._free_mask
 
+    def mass_energy(self, d) -> float:
+        """``d^T M d`` of the displacement mass ``M`` (weights ``w0``) of the whole ``d``, by
+        integration (twice the energy of ``1/2 w0 |u|^2``): no mass matrix is held."""
+        if parallel.active():
+            d.Cumulate()               # (the same vector: its values made consistent on every rank)
+        return 2.0 * float(parallel.total(float(self.mass_full.Energy(d))))
+
     def mass_norm(self, d) -> float:
         """RMS of the displacement part of ``d`` over the reference shell."""
-        Md = self.new_vector()
-        Md.data = self.mass_full.mat * d
-        return math.sqrt(max(0.0, float(self.ngs.InnerProduct(d, Md))) / self.volume)
+        return math.sqrt(max(0.0, self.mass_energy(d)) / self.volume)
 
     def energy_noise(self) -> float:
         """Rounding level of energy differences: ``1e-19 mu V sqrt(#integration points)``."""
