@@ -2,18 +2,23 @@
 a user runs it (one fresh process, or two ranks, per run).
 
     python benchmarks/scaling_sweep.py [--points 64 128 180 254] [--layers 1] [--modes direct iterative np2]
-                                       [--path direct] [--max-memory 22GB] [--out DIR]
+                                       [--path compressible-start] [--max-memory 22GB] [--out DIR]
+    python benchmarks/scaling_sweep.py --largest 22000 [--layers 1]
 
 The case is the bundled plate -> saddle mesh example (``growshell.mesh_examples.plate_saddle``) on a
 ``points x points`` grid: 64, 128, 180, 254 points give 7 938, 32 258, 64 082, 126 002 faces. Each
 run writes its case (order 2, ``layers``, ``path``, the solver) into a directory of its own and
 runs ``growshell simulate`` (``np2``: under ``mpirun -np 2``, the iterative solver on the
-distributed prisms); a run the cost estimate refuses is reported as refused, with its estimate.
+distributed prisms, which needs ``--path direct`` or ``from-target``: the default path's
+thickness continuation is not distributed); a run the cost estimate refuses is reported with
+its one-line refusal.
 Per run: faces, dofs, the solver, Newton iterations (path + final), Krylov iterations, the peak
 resident memory (one process: ``cost.measured_peak_MiB``; two ranks: each rank's), KiB per dof,
 the process wall clock, ``wall_time.total``, the shape error RMS and the verdict; the load
 average before and after. One JSON line per run, a Markdown table at the end. Time it on an idle
-machine (``uptime``) and give the load beside the figures.
+machine (``uptime``) and give the load beside the figures. ``--largest MIB``: no simulation, the
+largest grid whose estimated peak (the cost model of ``growshell.fem.pipeline.cost``, default
+path) fits ``MIB``, for each solver.
 """
 
 from __future__ import annotations
@@ -83,6 +88,35 @@ def one(points: int, layers: int, mode: str, path: str, max_memory: str, keep: P
         shutil.rmtree(work, ignore_errors=True)
 
 
+def estimated_peak(points: int, layers: int, solver: str) -> float:
+    """The cost model's peak (MiB, ``growshell.fem.pipeline.cost.estimate``) of the default path
+    on the ``points x points`` plate -> saddle, designed but not simulated."""
+    import growshell as gs
+    from growshell.fem.discretisations.shells import shell_of
+    from growshell.fem.pipeline.cost import estimate
+    from growshell.fem.pipeline.plan import plan
+    from growshell.settings import settings_from_case
+
+    with tempfile.TemporaryDirectory() as tmp:
+        case = write_case(Path(tmp), points, layers, "compressible-start", solver)
+        design = gs.design(gs.load_case(case))
+    shell = shell_of(design)
+    settings = settings_from_case(design.case.simulation)
+    return float(estimate(shell, plan(shell, settings), settings, solver).peak_mib)
+
+
+def largest(limit_mib: float, layers: int, solver: str) -> dict:
+    """The largest grid whose estimated peak fits ``limit_mib`` (bisection on the points per side)."""
+    lo, hi = 16, 64
+    while estimated_peak(hi, layers, solver) <= limit_mib:
+        lo, hi = hi, 2 * hi
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if estimated_peak(mid, layers, solver) <= limit_mib else (lo, mid)
+    return {"solver": solver, "layers": layers, "points": lo, "faces": 2 * (lo - 1) ** 2,
+            "estimate_MiB": round(estimated_peak(lo, layers, solver), 1), "limit_MiB": limit_mib}
+
+
 def table(rows: list[dict]) -> str:
     head = ("| faces | layers | mode | dofs | Newton (path + final) | Krylov | peak MiB (per rank) | KiB/dof | "
             "simulate s | process s | RMS | load |")
@@ -105,10 +139,16 @@ def main() -> None:
     parser.add_argument("--layers", type=int, default=1)
     parser.add_argument("--modes", nargs="+", default=["direct", "iterative", "np2"],
                         choices=["direct", "iterative", "np2"])
-    parser.add_argument("--path", default="direct")
+    parser.add_argument("--path", default="compressible-start")
     parser.add_argument("--max-memory", default="22GB")
     parser.add_argument("--out", type=Path, default=None, help="keep each run's simulation.json here")
+    parser.add_argument("--largest", type=float, default=None, metavar="MIB",
+                        help="only the largest grid whose estimate fits MIB, per solver (no simulation)")
     args = parser.parse_args()
+    if args.largest is not None:
+        for solver in ("direct", "iterative"):
+            print(json.dumps(largest(args.largest, args.layers, solver)), flush=True)
+        return
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
     print(f"load: {os.getloadavg()}", flush=True)
