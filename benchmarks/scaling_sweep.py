@@ -8,7 +8,7 @@ a user runs it (one fresh process, or two ranks, per run).
 The case is the bundled plate -> saddle mesh example (``growshell.mesh_examples.plate_saddle``) on a
 ``points x points`` grid: 64, 128, 180, 254 points give 7 938, 32 258, 64 082, 126 002 faces. Each
 run writes its case (order 2, ``layers``, ``path``, the solver) into a directory of its own and
-runs ``growshell simulate`` (``np2``: under ``mpirun -np 2``, the iterative solver on the
+runs ``growshell simulate`` (``npN``: under ``mpirun -np N``, the iterative solver on the
 distributed prisms, which needs ``--path direct`` or ``from-target``: the default path's
 thickness continuation is not distributed); a run the cost estimate refuses is reported with
 its one-line refusal.
@@ -55,12 +55,13 @@ def one(points: int, layers: int, mode: str, path: str, max_memory: str, keep: P
     """Run one case and mode; the row of the table."""
     work = Path(tempfile.mkdtemp(prefix=f"sweep-{points}-{mode}-"))
     try:
-        case = write_case(work, points, layers, path, "iterative" if mode == "np2" else mode)
+        ranks = int(mode[2:]) if mode.startswith("np") else 1
+        case = write_case(work, points, layers, path, "iterative" if ranks > 1 else mode)
         command = [str(BIN / "growshell"), "simulate", str(case), "--out", str(work / "out"), "--no-progress",
                    "--max-memory", max_memory]
-        if mode == "np2":
+        if ranks > 1:
             mpirun = shutil.which("mpirun", path=str(BIN)) or "mpirun"
-            command = [mpirun, "-np", "2", "--oversubscribe", *command]
+            command = [mpirun, "-np", str(ranks), "--oversubscribe", *command]
         load = os.getloadavg()[0]
         t0 = time.perf_counter()
         done = subprocess.run(command, capture_output=True, text=True, env={**os.environ, **MPI_ENV})
@@ -73,7 +74,7 @@ def one(points: int, layers: int, mode: str, path: str, max_memory: str, keep: P
             row["error"] = lines[0] if lines else done.stderr.strip().splitlines()[-1:]
             return row
         s = json.loads(summary_file.read_text())
-        peaks = s["parallel"].get("measured_peak_MiB_per_rank") if mode == "np2" else [s["cost"]["measured_peak_MiB"]]
+        peaks = s["parallel"].get("measured_peak_MiB_per_rank") if ranks > 1 else [s["cost"]["measured_peak_MiB"]]
         models = s["solver"]["models"]
         row.update(faces=s["mesh"]["faces"], dofs=s["mesh"]["dofs"], solver=s["solver"]["kind"],
                    newton=s["newton_iterations"], krylov={k: m.get("krylov_iterations") for k, m in models.items()},
@@ -138,7 +139,7 @@ def main() -> None:
     parser.add_argument("--points", type=int, nargs="+", default=[64, 128, 180, 254])
     parser.add_argument("--layers", type=int, default=1)
     parser.add_argument("--modes", nargs="+", default=["direct", "iterative", "np2"],
-                        choices=["direct", "iterative", "np2"])
+                        help="direct, iterative, npN (mpirun -np N, the iterative solver)")
     parser.add_argument("--path", default="compressible-start")
     parser.add_argument("--max-memory", default="22GB")
     parser.add_argument("--out", type=Path, default=None, help="keep each run's simulation.json here")
