@@ -196,7 +196,7 @@ def phases_run(shell, settings: SimulationSettings, the_plan, progress, what: st
     with ngs.TaskManager():
         run = new_run(shell, settings, the_plan, progress, restart)
         run.cost = cost
-        log.info("%s %s: %s order %d (path %s order %d, %s), %s", what, run.name,
+        log.info("%s %s: %s order %d (path %s order %d, %s), %s", "simulate" if what == "simulation" else what, run.name,
                  run.shell.describe_elements(the_plan.final.elements), the_plan.final.order,
                  run.shell.describe_elements(the_plan.growth.elements), the_plan.growth.order, the_plan.path,
                  run.shell.describe_closure(the_plan.periodic))
