@@ -166,16 +166,17 @@ def test_a_rank_holds_the_process_and_its_share_and_a_node_its_ranks_together(tm
     shell = shell_of(design)
     settings = settings_from_case(design.case.simulation)
     made = cost.estimate(shell, plan(shell, settings), settings, "iterative")
-    shares = cost.per_rank(made, 5, 3)     # 4 solving ranks, 3 ranks on this node
-    assert shares["master_MiB"] == cost.BASE_MIB
-    assert shares["solving_rank_MiB"] == pytest.approx(cost.BASE_MIB + (made.peak_mib - cost.BASE_MIB) / 4, abs=0.1)
+    shares = cost.per_rank(made, 5, 3, cells=2048)     # 4 solving ranks, 3 ranks on this node
+    common = cost.BASE_MIB + 2048 * cost.C_SERIAL_CELL / 2 ** 20
+    assert shares["master_MiB"] == pytest.approx(common, abs=0.1)
+    assert shares["solving_rank_MiB"] == pytest.approx(common + (made.peak_mib - common) / 4, abs=0.1)
     assert shares["this_node_MiB"] == pytest.approx(3 * shares["solving_rank_MiB"], abs=0.2)
-    assert cost.per_rank(made, 2, 2)["solving_rank_MiB"] == pytest.approx(made.peak_mib, abs=0.1)
+    assert cost.per_rank(made, 2, 2, cells=2048)["solving_rank_MiB"] == pytest.approx(made.peak_mib, abs=0.1)
     limit = SimulationSettings(max_memory=f"{2.5 * shares['solving_rank_MiB']:.0f}M")
-    assert cost.check_memory(made, limit, ranks=5, node_ranks=2)[1] == "max_memory"    # two ranks fit
+    assert cost.check_memory(made, limit, ranks=5, node_ranks=2, cells=2048)[1] == "max_memory"    # two ranks fit
     with pytest.raises(GrowshellError, match=r"^simulation: the estimated peak memory of this node's 3 MPI ranks, "
                                              r".* per solving rank of 4; .*use fewer ranks per node and more nodes"):
-        cost.check_memory(made, limit, ranks=5, node_ranks=3)
+        cost.check_memory(made, limit, ranks=5, node_ranks=3, cells=2048)
 
 
 def test_the_refusal_names_order_2_only_where_a_higher_order_runs(tmp_path):

@@ -75,7 +75,7 @@ __all__ = ["Entities", "ModelCost", "CostEstimate", "box_entities", "prism_entit
            "entities_of", "displacement_dofs", "pressure_dofs", "dofs_of", "cell_dofs", "integration_points",
            "estimate", "peak_of", "available_memory", "memory_limit", "parse_size", "check_memory", "measured_peak_mib",
            "order_by_size", "LARGE_MESH_FACES", "LARGE_MESH_ORDER", "BASE_MIB", "C_MATRIX", "C_DOF", "C_POINT",
-           "FILL_EXPONENT", "N_REF", "T_ITERATION", "C_MATRIX_ITERATIVE", "choose_solver", "solver_of", "per_rank"]
+           "FILL_EXPONENT", "N_REF", "T_ITERATION", "C_MATRIX_ITERATIVE", "C_SERIAL_CELL", "choose_solver", "solver_of", "per_rank"]
 
 MIB = 2 ** 20
 
@@ -85,6 +85,9 @@ BASE_MIB = 300.0
 C_MATRIX = 36.0
 #: Bytes per element-matrix entry of the iterative solver (no fill): the 2048-face plate.
 C_MATRIX_ITERATIVE = 17.0
+#: Bytes per cell of the serial mesh and design every MPI rank holds (:func:`per_rank`): rank 0
+#: of the 8k- and 32k-face plates peaked at 286 and 525 MiB (estimated 362 and 552).
+C_SERIAL_CELL = 8192.0
 #: Bytes per dof: the state, the Newton vectors, the recorded stages (about 40 vectors).
 C_DOF = 320.0
 #: Bytes per integration point: about 60 doubles of fields (gradients, growth, weights).
@@ -398,25 +401,27 @@ def memory_limit(settings) -> tuple[float, str]:
     return available, source
 
 
-def per_rank(cost: CostEstimate, ranks: int, node_ranks: int) -> dict:
+def per_rank(cost: CostEstimate, ranks: int, node_ranks: int, cells: int = 0) -> dict:
     """The estimate of one MPI rank and of this node's ranks together (MiB), ``ranks`` in all
-    and ``node_ranks`` on this node: every rank holds the process, the design and the serial mesh
-    (:data:`BASE_MIB`; rank 0, the master, no more: netgen gives it no elements), and each of
-    the ``ranks - 1`` solving ranks an equal share of the rest (the matrices, the BDDC
-    preconditioner, the fields at its points), which ignores the interfaces' duplicated dofs."""
-    solving = BASE_MIB + (cost.peak_mib - BASE_MIB) / max(1, ranks - 1)
-    return {"ranks": int(ranks), "ranks_on_this_node": int(node_ranks), "master_MiB": round(BASE_MIB, 1),
+    and ``node_ranks`` on this node, for a final mesh of ``cells`` elements: every rank holds the
+    process, the design and the serial mesh (:data:`BASE_MIB` + :data:`C_SERIAL_CELL` per cell;
+    rank 0, the master, no more: netgen gives it no elements), and each of the ``ranks - 1``
+    solving ranks an equal share of the rest (the matrices, the BDDC preconditioner, the fields
+    at its points), which ignores the interfaces' duplicated dofs."""
+    common = BASE_MIB + C_SERIAL_CELL * cells / MIB
+    solving = common + max(0.0, cost.peak_mib - common) / max(1, ranks - 1)
+    return {"ranks": int(ranks), "ranks_on_this_node": int(node_ranks), "master_MiB": round(float(common), 1),
             "solving_rank_MiB": round(float(solving), 1), "this_node_MiB": round(float(node_ranks * solving), 1)}
 
 
 def check_memory(cost: CostEstimate, settings, what: str = "simulation", ranks: int = 1,
-                 node_ranks: int = 1) -> tuple[float, str]:
+                 node_ranks: int = 1, cells: int = 0) -> tuple[float, str]:
     """The limit used (:func:`memory_limit`); raises :class:`GrowshellError` (one line) when the
     estimated peak exceeds it (distributed over ``ranks`` MPI ranks, ``node_ranks`` of them on
     this node: their estimates together, :func:`per_rank`, against this node's limit)."""
     limit, source = memory_limit(settings)
     if ranks > 1:
-        shares = per_rank(cost, ranks, node_ranks)
+        shares = per_rank(cost, ranks, node_ranks, cells)
         if shares["this_node_MiB"] > limit:
             where = "--max-memory" if source == "max_memory" else source
             raise GrowshellError(

@@ -130,16 +130,17 @@ def checked_cost(shell, settings: SimulationSettings, the_plan, what: str = "sim
         assembled).
     """
     from growshell.fem.parallel import node_ranks, ranks
-    from growshell.fem.pipeline.cost import check_memory, choose_solver, estimate, per_rank
+    from growshell.fem.pipeline.cost import check_memory, choose_solver, entities_of, estimate, per_rank
 
     solver = choose_solver(shell, the_plan, settings)
     cost = estimate(shell, the_plan, settings, solver["kind"])
     log.info("%s %s: %s; %s solver (%s)", what, shell.name, cost.describe(), solver["kind"], solver["reason"])
-    limit, source = check_memory(cost, settings, what, ranks(), node_ranks())
+    cells = entities_of(shell, the_plan.final.elements).cells
+    limit, source = check_memory(cost, settings, what, ranks(), node_ranks(), cells)
     record = {"estimate": cost.as_dict(), "limit_MiB": None if limit == float("inf") else round(float(limit), 1),
               "limit_source": source, "order": dict(cost.order_choice), "solver": solver}
     if ranks() > 1:
-        record["per_rank"] = per_rank(cost, ranks(), node_ranks())
+        record["per_rank"] = per_rank(cost, ranks(), node_ranks(), cells)
     return record
 
 
