@@ -13,6 +13,12 @@ import pytest
 from growshell.fem.model.interrupts import watch_interrupts
 from growshell.references import WIDER_CYLINDER_CASE
 
+# A process started in the background without job control (``cmd &`` in a script) ignores
+# SIGINT, its children too, and a non-interactive sh cannot trap a signal ignored on entry:
+# there Ctrl-C reaches nothing and the watch has nothing to see.
+pytestmark = pytest.mark.skipif(signal.getsignal(signal.SIGINT) is signal.SIG_IGN,
+                                reason="SIGINT is ignored in this process (started in the background)")
+
 CASE = WIDER_CYLINDER_CASE + """\
 [simulation]
 elements = [2, 1, 1]
