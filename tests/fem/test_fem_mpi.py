@@ -227,10 +227,18 @@ def _mesh_case(directory: Path, placement: str) -> str:
 @pytest.mark.needs_ngsolve
 @pytest.mark.slow
 @needs_mpi
-@pytest.mark.parametrize("placement", ["base", "middle"])
-def test_two_ranks_grow_the_serial_mesh_case(tmp_path, placement):
+def test_two_ranks_grow_the_serial_mesh_case(tmp_path):
     # a mesh case's prisms are numbered by layer and face: the parts renumber them
-    # (parallel.SerialNumbers); "middle" with one layer measures the surface inside the prisms
+    # (parallel.SerialNumbers); "middle" with one layer measures the surface inside the prisms.
+    # one process, then two ranks, for each placement in turn (not two such pairs at once on
+    # the two test workers)
+    for placement in ("base", "middle"):
+        directory = tmp_path / placement
+        directory.mkdir()
+        _two_ranks_equal_one_process(directory, placement)
+
+
+def _two_ranks_equal_one_process(tmp_path: Path, placement: str) -> None:
     case = _mesh_case(tmp_path, placement)
     serial = _growshell(["simulate", case, "--out", "serial", "--no-progress"], tmp_path)
     assert serial.returncode == 0, serial.stderr
