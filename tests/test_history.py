@@ -137,6 +137,34 @@ def test_a_history_without_a_limit_at_zero_is_an_error():
         history_of(parse_case(case_text(APPLE_TARGET, path), "a.toml"))
 
 
+#: The cylinder unrolled into a plane strip (y = 0) by circular arcs of curvature (1 - s)/4:
+#: ``sin(k t)/k`` is 0/0 at s = 1, where the history ends at the strip (its limit).
+UNROLL = ('["4 - 8*sin((1 - s)*theta1/2)**2/(1 - s)", "4*sin((1 - s)*theta1)/(1 - s)", "theta2"]')
+STRIP = '["4", "4*theta1", "theta2"]'
+
+
+def test_a_history_ending_in_a_removable_singularity_ends_at_its_limit():
+    case = parse_case(case_text(STRIP, UNROLL, theta1='"pi"'), "a.toml")
+    history = history_of(case)
+    assert history.checks["end"] == {"equal": "symbolically"}
+    T1, T2 = np.meshgrid(np.linspace(0, math.pi, 7), np.linspace(0, 4, 5), indexing="ij")
+    end = history.family.sample(1.0, T1, T2)
+    strip = ParametricSurface(case.target).evaluate(T1, T2)
+    assert np.allclose(end.r, strip.r, atol=1e-14) and np.allclose(end.r11, 0.0, atol=1e-14)
+    near = history.family.sample(1.0 - 1e-6, T1, T2)  # the formula itself just before the end
+    assert np.allclose(near.r, strip.r, atol=1e-4)
+    G = StepGrowth(history, case.reference, T1, T2, np.zeros_like(T1))(1.0)
+    # unrolled isometrically: no growth of the base surface (Z = 0), det G = 1
+    assert np.all(np.isfinite(G)) and np.allclose(np.linalg.det(G), 1.0, atol=1e-12)
+
+
+def test_a_history_without_a_limit_at_one_is_an_error():
+    path = '["4*cos(theta1)/(1 - s)", "4*sin(theta1)", "theta2"]'
+    with pytest.raises(GrowshellError, match=r"growth_path\.position\[0\]: no finite limit as s -> 1 "
+                                             r"\(the history must end at the target\)"):
+        history_of(parse_case(case_text(APPLE_TARGET, path), "a.toml"))
+
+
 def test_a_history_singular_at_some_s_names_that_s_and_theta():
     # the radius 4 (1 - 2 s) passes through zero at s = 1/2: the normal turns over there
     path = '["4*(1 - 2*s)*cos(theta1)", "4*(1 - 2*s)*sin(theta1)", "theta2"]'

@@ -74,6 +74,14 @@ def test_design_verdict_names_the_largest_residual():
     assert design_verdict(checks) == "FAILED: self-check 'metric' failed: order1 = 2e-06 > tolerance 1e-08"
 
 
+def test_a_smallest_value_in_a_passed_check_is_a_margin_not_its_largest_residual():
+    # the general case's stress-free check: C0 - I, C1 and the smallest det A0 (about 1)
+    checks = {"stress_free": {"C0_minus_I": 2.4e-15, "C1": 1.6e-15, "min_det_A0": 0.9999999999999987,
+                              "tolerance": 1e-8, "passed": True}}
+    assert design_verdict(checks) == ("PASSED: 1 self-check within its tolerance (largest residual 2.40e-15 in "
+                                      "'stress_free', tolerance 1e-08)")
+
+
 @pytest.mark.parametrize("rms, converged, expected", [
     (9.5e-6, True, "PASSED: shape error RMS 9.50e-06 <= tolerance 5e-04 (max 2.40e-05)"),
     (6.34e-4, True, "FAILED: shape error RMS 6.34e-04 > tolerance 5e-04 (max 2.40e-05)"),

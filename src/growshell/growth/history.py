@@ -83,22 +83,28 @@ class RigidMotion:
 class SurfaceFamily:
     """``x_s(theta1, theta2)`` and its theta-derivatives, lambdified once in (theta1, theta2, s).
 
-    ``start`` (the limit s -> 0) is used at s = 0 exactly, where the formulas may be 0/0.
+    ``start`` (the limit s -> 0) is used at s = 0 exactly, and ``end`` (the limit s -> 1, the
+    target) at s = 1 exactly, where the formulas may be 0/0 (``sin(s t)/s``; a circular arc
+    ``sin(k t)/k`` whose curvature ``k = 1 - s`` vanishes at the end).
     """
 
-    def __init__(self, position, start):
+    def __init__(self, position, start, end=None):
         self.position = sympy.Matrix(position)
         self.start = tuple(start)
+        self.end = None if end is None else tuple(end)
         r = self.position
         d1, d2 = r.diff(THETA1), r.diff(THETA2)
         parts = [r, d1, d2, d1.diff(THETA1), d1.diff(THETA2), d2.diff(THETA2)]
         self._numeric = numeric_function((THETA1, THETA2, S), [c for p in parts for c in p])
         self._start = ParametricSurface(self.start)
+        self._end = None if end is None else ParametricSurface(self.end)
 
     def sample(self, s: float, theta1, theta2) -> SurfaceSample:
         """The member ``x_s`` at parameter arrays of one shape."""
         if s == 0.0:
             return self._start.evaluate(theta1, theta2)
+        if s == 1.0 and self._end is not None:
+            return self._end.evaluate(theta1, theta2)
         t1, t2 = np.broadcast_arrays(np.asarray(theta1, float), np.asarray(theta2, float))
         with np.errstate(all="ignore"):
             values = [np.broadcast_to(np.asarray(v, dtype=complex if np.iscomplexobj(v) else float), t1.shape)
@@ -116,14 +122,15 @@ class SurfaceFamily:
         return lambda t1, t2: self.sample(s, t1, t2).r
 
 
-def _limit_at_zero(expr: sympy.Expr, field: str) -> sympy.Expr:
-    """``lim_{s -> 0} expr`` (the value at s = 0 where that is finite)."""
-    value = expr.subs(S, 0)
+def _limit_at(expr: sympy.Expr, end: int, field: str) -> sympy.Expr:
+    """``lim expr`` as s -> ``end`` (0 from above or 1 from below; the value there where that is finite)."""
+    value = expr.subs(S, end)
     if value.has(sympy.nan, sympy.zoo, sympy.oo, -sympy.oo):
-        value = simplify_within(expr, lambda e: sympy.limit(e, S, 0, "+"))
+        value = simplify_within(expr, lambda e: sympy.limit(e, S, end, "+" if end == 0 else "-"))
         if value is expr or value.has(S) or value.has(sympy.nan, sympy.zoo, sympy.oo, -sympy.oo,
                                                       sympy.AccumBounds, sympy.Limit):
-            raise GrowshellError(f"{field}: no finite limit as s -> 0 (the history must start at the reference)")
+            must = "start at the reference" if end == 0 else "end at the target"
+            raise GrowshellError(f"{field}: no finite limit as s -> {end} (the history must {must})")
     return value
 
 
@@ -143,6 +150,8 @@ class GrowthHistory:
         ``x_s`` in THETA1, THETA2, S as given.
     start : tuple of 3 sympy.Expr
         ``x_0`` (the limit s -> 0) in THETA1, THETA2.
+    end : tuple of 3 sympy.Expr
+        ``x_1`` (the limit s -> 1: the target) in THETA1, THETA2.
     motion : RigidMotion
         ``x_0 = R s(theta) + c``.
     special : bool
@@ -158,10 +167,11 @@ class GrowthHistory:
     motion: RigidMotion
     special: bool
     checks: dict = field(default_factory=dict)
+    end: tuple | None = None
 
     @cached_property
     def family(self) -> SurfaceFamily:
-        return SurfaceFamily(self.position, self.start)
+        return SurfaceFamily(self.position, self.start, self.end)
 
     @cached_property
     def aligned_position(self) -> tuple:
@@ -206,8 +216,7 @@ def _check_start(field, start, reference, domain) -> tuple[RigidMotion, dict]:
     return motion, {"max_misfit": float(miss.max()), "motion": motion.describe()}
 
 
-def _check_end(field, position, target, domain) -> dict:
-    end = [c.subs(S, 1) for c in position]
+def _check_end(field, end, target, domain) -> dict:
     if all(_same_symbolically(e, t) for e, t in zip(end, target)):
         return {"equal": "symbolically"}
     T1, T2 = np.meshgrid(*(np.linspace(a, b, 101) for a, b in domain), indexing="ij")
@@ -252,17 +261,18 @@ def _history_of(case, path: str | None) -> GrowthHistory | None:
     else:
         return None
     domain = (tuple(case.domain.theta1), tuple(case.domain.theta2))
-    start = tuple(_limit_at_zero(c, f"{field_name}[{k}]") for k, c in enumerate(position))
+    start = tuple(_limit_at(c, 0, f"{field_name}[{k}]") for k, c in enumerate(position))
+    end = tuple(_limit_at(c, 1, f"{field_name}[{k}]") for k, c in enumerate(position))
     motion, start_info = _check_start(field_name, start, case.reference, domain)
-    end_info = _check_end(field_name, position, case.target, domain)
-    family = SurfaceFamily(position, start)
+    end_info = _check_end(field_name, end, case.target, domain)
+    family = SurfaceFamily(position, start, end)
     from growshell.growth.history_checks import check_members
 
     members = check_members(field_name, family, ParametricSurface(tuple(case.reference)), domain, case.thickness,
                             case.z_bottom)
     checks = {"start": start_info, "end": end_info, **members}
     history = GrowthHistory(kind=path, position=position, start=start, motion=motion,
-                            special=members["curvature_line_nets"], checks=checks)
+                            special=members["curvature_line_nets"], checks=checks, end=end)
     log.info("%s: growth history (%s) starts at the reference moved by %s; %s", case.name, path,
              motion.describe(), "Eq:GT1 per step" if history.special else "stretch design per step")
     return history
@@ -305,17 +315,19 @@ class StepGrowth:
         self.history = history
         self.t1, self.t2, self.Z = (np.asarray(a, float).ravel() for a in (theta1, theta2, Zv))
         self.reference = ParametricSurface(tuple(reference))
-        self._symbolic = self._compile_special() if history.special else None
+        self._symbolic = self._compile_special(history.position) if history.special else None
+        # at s = 1 the end (the limit s -> 1, where the formulas may be 0/0), compiled on first use
+        self._symbolic_end = None
         self._ref_sample = None if history.special else self.reference.evaluate(self.t1, self.t2)
 
-    def _compile_special(self):
+    def _compile_special(self, position):
         """``Eq:GT1`` of the member x_s (``Eq:GF1``, ``Eq:GF3`` with its E, G, L, N), one compiled
         function of (theta1, theta2, Z, s); the expressions are left unsimplified (common
         subexpressions shared), so that compiling takes no symbolic simplification."""
         from growshell.expressions import Z
 
         E_r, G_r, L_r, N_r, g1, g2, n = _raw_forms(self.reference.r)
-        E, G, L, N, *_ = _raw_forms(sympy.Matrix(self.history.position))
+        E, G, L, N, *_ = _raw_forms(sympy.Matrix(position))
         lam1 = (sympy.sqrt(E) + Z * (L_r / E_r - L / E) * sympy.sqrt(E)) / sympy.sqrt(E_r)
         lam2 = (sympy.sqrt(G) + Z * (N_r / G_r - N / G) * sympy.sqrt(G)) / sympy.sqrt(G_r)
         tensor = lam1 * g1 * g1.T / E_r + lam2 * g2 * g2.T / G_r + n * n.T
@@ -325,6 +337,7 @@ class StepGrowth:
         """The same growth at other points (the compiled functions shared)."""
         other = object.__new__(StepGrowth)
         other.history, other.reference, other._symbolic = self.history, self.reference, self._symbolic
+        other._symbolic_end = self._symbolic_end
         other.t1, other.t2, other.Z = (np.asarray(a, float).ravel() for a in (theta1, theta2, Zv))
         other._ref_sample = None if self._symbolic is not None else self.reference.evaluate(other.t1, other.t2)
         return other
@@ -336,7 +349,12 @@ class StepGrowth:
             return np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
         with np.errstate(all="ignore"):
             if self._symbolic is not None:
-                values = self._symbolic(self.t1, self.t2, self.Z, s)
+                function = self._symbolic
+                if s == 1.0 and self.history.end is not None:
+                    if self._symbolic_end is None:
+                        self._symbolic_end = self._compile_special(self.history.end)
+                    function = self._symbolic_end
+                values = function(self.t1, self.t2, self.Z, s)
                 return np.stack([np.broadcast_to(np.asarray(v, float), (n,)) for v in values], -1).reshape(n, 3, 3)
             G0, G1 = stretch_at(self.history.family, self._ref_sample, s)
         return G0 + self.Z[:, None, None] * G1

@@ -252,13 +252,14 @@ def limit_check(record: dict, limit, reason: str | None) -> dict:
 
 def _residuals(check: dict) -> dict:
     """The residuals of one self-check: its numbers but the tolerance (and the mesh checks'
-    O(Z^2) remainder, a measure of the design and not judged against the tolerance, and a number
-    ``k`` with a tolerance of its own, ``k_tolerance``); none for a check against a ``limit``
+    O(Z^2) remainder, a measure of the design and not judged against the tolerance, a smallest
+    value ``min_...``, a margin such as ``min_det_A0`` and no residual, and a number ``k`` with a
+    tolerance of its own, ``k_tolerance``); none for a check against a ``limit``
     (:func:`limit_check`)."""
     if "limit" in check:
         return {}
     return {k: v for k, v in check.items() if isinstance(v, float) and not k.endswith("tolerance")
-            and not k.startswith("remainder") and f"{k}_tolerance" not in check}
+            and not k.startswith(("remainder", "min_")) and f"{k}_tolerance" not in check}
 
 
 def _beyond_own_tolerance(check: dict) -> list[tuple[str, float, float]]:

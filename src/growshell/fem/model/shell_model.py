@@ -13,15 +13,12 @@ from __future__ import annotations
 
 import logging
 import math
-import os
-import sys
 import time
 
 import numpy as np
 
 from growshell.errors import GrowshellError
-from growshell.fem.model.coefficients import matrix_to_cf
-from growshell.fem.model.interrupts import watch_interrupts
+from growshell.fem.model.compilation import real_compile
 from growshell.fem.model.boundary import Boundary, HeldShellMixin
 from growshell.fem.model.thickened import ThickenedShellMixin
 from growshell.fem.model.linear_solvers import BDDC_SPACE_FLAGS, LINEAR_SOLVERS, make_linear_solver
@@ -43,35 +40,6 @@ def right_stretch(G):
     G = np.asarray(G, float)
     w, V = np.linalg.eigh(np.swapaxes(G, -1, -2) @ G)
     return (V * np.sqrt(np.maximum(w, 0.0))[..., None, :]) @ np.swapaxes(V, -1, -2)
-
-
-_REAL_COMPILE_FAILED = False
-
-
-def real_compile(cf):
-    """``cf.Compile(realcompile=True)``, falling back to the interpreted compiled form.
-
-    NGSolve's C++ compiler wrapper ``ngscxx`` lives next to the Python interpreter of the
-    environment; when that directory is not on ``PATH`` (a console script called by its full
-    path) it is put there.  Without a working C++ compiler the coefficient function is
-    compiled without code generation (slower assembly, same numbers) and a warning logged once.
-    Ctrl-C while the compiler runs is a :class:`KeyboardInterrupt`, not a failed compilation
-    (:func:`growshell.fem.model.interrupts.watch_interrupts`).
-    """
-    global _REAL_COMPILE_FAILED
-    if not _REAL_COMPILE_FAILED:
-        bindir = os.path.dirname(sys.executable)
-        path = os.environ.get("PATH", "")
-        if os.path.exists(os.path.join(bindir, "ngscxx")) and bindir not in path.split(os.pathsep):
-            os.environ["PATH"] = bindir + (os.pathsep + path if path else "")
-        try:
-            with watch_interrupts():
-                return cf.Compile(realcompile=True, wait=True)
-        except Exception as exc:  # NgException: no compiler / failed compilation
-            _REAL_COMPILE_FAILED = True
-            log.warning("C++ compilation of the energy failed (%s); using the interpreted form",
-                        str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
-    return cf.Compile()
 
 
 class ShellModel(HeldShellMixin, ThickenedShellMixin):
@@ -249,14 +217,17 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
 
             dens = dens + gravity_potential(self, u)
 
+        self.compile_time = 0.0
+
         def compiled(cf):
+            t0 = time.perf_counter()
             if compile_mode == "real":
-                return real_compile(cf)
-            if compile_mode == "plain":
-                return cf.Compile()
+                cf = real_compile(cf)
+            elif compile_mode == "plain":
+                cf = cf.Compile()
+            self.compile_time += time.perf_counter() - t0
             return cf
 
-        t0 = time.perf_counter()
         dens_c = compiled(dens)
         self.a = ngs.BilinearForm(self.fes, symmetric=True, condense=True)
         self.a += ngs.Variation(dens_c * dx)
@@ -279,7 +250,6 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
             q_t = self.Q.TestFunction()
             self.mass_p = ngs.BilinearForm(self.Q, symmetric=True)
             self.mass_p += detM * p_t * q_t * dx
-        self.compile_time = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ memory
     #: The forms :meth:`release` drops and their first use rebuilds.

@@ -135,10 +135,14 @@ def build_model(run: Run, disc: Discretisation, formulation: str | None = None):
     region = run.shell.region(disc.elements)
     boundary = Boundary(held=plan.clamped, loads=plan.loads, loads_follow_growth=plan.loads_follow_growth,
                         mount_later=plan.mount)
-    return ShellModel(region, disc.order, run.mu, formulation=formulation or disc.formulation,
-                      pressure_order=run.settings.pressure_order, supports=run.shell.supports(region),
-                      compile=run.settings.compile, length_scale=run.length, load=plan.load, boundary=boundary,
-                      linear_solver=solver_of(run.cost, run.settings))
+    model = ShellModel(region, disc.order, run.mu, formulation=formulation or disc.formulation,
+                       pressure_order=run.settings.pressure_order, supports=run.shell.supports(region),
+                       compile=run.settings.compile, length_scale=run.length, load=plan.load, boundary=boundary,
+                       linear_solver=solver_of(run.cost, run.settings))
+    # the C++ compilation of the models' energies (part of their set-up; cached across runs:
+    # growshell.fem.model.compilation)
+    run.timings["compile"] = run.timings.get("compile", 0.0) + model.compile_time
+    return model
 
 
 def shape_error_of(run: Run, model, x, members=None) -> dict:
