@@ -85,6 +85,41 @@ def test_the_bundled_tendril_history_everts_the_cylinder_into_the_printed_tube()
     assert np.all(sides[0][:-1] > 0) and np.mean(sides[1][:-1] < 0) > 0.9
 
 
+def test_the_bundled_cereus_history_unrolls_and_twists_the_half_cylinder_into_the_helicoid():
+    """Circular arcs of curvature (1 - s)/4 turned about their first point: x_0 the half cylinder
+    itself, x_1 the helicoid as the limit of the arcs (0/0 at s = 1), every member regular."""
+    from growshell.api import load_example
+
+    case = load_example("cereus-forbesii-spiralis")
+    history = history_of(case)
+    checks = history.checks
+    assert checks["start"]["max_misfit"] < 1e-12 and checks["start"]["motion"] == "the identity"
+    assert checks["end"]["equal"] == "symbolically" and not history.special
+    assert checks["min_regularity"] > 0.8 and checks["max_thickness_curvature"] < 0.1
+    assert 0.1 < checks["principal_growth_stretch_min"] < 1 < checks["principal_growth_stretch_max"] < 8
+    T1, T2 = np.meshgrid(np.linspace(0, np.pi, 7), np.linspace(0, 4, 5), indexing="ij")
+    end = history.family.sample(1.0, T1, T2)
+    assert np.abs(end.r - ParametricSurface(case.target).evaluate(T1, T2).r).max() < 1e-14
+    # just before the end the formula itself (the arcs nearly straight) is next to the helicoid
+    assert np.abs(history.family.sample(1 - 1e-7, T1, T2).r - end.r).max() < 1e-5
+
+
+def test_the_bundled_tendril_outside_history_bends_the_shrinking_tube_without_turning_it_over():
+    from growshell.api import load_example
+
+    history = history_of(load_example("pumpkin-tendril-outside"))
+    checks = history.checks
+    assert checks["start"]["max_misfit"] < 1e-12 and "rotation by 90 degrees" in checks["start"]["motion"]
+    assert checks["end"]["equal"] == "symbolically"
+    assert checks["min_regularity"] > 0.8 and checks["max_thickness_curvature"] < 0.03
+    # the normal keeps pointing out of the tube: the same side of the theta1 loops at both ends
+    T1, T2 = np.meshgrid(np.linspace(0, 2 * np.pi, 9), np.linspace(0, 8, 5), indexing="ij")
+    for s in (1e-6, 0.5, 1.0):
+        m = history.family.sample(s, T1, T2)
+        side = np.sign(np.einsum("...i,...i->...", m.n, m.r - m.r[:-1].mean(axis=0, keepdims=True)))
+        assert np.all(side[:-1] > 0), s
+
+
 def test_the_apple_family_starts_at_the_cylinder_through_its_removable_singularity():
     history = history_of(apple_case())
     assert [str(c) for c in history.start] == ["4*cos(theta1)", "4*sin(theta1)", "theta2"]

@@ -59,8 +59,13 @@ def test_the_blend_path_is_refused_with_the_s_where_it_breaks():
 
 
 def test_the_ramp_stays_the_path_of_a_case_without_history():
-    case = growshell.load_example("pumpkin-tendril-outside")
+    from growshell.api import bundled_examples
+    from growshell.case import parse_case
+
+    text = bundled_examples()["pumpkin-tendril-outside"].split("[growth_path]")[0]  # its history left out
+    case = parse_case(text, "tube.toml")
     assert case.growth_path is None and settings_from_case(case.simulation).path == "compressible-start"
+    assert settings_from_case(growshell.load_example("pumpkin-tendril-outside").simulation).path == "designed"
 
 
 @pytest.mark.needs_ngsolve

@@ -85,7 +85,7 @@ class SurfaceFamily:
 
     ``start`` (the limit s -> 0) is used at s = 0 exactly, and ``end`` (the limit s -> 1, the
     target) at s = 1 exactly, where the formulas may be 0/0 (``sin(s t)/s``; a circular arc
-    ``sin(k t)/k`` whose curvature ``k = 1 - s`` vanishes at the end).
+    ``sin(k t)/k`` whose curvature ``k = (1 - s)/4`` vanishes at the end).
     """
 
     def __init__(self, position, start, end=None):
