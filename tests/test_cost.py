@@ -209,6 +209,10 @@ def test_the_cli_refuses_and_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--max-memory: expected a positive size" in err and "'6X'" in err
     assert not out.exists()
+    assert main(["simulate", str(case), "--out", str(out), "--threads", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--threads: expected a positive integer, found 0" in err
+    assert not out.exists()
 
 
 def test_a_case_file_may_set_max_memory(tmp_path):

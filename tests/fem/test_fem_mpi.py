@@ -179,7 +179,7 @@ def _surface(directory) -> np.ndarray:
 @needs_mpi
 def test_two_ranks_grow_the_serial_shell_and_rank_0_alone_writes_and_speaks(tmp_path):
     (tmp_path / "patch.toml").write_text(PATCH)
-    serial = _growshell(["simulate", "patch.toml", "--out", "serial", "--grid", "21", "21"], tmp_path)
+    serial = _growshell(["simulate", "patch.toml", "--out", "serial", "--grid", "21", "21", "--threads", "1"], tmp_path)
     assert serial.returncode == 0, serial.stderr
     run = _growshell(["simulate", "patch.toml", "--out", "mpi", "--grid", "21", "21", "--no-progress"], tmp_path,
                      ranks=2)
@@ -240,7 +240,9 @@ def test_two_ranks_grow_the_serial_mesh_case(tmp_path):
 
 def _two_ranks_equal_one_process(tmp_path: Path, placement: str) -> None:
     case = _mesh_case(tmp_path, placement)
-    serial = _growshell(["simulate", case, "--out", "serial", "--no-progress"], tmp_path)
+    # one thread, as each rank: beside the other test worker's NGSolve threads two busy-waiting
+    # threads made this 12 s run take 83 s here, and once more than 600 s in CI
+    serial = _growshell(["simulate", case, "--out", "serial", "--no-progress", "--threads", "1"], tmp_path)
     assert serial.returncode == 0, serial.stderr
     run = _growshell(["simulate", case, "--out", "mpi", "--no-progress"], tmp_path, ranks=2)
     assert run.returncode == 0, run.stderr
@@ -251,6 +253,7 @@ def _two_ranks_equal_one_process(tmp_path: Path, placement: str) -> None:
     assert np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))) < 1e-8 * diagonal
     summary = json.loads((tmp_path / "mpi" / "simulation.json").read_text())
     earlier = json.loads((tmp_path / "serial" / "simulation.json").read_text())
+    assert earlier["settings"]["threads"] == 1                            # --threads 1
     assert summary["parallel"]["ranks"] == 2 and summary["mesh"]["prisms"] == earlier["mesh"]["prisms"] == 128
     assert summary["mesh"]["dofs"] == earlier["mesh"]["dofs"]
     assert summary["shape_error"]["rms"] == pytest.approx(earlier["shape_error"]["rms"], rel=1e-3, abs=1e-12)

@@ -63,3 +63,24 @@ def max_memory(args: argparse.Namespace) -> dict:
 
     text = getattr(args, "max_memory", None)
     return {} if text is None else {"max_memory": parse_size(text, "--max-memory")}
+
+
+def add_threads_arg(parser: argparse.ArgumentParser) -> None:
+    """``--threads N``: the threads of the finite-element solver (one per MPI rank under mpirun)."""
+    parser.add_argument("--threads", type=int, default=None, metavar="N",
+                        help="threads of the finite-element solver (default 2; 1 per rank under mpirun). "
+                             "On a machine shared with other jobs fewer threads than free cores avoid "
+                             "NGSolve's busy-waiting threads slowing each other down")
+
+
+def threads(args: argparse.Namespace) -> dict:
+    """The simulation setting of ``--threads`` (``{"threads": N}``, or nothing when not given);
+    raises :class:`~growshell.errors.GrowshellError` naming ``--threads`` (one line)."""
+    from growshell.errors import GrowshellError
+
+    value = getattr(args, "threads", None)
+    if value is None:
+        return {}
+    if value < 1:
+        raise GrowshellError(f"--threads: expected a positive integer, found {value}")
+    return {"threads": int(value)}

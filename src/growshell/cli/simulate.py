@@ -14,7 +14,8 @@ import argparse
 import logging
 import time
 
-from growshell.cli.options import add_design_args, add_memory_arg, add_output_args, check_output, max_memory
+from growshell.cli.options import (add_design_args, add_memory_arg, add_output_args, add_threads_arg, check_output,
+                                   max_memory, threads)
 from growshell.cli.progress import shown_progress
 from growshell.cli.verdict import report_verdict
 
@@ -25,6 +26,7 @@ def add_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("case", metavar="CASE.toml", help="case file (TOML); its [simulation] table applies")
     add_output_args(parser)
     add_memory_arg(parser)
+    add_threads_arg(parser)
     add_design_args(parser, "reuse the output of 'growshell design' for this case instead of designing again")
     parser.add_argument("--no-progress", action="store_true",
                         help="no progress bar or progress lines (warnings and the result still shown)")
@@ -34,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from growshell import api
 
     start = time.perf_counter()
-    memory = max_memory(args)  # a bad --max-memory is refused before any work
+    memory = {**max_memory(args), **threads(args)}  # a bad --max-memory or --threads is refused before any work
     protect = [args.case] + ([args.design] if args.design is not None else [])
     out = check_output(args, command="simulate", protect=protect)
     case = api.load_case(args.case)
