@@ -316,8 +316,9 @@ class StepGrowth:
         self.t1, self.t2, self.Z = (np.asarray(a, float).ravel() for a in (theta1, theta2, Zv))
         self.reference = ParametricSurface(tuple(reference))
         self._symbolic = self._compile_special(history.position) if history.special else None
-        # at s = 1 the end (the limit s -> 1, where the formulas may be 0/0), compiled on first use
-        self._symbolic_end = None
+        # at s = 1 the end (the limit s -> 1, where the formulas may be 0/0)
+        self._symbolic_end = (self._compile_special(history.end)
+                              if history.special and history.end is not None else None)
         self._ref_sample = None if history.special else self.reference.evaluate(self.t1, self.t2)
 
     def _compile_special(self, position):
@@ -349,11 +350,7 @@ class StepGrowth:
             return np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
         with np.errstate(all="ignore"):
             if self._symbolic is not None:
-                function = self._symbolic
-                if s == 1.0 and self.history.end is not None:
-                    if self._symbolic_end is None:
-                        self._symbolic_end = self._compile_special(self.history.end)
-                    function = self._symbolic_end
+                function = self._symbolic_end if s == 1.0 and self._symbolic_end is not None else self._symbolic
                 values = function(self.t1, self.t2, self.Z, s)
                 return np.stack([np.broadcast_to(np.asarray(v, float), (n,)) for v in values], -1).reshape(n, 3, 3)
             G0, G1 = stretch_at(self.history.family, self._ref_sample, s)
