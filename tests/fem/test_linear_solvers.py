@@ -101,6 +101,26 @@ def test_iterative_newton_reaches_the_direct_state_on_a_formula_case():
     assert direct.summary["solver"]["models"]["final"]["krylov_iterations"] == 0
 
 
+@pytest.mark.slow
+@pytest.mark.needs_ngsolve
+def test_the_augmented_lagrangian_reuses_the_held_tangent_for_the_same_state(monkeypatch):
+    """The sweet melon's mixed final solve (nu = 0.4995, augmented Lagrangian, 6 x 3 x 1 Q3): an
+    outer iteration after one whose inner solve converged at its first correction starts with a
+    chord step of the held factor (the multiplier update leaves the Hessian as it was); it
+    reaches the shape of fresh Newton steps with fewer Hessian assemblies."""
+    from growshell.fem.model.shell_model import ShellModel
+
+    design = gs.design(gs.load_example("sweet-melon"), grid=(21, 21))
+    settings = dict(elements=(6, 3, 1), order=3, compile="plain", threads=1)
+    chord = gs.simulate(design, **settings)
+    monkeypatch.setattr(ShellModel, "holds_tangent", property(lambda self: False))
+    fresh = gs.simulate(design, **settings)
+    assert chord.plan.final.formulation == "mixed" and chord.plan.final_augmented
+    assert chord.shape_error.rms == pytest.approx(fresh.shape_error.rms, rel=1e-6)
+    used = chord.summary["newton_iterations"]["final"], fresh.summary["newton_iterations"]["final"]
+    assert used[0] <= used[1] - 3, used
+
+
 @pytest.mark.needs_ngsolve
 def test_iterative_and_direct_give_the_same_shape_error_on_a_mesh_case(tmp_path):
     """The full simulation (growth path of a 5 times thicker shell at nu = 0, thickness

@@ -154,9 +154,18 @@ class ToyModel:
         self.calls["hessian"] += 1
         self.H = np.atleast_2d(self._hessian(self.values(x), self.load_factor))
         self.lowest_curvature.append(float(np.linalg.eigvalsh(self.H).min()))
+        self.factored_shift = None
+
+    factored_shift = None
+
+    @property
+    def holds_tangent(self):
+        return self.factored_shift == 0.0
 
     def solve(self, g, shift):
-        self.calls["factor"] += 1
+        if self.factored_shift != float(shift):
+            self.calls["factor"] += 1
+        self.factored_shift = float(shift)
         A = self.H + float(shift) * np.eye(self.n)
         if self.singular or abs(np.linalg.det(A)) < 1e-300:
             return None, math.nan
@@ -326,6 +335,49 @@ def test_a_non_finite_start_and_a_failing_factorisation_are_reported(vectors):
     assert not res.converged and res.reason == "singular Hessian" and res.shift > 1e14
     assert res.iterations == 1 and res.factorizations == model.calls["factor"] >= 19
     np.testing.assert_array_equal(x, 0.0)  # no step was taken
+
+
+B_LINEAR = np.array([1.0, 0.0, -2.0])
+
+
+def linear_term(vectors):
+    """The quadratic with a linear term ``- f b^T x`` (f the load factor): the Hessian A does not
+    depend on f, as the augmented Lagrangian's Hessian does not on its multiplier."""
+    return ToyModel(vectors, lambda x, f: 0.5 * (x - X_MIN) @ A @ (x - X_MIN) - f * B_LINEAR @ x,
+                    lambda x, f: A @ (x - X_MIN) - f * B_LINEAR, lambda x, f: A, 3)
+
+
+def test_a_chord_start_reuses_the_held_tangent_of_the_same_hessian(vectors):
+    """After a solve, the linear term changes a little (f = 1e-14): the chord step with the
+    held tangent is the exact correction; below tol it is applied and converges with no
+    assembly and no factorisation.  A larger change (f = 1): the chord step is above tol and
+    not taken (taken, one assembly would confirm it): Newton starts afresh, one step and one
+    more to confirm, as without a held tangent."""
+    model = linear_term(vectors)
+    res, x, _ = newton(model, [0.0, 0.0, 0.0])
+    assert res.converged and model.holds_tangent
+    counted = (model.calls["hessian"], model.calls["factor"])
+    for f, assemblies in ((1e-14, 0), (1.0, 2)):
+        model.set_growth(f)
+        xv = model.vector(x)
+        res = trust_region_newton(model, xv, 1e-12, chord_start=True)
+        assert res.converged and (res.iterations, res.factorizations) == (assemblies, assemblies)
+        np.testing.assert_allclose(model.values(xv), X_MIN + f * np.linalg.solve(A, B_LINEAR), rtol=0, atol=1e-14)
+        x = model.values(xv)
+    assert (model.calls["hessian"], model.calls["factor"]) == (counted[0] + 2, counted[1] + 2)
+
+
+def test_a_held_tangent_that_does_not_fit_is_replaced(vectors):
+    """The tangent held from x = 0.1 (3 x^2 - 1 < 0) gives an ascent direction at x = 1.2: the
+    chord step is dropped and Newton starts afresh there, as without the chord start."""
+    model = double_well(vectors)
+    model.assemble_hessian(model.vector([0.1]))
+    model.solve(model.gradient(model.vector([0.1])), 0.0)
+    assert model.holds_tangent
+    res, x, _ = newton(model, [1.2], chord_start=True)
+    fresh, x_fresh, _ = newton(double_well(vectors), [1.2])
+    assert res.converged and x[0] == pytest.approx(1.0, abs=1e-13) and x[0] == x_fresh[0]
+    assert (res.iterations, res.factorizations) == (fresh.iterations, fresh.factorizations)
 
 
 def test_solve_state_holds_the_supports_and_counts_into_the_log(vectors):

@@ -53,6 +53,7 @@ class NewtonResult:
     residual: float           # gradient norm on the free dofs
     shift: float              # final trust-region shift (0 on convergence)
     reason: str = ""
+    chord_steps: int = 0      # converged steps of a held tangent (not assembled, not factorised)
 
 
 def _backtrack(model, x, d, trial, E, gd, dKd, gnorm, eps_floor):
@@ -86,7 +87,8 @@ def _backtrack(model, x, d, trial, E, gd, dKd, gnorm, eps_floor):
 
 
 def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0.0,
-                        shift_unit: float = 1.0, length: float = 1.0, on_iteration=None) -> NewtonResult:
+                        shift_unit: float = 1.0, length: float = 1.0, on_iteration=None,
+                        chord_start: bool = False) -> NewtonResult:
     """Minimise the model's energy from ``x`` (updated in place).
 
     Parameters
@@ -98,7 +100,17 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
         Scale of the shift ``lambda`` (stiffness per mass, e.g. ``mu / L^2``).
     on_iteration : callable, optional
         ``on_iteration(k, correction, energy_change)`` after each accepted iteration (``k``
-        Hessian assemblies so far, ``correction`` the RMS step over ``length``).
+        Newton steps so far: Hessian assemblies and chord steps; ``correction`` the RMS step
+        over ``length``).
+    chord_start : bool
+        The tangent the model holds (:attr:`ShellModel.holds_tangent`) is that of a state
+        next to ``x`` with the same Hessian (the outer iterations of the augmented
+        Lagrangian change only the linear term of the energy): the first step is a chord
+        step with it, neither assembled nor factorised (nor counted).  Its correction stands
+        for the pure Newton correction: below ``tol`` it is applied and converges; else it is
+        not taken and Newton starts afresh at ``x``.  (A step of a stale tangent is not taken
+        as an ordinary step: in a shell with a soft mode, such as the apple's closing neck, its
+        error along that mode costs many Newton iterations to take back.)
 
     Notes
     -----
@@ -130,24 +142,28 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
     newton_failed_here = False
     inexact = bool(getattr(model, "inexact", False))
     gnorm0, tight = gnorm, False
+    chord = assembled = bool(chord_start and shift == 0.0 and model.holds_tangent)
     while its < maxit and facts < 4 * maxit:
         if not assembled:
             model.assemble_hessian(x)
             its += 1
-            assembled = True
+            assembled, chord = True, False
             newton_failed_here = False
         if inexact:
             eta = FORCING_FINAL if tight else forcing_term(gnorm, gnorm0)
             d, dDd = model.solve(g, shift, rtol=eta)
         else:
             d, dDd = model.solve(g, shift)
-        facts += 1
+        facts += 0 if chord else 1
         if d is None:
             shift = max(10 * shift, 1e-4 * shift_unit)
             if shift > 1e14 * shift_unit:
                 return NewtonResult(False, its, facts, E, corr, gnorm, shift, "singular Hessian")
             continue
         gd = float(ngs.InnerProduct(g, d))
+        if chord and (not math.isfinite(gd) or gd >= 0):   # the held tangent does not fit here
+            assembled = chord = False
+            continue
         if not math.isfinite(gd) or gd >= 0:  # not a descent direction: Hessian indefinite
             stiff = abs(gd) / dDd if dDd > 0 and math.isfinite(gd) else shift_unit
             shift = max(10 * shift, 2 * stiff, 1e-4 * shift_unit)
@@ -155,6 +171,7 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
                 return NewtonResult(False, its, facts, E, corr, gnorm, shift, "no descent direction")
             continue
         step_rms = model.mass_norm(d) / length
+        log.debug(" Newton %d: shift %.2e (unit %.2e), step %.2e", its, shift, shift_unit, step_rms)
         if shift == 0.0:
             if inexact and not tight and step_rms < 10 * tol and eta > FORCING_FINAL:
                 tight = True   # this correction may decide convergence: solve it accurately
@@ -165,9 +182,12 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
                 Et = model.energy(x)
                 g = model.gradient(x)
                 if on_iteration is not None:
-                    on_iteration(its, step_rms, Et - E if math.isfinite(Et) else None)
+                    on_iteration(its + int(chord), step_rms, Et - E if math.isfinite(Et) else None)
                 return NewtonResult(True, its, facts, Et if math.isfinite(Et) else E, corr,
-                                    model.free_norm(g), 0.0, "converged")
+                                    model.free_norm(g), 0.0, "converged", chord_steps=int(chord))
+            if chord:      # not converged: the step of a held tangent is not taken (Newton afresh)
+                assembled = chord = False
+                continue
         elif step_rms < 10 * tol and shift < 1e-2 * shift_unit and not newton_failed_here:
             shift = 0.0  # close to the solution: the next steps are pure Newton steps
             continue
@@ -237,7 +257,7 @@ def solve_state(model, x, tol: float, maxit: int, shift_unit: float, length: flo
             glog.newton += res.iterations
             glog.factorizations += res.factorizations
         return res
-    total_its = total_f = 0
+    total_its = total_f = chords = 0
     res = None
     model.set_material(model.lam_value, rho)
     model.set_multiplier(x)
@@ -245,17 +265,21 @@ def solve_state(model, x, tol: float, maxit: int, shift_unit: float, length: flo
     pscale = mu * math.sqrt(model.volume)
     inner_tol = max(tol, 1e-5)
     # the iterations of the inner solves, counted over all of them
-    counted = None if on_iteration is None else (lambda k, c, dE: on_iteration(total_its + k, c, dE))
+    counted = None if on_iteration is None else (lambda k, c, dE: on_iteration(total_its + chords + k, c, dE))
     for k in range(outer_max):
-        res = trust_region_newton(model, x, inner_tol, maxit, 0.0, shift_unit, length, counted)
+        # the tangent held from the last inner solve serves the next one only where that solve
+        # converged at its first correction (the linear regime: the state moved less than tol since)
+        res = trust_region_newton(model, x, inner_tol, maxit, 0.0, shift_unit, length, counted,
+                                  chord_start=res is not None and res.iterations <= 1)
         total_its += res.iterations
         total_f += res.factorizations
+        chords += res.chord_steps
         if glog is not None:
             glog.newton += res.iterations
             glog.factorizations += res.factorizations
             glog.outer += 1
         if not res.converged:
-            res.iterations, res.factorizations = total_its, total_f
+            res.iterations, res.factorizations, res.chord_steps = total_its, total_f, chords
             return res
         # multiplier change ||p* - p_k|| (weighted by det M)
         dp = x.CreateVector(copy=True)
@@ -270,7 +294,7 @@ def solve_state(model, x, tol: float, maxit: int, shift_unit: float, length: flo
     else:
         res.converged = False
         res.reason = "augmented Lagrangian did not converge"
-    res.iterations, res.factorizations = total_its, total_f
+    res.iterations, res.factorizations, res.chord_steps = total_its, total_f, chords
     return res
 
 

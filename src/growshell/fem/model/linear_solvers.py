@@ -66,7 +66,13 @@ class DirectSolver:
         self.model = model
         self.factor = None
         self._matrix_shift = 0.0     # the shift the matrix's values hold now
+        self._factored_shift = None  # the shift of the factor of the matrix now (None: not factorised)
         self.stats = SolveStats()
+
+    @property
+    def tangent_shift(self) -> float | None:
+        """The shift of the factorised tangent held now (None: none, or the matrix changed since)."""
+        return self._factored_shift if self.factor is not None else None
 
     def _mass_values(self):
         """The values of the condensed mass matrix (assembled once: read in place, not copied)."""
@@ -80,21 +86,28 @@ class DirectSolver:
     def reset(self) -> None:
         """Forget the factor (other free dofs: a new symbolic factorisation)."""
         self.factor = None
+        self._factored_shift = None
 
     def release(self) -> None:
         """Drop the factor (the model drops the matrix)."""
         self.factor = None
         self._matrix_shift = 0.0
+        self._factored_shift = None
 
     def assemble(self, x) -> None:
         self.form.AssembleLinearization(x)
         self._matrix_shift = 0.0     # the matrix holds the unshifted Hessian
+        self._factored_shift = None
         if self.form.mat.AsVector().FV().NumPy().shape != self._mass_values().shape:
             raise RuntimeError("Hessian and mass matrix have different sparsity patterns")
         self.stats.newton_step()
 
     def prepare(self, shift: float) -> bool:
-        """Shift and factorise; False where the factorisation fails (a singular pivot)."""
+        """Shift and factorise; False where the factorisation fails (a singular pivot).  The
+        factor of the same matrix and shift is kept (a chord step: :attr:`tangent_shift`)."""
+        if self.factor is not None and self._factored_shift == shift:
+            return True
+        self._factored_shift = None
         if shift != self._matrix_shift:
             values = self.form.mat.AsVector()       # (NGSolve's vector expression: no temporary)
             values.data += (shift - self._matrix_shift) * self.model.mass_c.mat.AsVector()
@@ -111,6 +124,7 @@ class DirectSolver:
             return False
         finally:
             self.stats.seconds += time.perf_counter() - t0
+        self._factored_shift = shift
         return True
 
     def apply(self, rhs, d, rtol=None) -> bool:
@@ -257,6 +271,11 @@ class IterativeSolver:
         if self._pre is None:
             self._build()
         return self._pre
+
+    @property
+    def tangent_shift(self) -> float | None:
+        """The shift of the assembled tangent (and its preconditioner) held now (None: none)."""
+        return self._assembled_shift
 
     def reset(self) -> None:
         self._assembled_shift = None

@@ -466,6 +466,13 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         self.linear_solver.assemble(x)
         self.counters["hessian"] += 1
 
+    @property
+    def holds_tangent(self) -> bool:
+        """Whether the linear solver holds the unshifted tangent of the last assembly, ready
+        for another right-hand side (the next :meth:`solve` with shift 0 neither assembles
+        nor factorises: a chord step)."""
+        return self.linear_solver.tangent_shift == 0.0
+
     def solve(self, g, shift: float, rtol: float | None = None):
         """Newton step ``d`` solving ``(H + shift D) d = -g`` with the last assembled Hessian.
 
