@@ -182,7 +182,11 @@ def test_outputs(tmp_path, saved_figures):
     assert summary["passed"] is True and summary["converged"] is True and summary["tolerance"] == 5e-4
     final = summary["final"]
     assert final["correction_tolerance"] == 1e-9 and final["newton_correction"] < 1e-9
-    assert final["gradient_norm"] >= 0 and set(final["definitions"]) == {"newton_correction", "gradient_norm"}
+    assert final["gradient_norm"] >= 0 and set(final["definitions"]) == {"newton_iterations", "chord_steps",
+                                                                          "newton_correction", "gradient_norm"}
+    # each Newton iteration (a Hessian assembly) and each chord step of the held factor reported once
+    assert final["newton_iterations"] == summary["newton_iterations"]["final"]
+    assert len(final_its) == final["newton_iterations"] + final["chord_steps"]
     assert r.passed and r.shape_error.rms == summary["shape_error"]["rms"] < r.shape_error.tolerance
     pvd = (tmp_path / "growth.pvd").read_text()
     assert pvd.count("<DataSet") == len(r.stages)

@@ -162,10 +162,13 @@ def _loads(run) -> dict | None:
 
 def _final(run) -> dict:
     res = run.final
-    out = {"newton_iterations": res.iterations, "converged": bool(res.converged),
+    out = {"newton_iterations": res.iterations, "chord_steps": res.chord_steps, "converged": bool(res.converged),
            "newton_correction": res.correction, "correction_tolerance": run.plan.final_tolerance,
            "gradient_norm": res.residual, "energy": res.energy,
            "definitions": {
+               "newton_iterations": "Hessian assemblies (each with its factorisation)",
+               "chord_steps": "converged steps with the factor held from the outer iteration before (augmented "
+                              "Lagrangian: the multiplier update leaves the Hessian as it was)",
                "newton_correction": "RMS of the last pure Newton correction over the shell, relative to the "
                                     "target's bounding-box diagonal; converged when below correction_tolerance",
                "gradient_norm": "Euclidean norm of the energy gradient on the free dofs at the final state "
