@@ -7,7 +7,9 @@ iterations are pure Newton steps and convergence is judged on the pure Newton co
 The growth is applied in load steps ``G_s = I + s (G - I)`` with a secant predictor,
 adaptive step sizes and cut-backs.  For the mixed formulation the pressure is a true
 unknown, found by an augmented Lagrangian (proximal point) outer iteration: the inner
-problems carry the proximal term ``-(p - p_k)^2 / (2 rho)``, which vanishes on convergence.
+problems carry the proximal term ``-(p - p_k)^2 / (2 rho)``, which vanishes on convergence;
+the multiplier update leaves the Hessian as it was, so once an inner problem has converged at
+its first correction the next one starts with a chord step of the held factor.
 """
 
 from __future__ import annotations
