@@ -1,4 +1,4 @@
-"""``growshell simulate CASE.toml --out DIR [--design DIR] [--grid N1 N2] [--max-memory SIZE] [--no-progress] [--force]``.
+"""``growshell simulate CASE.toml --out DIR [--design DIR] [--grid N1 N2] [--max-memory SIZE] [--threads N] [--no-progress] [--force]``.
 
 Designs the growth tensor of the case (or reuses the output of an earlier
 ``growshell design`` run), simulates the growth with NGSolve and writes
@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from growshell import api
 
     start = time.perf_counter()
-    memory = {**max_memory(args), **threads(args)}  # a bad --max-memory or --threads is refused before any work
+    overrides = {**max_memory(args), **threads(args)}  # a bad --max-memory or --threads is refused before any work
     protect = [args.case] + ([args.design] if args.design is not None else [])
     out = check_output(args, command="simulate", protect=protect)
     case = api.load_case(args.case)
@@ -49,6 +49,6 @@ def run(args: argparse.Namespace) -> int:
     if not design.passed:  # nothing to verify: the design itself is wrong
         return report_verdict(case.name, False, f"design {design.verdict}", "not simulated; nothing written")
     with shown_progress(case.name, args) as progress:
-        sim = api.simulate(design, progress=progress, **memory)
+        sim = api.simulate(design, progress=progress, **overrides)
     sim.save(out, force=args.force, protect=protect)
     return report_verdict(case.name, sim.passed, sim.verdict, f"wrote {out} in {time.perf_counter() - start:.1f} s")

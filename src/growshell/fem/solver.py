@@ -88,6 +88,50 @@ def _backtrack(model, x, d, trial, E, gd, dKd, gnorm, eps_floor):
     return False, alpha, ratio, Et, gt
 
 
+def _shift_after_accepted(shift: float, alpha: float, ratio: float, floor: float) -> float:
+    """The trust-region shift after an accepted step: raised after a backtracked or poorly
+    predicted one, lowered after a well predicted one; below ``floor`` exactly 0."""
+    if alpha < 1.0 or ratio < 0.25:
+        shift = max(2 * shift, floor)
+    elif ratio > 0.9:
+        shift = shift / 10
+    elif ratio > 0.75:
+        shift = shift / 4
+    return 0.0 if 0 < shift < floor else shift
+
+
+def _shift_after_rejected(shift: float, gd: float, dDd: float, ratio: float, floor: float, unit: float) -> float:
+    """The trust-region shift after a rejected step: one that would shorten it several times."""
+    stiff = -gd / dDd if dDd > 0 else unit
+    return max(8 * shift, stiff * (1.0 if ratio > -1 else 4.0), floor)
+
+
+def _converged(model, x, d, E, step_rms, its, facts, on_iteration, chord_steps=0) -> NewtonResult:
+    """Apply the pure Newton correction ``d`` (RMS ``step_rms`` below tol) and report convergence."""
+    x.data += d
+    Et = model.energy(x)
+    g = model.gradient(x)
+    if on_iteration is not None:
+        on_iteration(its + chord_steps, step_rms, Et - E if math.isfinite(Et) else None)
+    return NewtonResult(True, its, facts, Et if math.isfinite(Et) else E, step_rms, model.free_norm(g), 0.0,
+                        "converged", chord_steps=chord_steps)
+
+
+def _chord_step(model, x, g, E, tol, length, on_iteration) -> NewtonResult | None:
+    """The chord step of :func:`trust_region_newton`'s ``chord_start``: the correction of the held
+    tangent (an iterative solve to :data:`FORCING_FINAL`), applied where it is a descent below
+    ``tol`` (converged, no assembly, no factorisation); None where it is not taken (``x`` as it was)."""
+    d, _ = model.solve(g, 0.0, rtol=FORCING_FINAL) if getattr(model, "inexact", False) else model.solve(g, 0.0)
+    if d is None:
+        return None
+    gd = float(model.ngs.InnerProduct(g, d))
+    step_rms = model.mass_norm(d) / length
+    log.debug(" chord step: %.2e", step_rms)
+    if not (math.isfinite(gd) and gd < 0 and step_rms < tol):
+        return None
+    return _converged(model, x, d, E, step_rms, 0, 0, on_iteration, chord_steps=1)
+
+
 def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0.0,
                         shift_unit: float = 1.0, length: float = 1.0, on_iteration=None,
                         chord_start: bool = False) -> NewtonResult:
@@ -136,6 +180,10 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
         return NewtonResult(True, 0, 0, E, 0.0, 0.0, 0.0, "converged")
     floor = 1e-7 * shift_unit
     shift = shift0 if shift0 >= floor else 0.0
+    if chord_start and shift == 0.0 and model.holds_tangent:
+        res = _chord_step(model, x, g, E, tol, length, on_iteration)
+        if res is not None:
+            return res
     its = facts = 0
     corr = math.inf
     trial = model.new_vector()
@@ -144,28 +192,24 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
     newton_failed_here = False
     inexact = bool(getattr(model, "inexact", False))
     gnorm0, tight = gnorm, False
-    chord = assembled = bool(chord_start and shift == 0.0 and model.holds_tangent)
     while its < maxit and facts < 4 * maxit:
         if not assembled:
             model.assemble_hessian(x)
             its += 1
-            assembled, chord = True, False
+            assembled = True
             newton_failed_here = False
         if inexact:
             eta = FORCING_FINAL if tight else forcing_term(gnorm, gnorm0)
             d, dDd = model.solve(g, shift, rtol=eta)
         else:
             d, dDd = model.solve(g, shift)
-        facts += 0 if chord else 1
+        facts += 1
         if d is None:
             shift = max(10 * shift, 1e-4 * shift_unit)
             if shift > 1e14 * shift_unit:
                 return NewtonResult(False, its, facts, E, corr, gnorm, shift, "singular Hessian")
             continue
         gd = float(ngs.InnerProduct(g, d))
-        if chord and (not math.isfinite(gd) or gd >= 0):   # the held tangent does not fit here
-            assembled = chord = False
-            continue
         if not math.isfinite(gd) or gd >= 0:  # not a descent direction: Hessian indefinite
             stiff = abs(gd) / dDd if dDd > 0 and math.isfinite(gd) else shift_unit
             shift = max(10 * shift, 2 * stiff, 1e-4 * shift_unit)
@@ -180,16 +224,7 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
                 continue
             corr = step_rms
             if step_rms < tol:
-                x.data += d
-                Et = model.energy(x)
-                g = model.gradient(x)
-                if on_iteration is not None:
-                    on_iteration(its + int(chord), step_rms, Et - E if math.isfinite(Et) else None)
-                return NewtonResult(True, its, facts, Et if math.isfinite(Et) else E, corr,
-                                    model.free_norm(g), 0.0, "converged", chord_steps=int(chord))
-            if chord:      # not converged: the step of a held tangent is not taken (Newton afresh)
-                assembled = chord = False
-                continue
+                return _converged(model, x, d, E, step_rms, its, facts, on_iteration)
         elif step_rms < 10 * tol and shift < 1e-2 * shift_unit and not newton_failed_here:
             shift = 0.0  # close to the solution: the next steps are pure Newton steps
             continue
@@ -205,22 +240,11 @@ def trust_region_newton(model, x, tol: float, maxit: int = 40, shift0: float = 0
             if gnorm == 0.0:   # the step landed exactly on the equilibrium: the next step would be 0
                 return NewtonResult(True, its, facts, E, alpha * step_rms, 0.0, shift, "converged")
             assembled = tight = False
-            if alpha < 1.0:
-                shift = max(2 * shift, floor)
-            elif ratio > 0.9:
-                shift = shift / 10
-            elif ratio > 0.75:
-                shift = shift / 4
-            elif ratio < 0.25:
-                shift = max(2 * shift, floor)
-            if 0 < shift < floor:
-                shift = 0.0
+            shift = _shift_after_accepted(shift, alpha, ratio, floor)
         else:
             if shift == 0.0:
                 newton_failed_here = True
-            # a shift that would shorten the rejected step several times
-            stiff = -gd / dDd if dDd > 0 else shift_unit
-            shift = max(8 * shift, stiff * (1.0 if ratio > -1 else 4.0), floor)
+            shift = _shift_after_rejected(shift, gd, dDd, ratio, floor, shift_unit)
             if shift > 1e14 * shift_unit:
                 return NewtonResult(False, its, facts, E, corr, gnorm, shift, "trust region collapsed")
     return NewtonResult(False, its, facts, E, corr, gnorm, shift,
