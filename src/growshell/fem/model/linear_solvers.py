@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 from growshell.fem import parallel
+from growshell.fem.model.shift_matrix import ShiftMatrix
 
 __all__ = ["BDDC_SPACE_FLAGS", "DirectSolver", "IterativeSolver", "LINEAR_SOLVERS", "make_linear_solver", "conjugate_gradients"]
 
@@ -57,7 +58,8 @@ class DirectSolver:
 
     The Hessian's values are shifted in place, ``H + shift D`` (D the condensed mass), from the
     shift they hold to the next (``+ (new - old) D``): no copy of the Hessian is kept (the
-    values differ from a fresh shift of ``H`` by rounding only)."""
+    values differ from a fresh shift of ``H`` by rounding only).  D is held as its values alone
+    in the Hessian's pattern (:class:`growshell.fem.model.shift_matrix.ShiftMatrix`)."""
 
     kind = "direct"
     inexact = False
@@ -67,16 +69,13 @@ class DirectSolver:
         self.factor = None
         self._matrix_shift = 0.0     # the shift the matrix's values hold now
         self._factored_shift = None  # the shift of the factor of the matrix now (None: not factorised)
+        self.shift_matrix = None     # D's values (ShiftMatrix), made at the first assembly
         self.stats = SolveStats()
 
     @property
     def tangent_shift(self) -> float | None:
         """The shift of the factorised tangent held now (None: none, or the matrix changed since)."""
         return self._factored_shift if self.factor is not None else None
-
-    def _mass_values(self):
-        """The values of the condensed mass matrix (assembled once: read in place, not copied)."""
-        return self.model.mass_c.mat.AsVector().FV().NumPy()
 
     @property
     def form(self):
@@ -89,7 +88,12 @@ class DirectSolver:
         self._factored_shift = None
 
     def release(self) -> None:
-        """Drop the factor (the model drops the matrix)."""
+        """Drop the factor and the shift's matrix (the model drops the Hessian)."""
+        self.release_factor()
+        self.shift_matrix = None
+
+    def release_factor(self) -> None:
+        """Drop the factor; the shift's matrix stays (the same mass for the next Hessian)."""
         self.factor = None
         self._matrix_shift = 0.0
         self._factored_shift = None
@@ -98,8 +102,10 @@ class DirectSolver:
         self.form.AssembleLinearization(x)
         self._matrix_shift = 0.0     # the matrix holds the unshifted Hessian
         self._factored_shift = None
-        if self.form.mat.AsVector().FV().NumPy().shape != self._mass_values().shape:
-            raise RuntimeError("Hessian and mass matrix have different sparsity patterns")
+        if self.shift_matrix is None:   # (before any factor exists: the mass matrix is transient)
+            mass = self.model.condensed_mass_form()
+            self.shift_matrix = ShiftMatrix(mass.mat, self.form.mat)
+            del mass
         self.stats.newton_step()
 
     def prepare(self, shift: float) -> bool:
@@ -109,8 +115,7 @@ class DirectSolver:
             return True
         self._factored_shift = None
         if shift != self._matrix_shift:
-            values = self.form.mat.AsVector()       # (NGSolve's vector expression: no temporary)
-            values.data += (shift - self._matrix_shift) * self.model.mass_c.mat.AsVector()
+            self.shift_matrix.add_to(self.form.mat, shift - self._matrix_shift)
             self._matrix_shift = shift
         t0 = time.perf_counter()
         try:
@@ -138,9 +143,7 @@ class DirectSolver:
 
     def shift_energy(self, dc, dfull) -> float:
         """``d^T D d`` of the shift's matrix: the condensed mass on the coupling part ``dc``."""
-        Md = dc.CreateVector()
-        Md.data = self.model.mass_c.mat * dc
-        return float(self.model.ngs.InnerProduct(dc, Md))
+        return self.shift_matrix.energy(self.form.mat, dc.FV().NumPy())
 
     def record(self) -> dict:
         return {"kind": self.kind, **self.stats.record(), "factorisation": "sparsecholesky"}
@@ -285,6 +288,9 @@ class IterativeSolver:
         and :meth:`prepare` build them again)."""
         self._form = self._pre = None
         self._assembled_shift = None
+
+    #: The preconditioner is the iterative solver's factor.
+    release_factor = release
 
     def assemble(self, x) -> None:
         """Remember the state: the Hessian is assembled with the shift of the next solve."""

@@ -234,26 +234,32 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         if self.loads is not None and self.loads.pressure:
             surface, ds = self._pressure_potential(u)
             self.a += ngs.Variation(compiled(surface) * ds)
-        self.mass_c = ngs.BilinearForm(self.fes, symmetric=True, condense=True)
         # (the pressure term only makes the local blocks invertible: it has no coupling to u,
         # so the condensed shift matrix on the coupling dofs is the displacement mass alone)
-        self.mass_c += ngs.Variation(0.5 * (mass + (self.gf_w0 * p * p if self.Q is not None else 0)) * dx)
+        self._condensed_mass = 0.5 * (mass + (self.gf_w0 * p * p if self.Q is not None else 0)) * dx
         # the displacement mass as an energy, never assembled: d^T M d = 2 Energy(d) (mass_energy)
         self.mass_full = ngs.BilinearForm(self.fes, symmetric=True)
         self.mass_full += ngs.Variation(0.5 * mass * dx)
-        if self.linear_solver_kind == "direct":   # (the iterative solver's shift is inside its own form)
-            zero = self.gfu.vec.CreateVector()
-            zero[:] = 0.0
-            self.mass_c.AssembleLinearization(zero)   # never changed: the direct solver reads its values in place
         if self.Q is not None:
             p_t = self.Q.TrialFunction()
             q_t = self.Q.TestFunction()
             self.mass_p = ngs.BilinearForm(self.Q, symmetric=True)
             self.mass_p += detM * p_t * q_t * dx
 
+    def condensed_mass_form(self):
+        """A new condensed form of the mass ``1/2 w0 |u|^2`` (the trust-region shift's D on the
+        coupling dofs), assembled: the direct solver takes its values and drops it."""
+        ngs = self.ngs
+        form = ngs.BilinearForm(self.fes, symmetric=True, condense=True)
+        form += ngs.Variation(self._condensed_mass)
+        zero = self.gfu.vec.CreateVector()
+        zero[:] = 0.0
+        form.AssembleLinearization(zero)
+        return form
+
     # ------------------------------------------------------------------ memory
     #: The forms :meth:`release` drops and their first use rebuilds.
-    _FORMS = ("a", "mass_c", "mass_full", "mass_p")
+    _FORMS = ("a", "_condensed_mass", "mass_full", "mass_p")
 
     def release(self) -> None:
         """Free what the model holds beyond its state and its fields: the assembled Hessian,
@@ -273,7 +279,7 @@ class ShellModel(HeldShellMixin, ThickenedShellMixin):
         linear solver's factor (direct) or preconditioner (iterative) of the old thickness is
         dropped before the L2 projection is factorised (the next solve builds it afresh, the same
         numbers; the projection is freed after its call)."""
-        self.linear_solver.release()
+        self.linear_solver.release_factor()
         super().rescale_state(c_new)
 
     @property

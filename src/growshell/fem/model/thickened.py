@@ -54,23 +54,35 @@ class ThickenedShellMixin:
     def _set_displacement_at_ips(self, u_new: np.ndarray) -> None:
         """The displacement L2-projected from its values ``(N, 3)`` at the integration points.
 
-        The projection (a mass matrix and its factor) is built for the call and freed after it:
-        a rescale or a mount happens a few times a run, and kept it would sit beside the
-        Newton factor."""
+        Component by component: the mass of ``(u, v)`` is three copies of the scalar mass of
+        the same order (``VectorH1`` numbers its dofs one component after the other; checked),
+        so one scalar mass matrix and its factor, a ninth of the vector one's entries, serve
+        the three.  They are built for the call and freed after it: a rescale or a mount
+        happens a few times a run, beside the Newton solver's Hessian."""
         import ngsolve as ngs
 
         V = self.V
-        u, v = V.TnT()
+        S = ngs.H1(self.mesh, order=self.order)
+        S = ngs.Periodic(S) if self.region.periodic else S
+        n = S.ndof
+        free = np.array(list(V.FreeDofs()), dtype=bool)
+        scalar_free = np.array(list(S.FreeDofs()), dtype=bool)
+        if V.ndof != 3 * n or not np.array_equal(free, np.tile(scalar_free, 3)):
+            raise RuntimeError("the displacement space is not three copies of the scalar space")
+        p, q = S.TnT()
         dx = ngs.dx(intrules=self.intrules)
-        m = ngs.BilinearForm(V, symmetric=True)
-        m += ngs.InnerProduct(u, v) * dx
+        m = ngs.BilinearForm(S, symmetric=True)
+        m += p * q * dx
         m.Assemble()
-        minv = m.mat.Inverse(V.FreeDofs(), inverse="sparsecholesky")
-        gir = ngs.GridFunction(ngs.VectorValued(self.irspace, 3))
-        f = ngs.LinearForm(V)
-        f += ngs.InnerProduct(gir, v) * dx
+        minv = m.mat.Inverse(S.FreeDofs(), inverse="sparsecholesky")
+        gir = ngs.GridFunction(self.irspace)
+        f = ngs.LinearForm(S)
+        f += gir * q * dx
+        component = ngs.GridFunction(S)
         gv = ngs.GridFunction(V)
-        gir.vec.FV().NumPy()[:] = u_new.T.reshape(-1)
-        f.Assemble()
-        gv.vec.data = minv * f.vec
+        for c in range(3):
+            gir.vec.FV().NumPy()[:] = u_new[:, c]
+            f.Assemble()
+            component.vec.data = minv * f.vec
+            gv.vec.FV().NumPy()[c * n:(c + 1) * n] = component.vec.FV().NumPy()
         self.u.vec.data = gv.vec

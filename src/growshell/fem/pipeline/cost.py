@@ -19,35 +19,39 @@ The memory model (MiB), per model::
     (C_MATRIX S fill(ndof) + C_DOF ndof + C_POINT points) / 2^20,   fill(n) = (n / N_REF)^FILL_EXPONENT
 
 with ``S`` the sum over the cells of (dofs per cell)^2 (the element matrices: the sparse Hessian,
-the copy of its values a trust-region shift needs, the mass matrices and the Cholesky factor all
-scale with it) and ``points`` the integration points (each holds about 60 doubles of fields:
+the trust-region shift's matrix, a projection's mass matrix and the Cholesky factor all scale
+with it) and ``points`` the integration points (each holds about 60 doubles of fields:
 reference gradient, growth, its inverse, weights, ...).  The models are built one after the
 other, and a model's matrices, factor and preconditioner are released before the next one is
 built (:meth:`growshell.fem.model.shell_model.ShellModel.release`; its state is carried over,
 then it is dropped), so the peak (:func:`peak_of`) is :data:`BASE_MIB` plus the largest of a
 model and the ``C_DOF`` and ``C_POINT`` terms of the models before it.
 
-The constants are fitted (least squares, then rounded up) to the peaks measured by
-``benchmarks/memory.py`` (``VmHWM`` of a fresh process; order 2, one layer, the default path:
-a displacement path model, then the mixed final one) on the plate -> saddle of 2048, 4050 and
-7938 faces: 522, 783 and 1314 MiB with the direct solver for 40 073, 78 579 and 153 099 final
-dofs (13.3, 10.2 and 8.8 KiB per dof; a bare sparse Cholesky of linear elasticity on the same
-prisms, ``benchmarks/memory.py``'s ``bare``, peaks at 313, 435 and 707 MiB: 8.4, 6.0 and 5.0 KiB
-per dof), estimated at 534, 796 and 1346 MiB (+2 %).  Before the path model was released the
-same runs took 786, 1361 and 2713 MiB (20.1, 17.7 and 18.1 KiB per dof).  :data:`BASE_MIB` is
-the fit's intercept, not the bare process (about 115 MiB with NGSolve imported and the case
-designed, 195 MiB once the prism mesh exists at 2k faces).  The fill exponent (the sparse
-factor's superlinear growth) is not refitted: it is the 8k- to 32k-face growth measured with
-both models alive (617 483 final dofs, 12.2 GiB then).  The 8k-face case at the old default
-(order 3 path, 434 100 dofs; order 4 mixed final, 1 105 719 dofs), killed at 20.3 GB of 24, is
-estimated above what it reached.
+The constants are fitted (the largest deviation from 1.04 times the measured peak made
+smallest, then rounded) to the peaks measured by ``benchmarks/memory.py`` (``VmHWM`` of a fresh
+process; order 2, one layer, the default path: a displacement path model, then the mixed final
+one) on the plate -> saddle of 2048, 4050 and 7938 faces: 438, 622 and 1024 MiB with the direct
+solver for 40 073, 78 579 and 153 099 final dofs (11.2, 8.1 and 6.8 KiB per dof; 1.41 - 1.43
+times a bare sparse Cholesky of linear elasticity on the same prisms, ``benchmarks/memory.py``'s
+``bare``: 310, 435 and 728 MiB, 8.4, 6.0 and 5.1 KiB per dof), estimated at 440, 651 and 1091
+MiB (+0 to +7 %); 376, 541 and 864 MiB with the iterative solver, estimated +1 to +9 %; and
+the iterative final solves alone (``path = "from-target"``) of 32 258 and 64 082 faces, 2327
+and 4406 MiB, estimated within 0.4 %.  Before the path model was released the same direct runs
+took 786, 1361 and 2713 MiB (20.1, 17.7 and 18.1 KiB per dof), and 496, 747 and 1260 MiB
+before the trust-region shift's matrix was held as float32 values in the Hessian's pattern
+(:mod:`growshell.fem.model.shift_matrix`) and the thickness continuation's projection went
+component by component.  :data:`BASE_MIB` is the fit's intercept, not the bare process (about
+115 MiB with NGSolve imported and the case designed, 195 MiB once the prism mesh exists at 2k
+faces).  The fill exponent (the sparse factor's superlinear growth) is not refitted: it is the
+8k- to 32k-face growth measured with both models alive (617 483 final dofs, 12.2 GiB then).  The
+8k-face case at the old default (order 3 path, 433 200 dofs; order 4 mixed final, 1 103 019
+dofs), killed at 20.3 GB of 24 with both models alive, is estimated at 18 GB now (16 times its
+order-2 estimate).
 
 The iterative solver (``[simulation] solver = "iterative"``: BDDC-preconditioned CG, no factor
 of the whole system) keeps the element-matrix term without the factor's fill and at
-:data:`C_MATRIX_ITERATIVE` bytes per entry, fitted to one run: the 2048-face plate, 448 MiB
-(11.5 KiB per dof; 668 MiB before the release), estimated at 458 MiB; larger iterative runs
-are yet to be measured.  :func:`choose_solver` decides ``solver = "auto"``: the direct solver
-unless its estimate exceeds the limit and the iterative one's does not.
+:data:`C_MATRIX_ITERATIVE` bytes per entry.  :func:`choose_solver` decides ``solver = "auto"``:
+the direct solver unless its estimate exceeds the limit and the iterative one's does not.
 
 The time bracket: a Newton iteration costs about ``T_ITERATION`` per element-matrix entry (0.11 -
 0.13 us in the benchmarks: plate -> saddle, bumpy plate, the formula sweet melon at order 4), and a
@@ -80,14 +84,14 @@ __all__ = ["Entities", "ModelCost", "CostEstimate", "box_entities", "prism_entit
 MIB = 2 ** 20
 
 #: The intercept of the fit (MiB): the process with NGSolve, the design and the mesh (see above).
-BASE_MIB = 300.0
+BASE_MIB = 250.0
 #: Bytes per element-matrix entry (sum over the cells of (dofs per cell)^2), at ``N_REF`` dofs.
-C_MATRIX = 36.0
-#: Bytes per element-matrix entry of the iterative solver (no fill): the 2048-face plate.
-C_MATRIX_ITERATIVE = 17.0
+C_MATRIX = 27.0
+#: Bytes per element-matrix entry of the iterative solver (no fill).
+C_MATRIX_ITERATIVE = 17.5
 #: Bytes per cell of the serial mesh and design every MPI rank holds (:func:`per_rank`): rank 0
-#: of the 8k- and 32k-face plates peaked at 286 and 525 MiB (estimated 362 and 552).
-C_SERIAL_CELL = 8192.0
+#: of the 8k- and 32k-face plates peaked at 286 and 525 MiB (estimated 320 and 534).
+C_SERIAL_CELL = 9216.0
 #: Bytes per dof: the state, the Newton vectors, the recorded stages (about 40 vectors).
 C_DOF = 320.0
 #: Bytes per integration point: about 60 doubles of fields (gradients, growth, weights).
@@ -106,10 +110,11 @@ NEWTON_HIGH = {"start": 150, "later": 25}
 SLOW_FACTOR = 1.5
 
 #: Mesh cases with more faces than this run at :data:`LARGE_MESH_ORDER` unless ``order`` is set.
-#: At the defaults (order 3 path, order 4 mixed final) a mesh needs about 4 MB per face (the
-#: estimate: 7.8 GB for the 1922-face saddle; the 7938-face one was killed above 20 GB), ten times
-#: order 2 (0.8 GB, 2.8 GB): up to 2000 faces the default fits a 16 GB machine and a third of the
-#: 24 GB one (the refusal covers smaller ones); above it the default quickly does not.
+#: At the defaults (order 3 path, order 4 mixed final) a mesh needs about 2 MB per face (the
+#: estimate, one layer: 3.9 GB for the 1922-face saddle, 18 GB for the 7938-face one, which was
+#: killed above 20 GB when both models stayed alive), 9 to 16 times order 2 (0.45 GB, 1.1 GB):
+#: up to 2000 faces the default fits a 16 GB machine and a third of the 24 GB one (the refusal
+#: covers smaller ones); above it the default quickly does not.
 LARGE_MESH_FACES = 2000
 LARGE_MESH_ORDER = 2
 
