@@ -6,7 +6,7 @@ a user runs it (one fresh process, or two ranks, per run).
     python benchmarks/scaling_sweep.py --largest 22000 [--layers 1]
 
 The case is the bundled plate -> saddle mesh example (``growshell.mesh_examples.plate_saddle``) on a
-``points x points`` grid: 64, 128, 180, 254 points give 7 938, 32 258, 64 082, 126 002 faces. Each
+``points x points`` grid: 64, 128, 180, 254 points give 7 938, 32 258, 64 082, 128 018 faces. Each
 run writes its case (order 2, ``layers``, ``path``, the solver) into a directory of its own and
 runs ``growshell simulate`` (``npN``: under ``mpirun -np N``, the iterative solver on the
 distributed prisms, which needs ``--path direct`` or ``from-target``: the default path's

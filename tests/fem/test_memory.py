@@ -77,7 +77,7 @@ def test_the_path_model_is_released_and_dropped_after_the_path(runs, solver):
     assert not run.model.released
 
 
-def test_a_model_holds_one_mass_matrix_and_integrates_the_mass_norm(tmp_path):
+def test_a_model_holds_no_mass_matrix_and_integrates_the_mass_norm(tmp_path):
     import ngsolve as ngs
 
     run, built = _run(_design(tmp_path, n=5), solver="direct", poisson_ratio=0.3)

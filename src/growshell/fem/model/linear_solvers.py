@@ -91,11 +91,12 @@ class DirectSolver:
         """Drop the factor and the shift's matrix (the model drops the Hessian)."""
         self.release_factor()
         self.shift_matrix = None
+        self._matrix_shift = 0.0
 
     def release_factor(self) -> None:
-        """Drop the factor; the shift's matrix stays (the same mass for the next Hessian)."""
+        """Drop the factor; the Hessian and the shift's matrix stay (the same mass for the next
+        Hessian)."""
         self.factor = None
-        self._matrix_shift = 0.0
         self._factored_shift = None
 
     def assemble(self, x) -> None:

@@ -8,8 +8,8 @@ column indices and row starts) is the Hessian's own, read from its matrix at eac
 second sparse matrix is held.  The values are stored as float32: D is a regularisation, any
 symmetric positive definite matrix consistent between the factor and ``d^T D d`` serves, and
 the rounding (relative 6e-8 per entry) leaves the mass matrix positive definite.  Held so, D
-costs a third of an assembled matrix (4 bytes per entry where a matrix holds 8 + 4): about
-113 MiB of 170 at 8k faces (15 million entries).
+costs a third of an assembled matrix (4 bytes per entry where a matrix holds 8 + 4): 57 MiB
+where the matrix took 170 at 8k faces (15 million entries).
 
 Work goes by chunks of about a million entries, so no temporary the size of the matrix is made.
 """
@@ -49,10 +49,6 @@ class ShiftMatrix:
         if not (np.array_equal(rowptr, m_rowptr) and np.array_equal(colind, m_colind)):
             raise RuntimeError("Hessian and mass matrix have different sparsity patterns")
         self.values = mass_matrix.AsVector().FV().NumPy().astype(np.float32)
-
-    @property
-    def nbytes(self) -> int:
-        return int(self.values.nbytes)
 
     def _check(self, values: np.ndarray) -> None:
         if values.shape != self.values.shape:

@@ -33,7 +33,7 @@ process; order 2, one layer, the default path: a displacement path model, then t
 one) on the plate -> saddle of 2048, 4050 and 7938 faces: 438, 622 and 1024 MiB with the direct
 solver for 40 073, 78 579 and 153 099 final dofs (11.2, 8.1 and 6.8 KiB per dof; 1.41 - 1.43
 times a bare sparse Cholesky of linear elasticity on the same prisms, ``benchmarks/memory.py``'s
-``bare``: 310, 435 and 728 MiB, 8.4, 6.0 and 5.1 KiB per dof), estimated at 440, 651 and 1091
+``bare``: 310, 435 and 728 MiB, 8.4, 6.0 and 5.1 KiB per dof), estimated at 440, 651 and 1090
 MiB (+0 to +7 %); 376, 541 and 864 MiB with the iterative solver, estimated +1 to +9 %; and
 the iterative final solves alone (``path = "from-target"``) of 32 258 and 64 082 faces, 2327
 and 4406 MiB, estimated within 0.4 %.  Before the path model was released the same direct runs
