@@ -114,10 +114,11 @@ def test_the_estimate_is_an_upper_estimate_of_the_measured_peaks(tmp_path, n, so
     assert 0.97 * measured <= estimate.peak_mib <= 1.15 * measured
 
 
-def test_the_estimate_of_the_killed_run_exceeds_what_it_reached(tmp_path):
+def test_the_old_default_order_of_the_killed_run_is_estimated_ten_times_order_2(tmp_path):
     """The 8k-face plate at the old defaults (order 3 path, order 4 mixed final) was killed at
-    20.3 GB; at order 2 it takes MEASURED_8K_DIRECT MiB (benchmarks/memory.py; 2713 MiB before the
-    path model was released, 1260 MiB before the shift's matrix went float32, docs/benchmarks.md)."""
+    20.3 GB with both models alive; at order 2 it takes MEASURED_8K_DIRECT MiB (benchmarks/memory.py;
+    2713 MiB before the path model was released, 1260 MiB before the shift's matrix went float32,
+    docs/benchmarks.md)."""
     design = gs.design(gs.load_case(_mesh_case(tmp_path, n=64, simulation="layers = 1")))
     shell = shell_of(design)
     old = settings_from_case(design.case.simulation, order=4)
@@ -129,7 +130,6 @@ def test_the_estimate_of_the_killed_run_exceeds_what_it_reached(tmp_path):
     assert [m.dofs for m in estimate.models] == [145161, 153099]
     assert estimate.peak_mib == pytest.approx(MEASURED_8K_DIRECT, rel=0.15)
     # the reason the order is chosen by size: the old defaults need ten times the memory and more
-    # (20.3 GB was reached with both models alive; the path model is released now)
     assert old_peak > 10 * estimate.peak_mib and old_peak * 2 ** 20 > 16e9
 
 
