@@ -103,10 +103,8 @@ class DirectSolver:
         self.form.AssembleLinearization(x)
         self._matrix_shift = 0.0     # the matrix holds the unshifted Hessian
         self._factored_shift = None
-        if self.shift_matrix is None:   # (before any factor exists: the mass matrix is transient)
-            mass = self.model.condensed_mass_form()
-            self.shift_matrix = ShiftMatrix(mass.mat, self.form.mat)
-            del mass
+        if self.shift_matrix is None:   # (before any factor exists: the mass form is freed at once)
+            self.shift_matrix = ShiftMatrix(self.model.condensed_mass_form().mat, self.form.mat)
         self.stats.newton_step()
 
     def prepare(self, shift: float) -> bool:

@@ -17,6 +17,7 @@ Work goes by chunks of about a million entries, so no temporary the size of the 
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 __all__ = ["ShiftMatrix"]
 
@@ -63,8 +64,6 @@ class ShiftMatrix:
 
     def energy(self, matrix, d: np.ndarray) -> float:
         """``d^T D d`` for a vector ``d`` of the coupling dofs (numpy), by the graph of ``matrix``."""
-        import scipy.sparse as sp
-
         colind, rowptr = _graph(matrix)
         self._check(colind)
         total = 0.0
