@@ -292,3 +292,25 @@ def test_compensation_history_draws_the_shape_error_and_the_gradient_per_iterati
     (line,) = gradient.lines  # the finite gradient norms only
     np.testing.assert_array_equal(line.get_xdata(), [0, 1])
     np.testing.assert_array_equal(line.get_ydata(), [0.5, 0.02])
+
+
+def test_growth_stage_surfaces_are_refined_without_bending_at_a_seam_or_an_edge():
+    """The stages' base grids are refined by bicubic splines for the figure.  A corrugated tube
+    closed in theta1 (r = 1 + 0.2 cos 2 pi z, its seam sampled twice) keeps its radius to 1 % of
+    the corrugation's amplitude everywhere, at the seam and at the open edges too (cubic
+    ``ndimage.zoom`` with ``mode="nearest"`` bent both by 8 %: a tab at every crest of the seam)."""
+    from growshell.plot.simulation import _closed_in_first, _refined
+
+    t, z = np.linspace(0, 2 * np.pi, 14), np.linspace(0, 1, 17)
+    T, Z = np.meshgrid(t, z, indexing="ij")
+    r = 1 + 0.2 * np.cos(2 * np.pi * Z)
+    tube = np.stack([r * np.cos(T), r * np.sin(T), Z], -1)
+    assert _closed_in_first(tube) and not _closed_in_first(tube[:-1])
+    fine = _refined(tube, closed=True)
+    assert fine.shape == (64, 64, 3)
+    zz = np.linspace(0, 1, 64)
+    deviation = np.abs(np.hypot(fine[..., 0], fine[..., 1]) - (1 + 0.2 * np.cos(2 * np.pi * zz))) / 0.2
+    assert deviation.max() < 0.01
+    np.testing.assert_allclose(fine[0], fine[-1], atol=1e-12)       # the seam stays closed
+    values = _refined(np.cos(2 * np.pi * Z), closed=True)           # a field refined alike
+    assert values.shape == (64, 64) and np.abs(values - np.cos(2 * np.pi * zz)).max() < 0.01

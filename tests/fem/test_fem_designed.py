@@ -47,6 +47,30 @@ def test_a_uniform_growth_family_reproduces_the_scaled_shell_at_every_step():
     json.dumps(summary)  # JSON-ready
 
 
+@pytest.mark.needs_ngsolve
+def test_intermediate_steps_solved_to_the_designed_tolerance_hand_on_no_error_that_matters():
+    """The intermediate steps of a designed history stop at DESIGNED_STEP_TOLERANCE (1e-4):
+    the correction that passes the test is applied, so the state handed on is off by the next
+    correction only.  Against the same history solved to 1e-6 per step: each intermediate
+    step takes one Newton iteration instead of two or three, the recorded steps agree, and the
+    grown shell is the same to 1e-9 of the diagonal."""
+    from growshell.fem.pipeline.plan import DESIGNED_STEP_TOLERANCE
+
+    assert DESIGNED_STEP_TOLERANCE == 1e-4
+    loose = growshell.simulate(parse_case(UNIFORM, "uniform.toml"), **FAST)
+    tight = growshell.simulate(parse_case(UNIFORM, "uniform.toml"), **FAST, step_tolerance=1e-6)
+    steps = [h.summary["growth_history"]["steps"] for h in (loose, tight)]
+    assert [st["s"] for st in steps[0]] == [st["s"] for st in steps[1]]
+    assert all(st["newton"] == 1 for st in steps[0][:-1]) and all(st["newton"] >= 2 for st in steps[1][:-1])
+    for a, b in zip(*steps):
+        assert abs(a["shape_error_rms"] - b["shape_error_rms"]) < 1e-5
+    assert steps[0][-1]["shape_error_rms"] == pytest.approx(steps[1][-1]["shape_error_rms"], rel=1e-3)
+    moved = np.linalg.norm(loose.base_positions - tight.base_positions, axis=-1)
+    diagonal = np.linalg.norm(np.ptp(tight.target_positions.reshape(-1, 3), axis=0))
+    assert np.sqrt(np.mean(moved ** 2)) < 1e-9 * diagonal
+    assert loose.shape_error.rms == pytest.approx(tight.shape_error.rms, rel=1e-6)
+
+
 @pytest.mark.needs_ngsolve  # simulate asks for NGSolve before it checks the path
 @pytest.mark.slow
 def test_the_blend_path_is_refused_with_the_s_where_it_breaks():

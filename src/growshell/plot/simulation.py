@@ -114,13 +114,34 @@ def _grid_triangles(m1: int, m2: int) -> np.ndarray:
     return np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
 
 
-def _refined(grid: np.ndarray, points: int = 64) -> np.ndarray:
-    """An (m1, m2, ...) grid interpolated by cubic splines to about ``points`` per direction
-    (NaN entries taken as 0), for smooth figures."""
-    from scipy.ndimage import zoom
+def _closed_in_first(points: np.ndarray) -> bool:
+    """Whether a grid of points ``(m1, m2, 3)`` closes in its first direction (its first and
+    last rows coincide: a shell closed in theta1, sampled with the seam twice)."""
+    scale = float(np.nanmax(np.abs(points))) if np.any(np.isfinite(points)) else 0.0
+    return points.shape[0] > 3 and bool(np.allclose(points[0], points[-1], rtol=0.0, atol=1e-9 * max(scale, 1e-300)))
 
-    factors = [max(1.0, points / n) for n in grid.shape[:2]] + [1.0] * (grid.ndim - 2)
-    return zoom(np.nan_to_num(grid, nan=0.0), factors, order=3, mode="nearest", grid_mode=False)
+
+def _refined(grid: np.ndarray, points: int = 64, closed: bool = False) -> np.ndarray:
+    """An (m1, m2, ...) grid interpolated by bicubic splines to about ``points`` per direction
+    (NaN entries taken as 0), for smooth figures.  ``closed``: the first direction closes
+    (rows 0 and m1 - 1 the same), and the spline runs on across the seam, which it would
+    otherwise bend (a tab at every crest of a closed corrugated tube)."""
+    from scipy.interpolate import RectBivariateSpline
+
+    g = np.nan_to_num(np.asarray(grid, float), nan=0.0)
+    m1, m2 = g.shape[:2]
+    flat = g.reshape(m1, m2, -1)
+    u, v = np.arange(m1, dtype=float), np.arange(m2, dtype=float)
+    if closed:
+        pad = min(3, m1 - 2)
+        flat = np.concatenate([flat[m1 - 1 - pad:m1 - 1], flat, flat[1:1 + pad]])
+        u = np.arange(-pad, m1 + pad, dtype=float)
+    uu = np.linspace(0.0, m1 - 1.0, max(m1, points))
+    vv = np.linspace(0.0, m2 - 1.0, max(m2, points))
+    kx, ky = min(3, len(u) - 1), min(3, m2 - 1)
+    out = np.stack([RectBivariateSpline(u, v, flat[:, :, c], kx=kx, ky=ky, s=0)(uu, vv)
+                    for c in range(flat.shape[2])], axis=-1)
+    return out.reshape(len(uu), len(vv), *g.shape[2:])
 
 
 def _shaded_surface(ax, points, values, norm, cmap, light=(0.3, -0.5, 0.8)) -> None:
@@ -175,7 +196,8 @@ def plot_growth_stages(path, stages, rotation=None, translation=None, count: int
     for n, (k, (pts, vm)) in enumerate(zip(picks, surfaces)):
         st = stages[k]
         ax = fig.add_subplot(rows, cols, n + 1, projection="3d")
-        _shaded_surface(ax, _refined(pts), _refined(vm), norm, cmap)
+        closed = _closed_in_first(pts)
+        _shaded_surface(ax, _refined(pts, closed=closed), _refined(vm, closed=closed), norm, cmap)
         _equal_axes(ax, box)
         ax.set_box_aspect((1, 1, 1), zoom=1.35)
         ax.view_init(elev=22, azim=-58)

@@ -27,9 +27,15 @@ NEARLY_INCOMPRESSIBLE = 0.45
 
 #: First load step of a designed history: its steps start next to the solution.
 DESIGNED_INITIAL_STEP = 0.1
-#: Newton tolerance of the steps of a designed history: each converged step is the next
-#: step's start, so a loosely solved step hands its error on (and the next step pays for it).
-DESIGNED_STEP_TOLERANCE = 1e-6
+#: Newton tolerance of the intermediate steps of a designed history (its last step, s = 1, is
+#: solved to ``min(step_tolerance, 1e-6)``, the end tolerance of the growth path).  The
+#: convergence test applies the correction it measures, so a step hands on an error of the
+#: size of the next correction, not of the tolerance: at the quadratic rate near a designed
+#: shell, about 1e-7 after a correction of 1e-5 (the sweet melon: 1.7e-5 -> 5.3e-9).  Solving
+#: the intermediate steps to 1e-6 took a third Newton iteration per step whose result the
+#: next step's predictor did not need (docs/benchmarks.md, "Intermediate steps of a designed
+#: history").
+DESIGNED_STEP_TOLERANCE = 1e-4
 
 #: Phases of each path, in order.  The start phase makes the first equilibrium state
 #: (``"growth"``: the reference shell grown from s = 0 to 1; ``"target"``: the target shell at
