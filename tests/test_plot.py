@@ -298,7 +298,7 @@ def test_growth_stage_surfaces_are_refined_without_bending_at_a_seam_or_an_edge(
     """The stages' base grids are refined by bicubic splines for the figure.  A corrugated tube
     closed in theta1 (r = 1 + 0.2 cos 2 pi z, its seam sampled twice) keeps its radius to 1 % of
     the corrugation's amplitude everywhere, at the seam and at the open edges too (cubic
-    ``ndimage.zoom`` with ``mode="nearest"`` bent both by 8 %: a tab at every crest of the seam)."""
+    ``ndimage.zoom`` with ``mode="nearest"`` bent both by 8 %)."""
     from growshell.plot.simulation import _closed_in_first, _refined
 
     t, z = np.linspace(0, 2 * np.pi, 14), np.linspace(0, 1, 17)

@@ -125,7 +125,8 @@ def _refined(grid: np.ndarray, points: int = 64, closed: bool = False) -> np.nda
     """An (m1, m2, ...) grid interpolated by bicubic splines to about ``points`` per direction
     (NaN entries taken as 0), for smooth figures.  ``closed``: the first direction closes
     (rows 0 and m1 - 1 the same), and the spline runs on across the seam, which it would
-    otherwise bend (a tab at every crest of a closed corrugated tube)."""
+    otherwise bend (cubic ``ndimage.zoom`` with ``mode="nearest"`` bent a corrugated tube by
+    8 % of its amplitude at the seam and at its open edges)."""
     from scipy.interpolate import RectBivariateSpline
 
     g = np.nan_to_num(np.asarray(grid, float), nan=0.0)
