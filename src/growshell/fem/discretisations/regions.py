@@ -6,7 +6,9 @@ thickened ``c`` times (:mod:`growshell.fem.model.thickened`), the supports, the 
 pressure's face potential.  Everything else (energy, Newton, laws, loads) is the model's.
 
 - :class:`BoxRegion`: hexahedra of the parameter box ``Omega_r x [0, 2h]`` of a formula case,
-  the exact reference map ``X = s + Z n`` (``Eq:2``) and a :class:`GrowthField`;
+  the reference map ``X = s + Z n`` (``Eq:2``) interpolated in the displacement's space (its
+  Jacobian that of the interpolant: isoparametric, see :meth:`BoxRegion.reference_fields`) and
+  a :class:`GrowthField`;
 - :class:`PrismRegion`: prisms extruded from a triangle mesh along its vertex normals (a mesh
   case), ``gradX = I`` in the physical coordinates and the mesh design's growth at every
   point's own barycentric position and true Z.
@@ -49,14 +51,36 @@ class BoxRegion:
         self.box, self.mesh, self.periodic = box, box.mesh, bool(box.periodic)
         self.refmap, self.growth, self.target = refmap, growth, target
 
-    def reference_fields(self, model) -> tuple[np.ndarray, np.ndarray]:
-        """``(gradX, G)`` at the integration points, each ``(N, 3, 3)``."""
-        from growshell.fem.model.coefficients import matrix_to_cf
+    def interpolated_jacobian(self, model, c: float = 1.0) -> np.ndarray:
+        """``gradX`` ``(N, 3, 3)`` at the integration points: the Jacobian of the reference
+        position ``X(theta1, theta2, c z)`` interpolated in the displacement's space ``model.V``
+        (isoparametric: the reference and the grown position ``X_h + u`` are polynomials of
+        the same space).
+
+        With the exact Jacobian the displacement ``u = x - X`` must carry the reference's
+        ``-X`` alone, and its interpolation error in theta1 stays of the size of the reference
+        radius where the target closes to a point: at the apple's pole that was a few per cent
+        of the hoop stretch at the innermost integration points, 3.7e-4 of the diagonal in the
+        grown shape, and a Newton creep of 15 iterations.  With the interpolant's Jacobian the
+        position ``X_h + u`` interpolates ``x`` itself, whose error there falls with the radius
+        (the apple: 8.7e-8, 2 iterations; docs/benchmarks.md, "An isoparametric reference").
+        The shell at s = 0 is still exactly stress-free (``u = 0``: ``A = I``)."""
+        from growshell.fem.model.coefficients import coordinate_cfs, matrix_to_cf
 
         ngs, n = model.ngs, model.ip.shape[0]
+        variables = {**coordinate_cfs(), "Z": float(c) * ngs.z}
+        X = matrix_to_cf(self.refmap.X, variables)
+        X_h = ngs.GridFunction(model.V)
+        X_h.Set(ngs.CoefficientFunction(tuple(X[i, 0] for i in range(3))))
         g = ngs.GridFunction(model.ir9)
-        g.Interpolate(matrix_to_cf(self.refmap.gradX).Reshape((9,)))
-        gradX = g.vec.FV().NumPy().reshape(3, 3, n).transpose(2, 0, 1).copy()
+        g.Interpolate(ngs.grad(X_h).Reshape((9,)))
+        return g.vec.FV().NumPy().reshape(3, 3, n).transpose(2, 0, 1).copy()
+
+    def reference_fields(self, model) -> tuple[np.ndarray, np.ndarray]:
+        """``(gradX, G)`` at the integration points, each ``(N, 3, 3)``: the interpolated
+        reference's Jacobian (:meth:`interpolated_jacobian`) and the exact growth."""
+        ngs, n = model.ngs, model.ip.shape[0]
+        gradX = self.interpolated_jacobian(model)
         Gcf = self.growth.coefficient()
         if Gcf is not None:
             g = ngs.GridFunction(model.ir9)
@@ -67,14 +91,11 @@ class BoxRegion:
         return gradX, G
 
     def thick_fields(self, model, c: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(gradX, G)`` at the integration points of the shell ``c`` times thicker (``Z = c z``)."""
-        from growshell.fem.model.coefficients import lambdify_matrix
-
-        if not hasattr(self, "_gradX_numeric"):
-            self._gradX_numeric = lambdify_matrix(self.refmap.gradX)
+        """``(gradX, G)`` at the integration points of the shell ``c`` times thicker (``Z = c z``):
+        the interpolated Jacobian of ``X(theta1, theta2, c z)`` in the mesh coordinates (its
+        third column has the factor c) and the exact growth at the true Z."""
         t1, t2, z = model.ip[:, 0], model.ip[:, 1], c * model.ip[:, 2]
-        gX = self._gradX_numeric(t1, t2, z)
-        gX[:, :, 2] *= c
+        gX = self.interpolated_jacobian(model, c)
         return gX, (self.growth if c == 1.0 else self.growth.thickened)(t1, t2, z)
 
     def position(self):

@@ -4,9 +4,10 @@ Unknown: the displacement ``u(theta1, theta2, Z)`` (VectorH1, periodic in theta1
 closed reference), and for the mixed formulation a discontinuous pressure ``p``.  With
 ``M_s = G_s gradX`` and ``G_s = I + s (G - I)`` the energy per parameter volume is
 ``det(M_s) W((gradX + grad u) M_s^-1)``.  ``gradX``, ``M_s^-1`` and ``det M_s`` live at the
-integration points (IntegrationRuleSpace), so the geometry and the growth are exact there,
-symbolic growth being compiled from sympy and tabulated growth evaluated by bicubic
-splines.
+integration points (IntegrationRuleSpace): ``gradX`` is the region's (a formula case's: the
+Jacobian of the reference interpolated in the displacement's space, isoparametric; a mesh
+case's: I), and the growth is exact there, symbolic growth being compiled from sympy and
+tabulated growth evaluated by bicubic splines.
 """
 
 from __future__ import annotations
