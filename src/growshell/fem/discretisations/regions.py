@@ -7,7 +7,7 @@ pressure's face potential.  Everything else (energy, Newton, laws, loads) is the
 
 - :class:`BoxRegion`: hexahedra of the parameter box ``Omega_r x [0, 2h]`` of a formula case,
   the reference map ``X = s + Z n`` (``Eq:2``) interpolated in the displacement's space (its
-  Jacobian that of the interpolant: isoparametric, see :meth:`BoxRegion.reference_fields`) and
+  Jacobian that of the interpolant: isoparametric, see :meth:`BoxRegion.interpolated_jacobian`) and
   a :class:`GrowthField`;
 - :class:`PrismRegion`: prisms extruded from a triangle mesh along its vertex normals (a mesh
   case), ``gradX = I`` in the physical coordinates and the mesh design's growth at every
