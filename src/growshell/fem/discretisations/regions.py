@@ -59,7 +59,7 @@ class BoxRegion:
 
         With the exact Jacobian the displacement ``u = x - X`` must carry the reference's
         ``-X`` alone, and its interpolation error in theta1 stays of the size of the reference
-        radius where the target closes to a point: at the apple's pole that was a few per cent
+        radius where the target closes to a point: at the apple's pole, by estimate, a few per cent
         of the hoop stretch at the innermost integration points, 3.7e-4 of the diagonal in the
         grown shape, and a Newton creep of 15 iterations.  With the interpolant's Jacobian the
         position ``X_h + u`` interpolates ``x`` itself, whose error there falls with the radius
